@@ -81,16 +81,18 @@ def load_spec(plant: str) -> mujoco.MjSpec:
 
 
 def inductance_timestep(params: FurutaParams) -> float:
-    """Largest physics step (from a ladder that divides 1 ms) not above the electrical time constant.
+    """Largest physics step (from a ladder that divides 1 ms) not above a quarter of Lm/Rm.
 
-    RK4 is stable for a real pole when ``h <= 2.78 Lm/Rm``; one time constant leaves margin
-    and resolves the current transient (measured: models/README.md).
+    RK4 diverges above ``h = 2.78 Lm/Rm`` (measured: 0.5 ms diverges on the QUBE, 0.25 ms on
+    the SRV02). The current's effect on the motion converges only linearly in ``h`` (the
+    current reaches the force one step late), so a quarter of the time constant is needed to
+    get that effect within about 10 % (models/README.md, benchmarks/integrator_study.py).
     """
     tau = params.electrical_time_constant
     if tau <= 0.0:
         raise ConfigError("motor_inductance needs Lm > 0")
     for h in _TIMESTEP_LADDER:
-        if h <= tau:
+        if h <= tau / 4.0:
             return h
     return _TIMESTEP_LADDER[-1]
 
@@ -104,6 +106,9 @@ def apply_params(spec: mujoco.MjSpec, params: FurutaParams, options: ModelOption
     if timestep is None:
         timestep = inductance_timestep(p) if options.motor_inductance else 1e-3
     spec.option.timestep = timestep
+    # A diverged state must stay diverged so the harness can see and report it: MuJoCo's
+    # default is to reset the simulation to its initial state, silently, on a bad acceleration.
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
 
     arm = spec.body("arm")
     arm.mass = p.mr

@@ -46,6 +46,18 @@ def _check_state(x0) -> np.ndarray:
     return x
 
 
+_INSTABILITY_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+)
+
+
+def _instability_warnings(data: mujoco.MjData) -> int:
+    return sum(int(data.warning[w].number) for w in _INSTABILITY_WARNINGS)
+
+
 class MujocoPlant:
     """The MJCF plant, stepped with ``mj_step`` at the model's timestep."""
 
@@ -75,13 +87,17 @@ class MujocoPlant:
         Raises:
             SimulationDiverged: MuJoCo's instability warning fired or the state is not finite.
         """
-        self.data.ctrl[0] = voltage
-        warnings_before = int(self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
-        mujoco.mj_step(self.model, self.data, nstep=n_steps)
-        if int(self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number) != warnings_before or not (
-            np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))
+        data = self.data
+        data.ctrl[0] = voltage
+        t_start = data.time
+        warnings_before = _instability_warnings(data)
+        mujoco.mj_step(self.model, data, nstep=n_steps)
+        if _instability_warnings(data) != warnings_before or not (
+            np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
         ):
-            raise SimulationDiverged(f"MuJoCo simulation diverged at t = {self.data.time:.6f} s")
+            raise SimulationDiverged(
+                f"MuJoCo simulation diverged between t = {t_start:.6f} s and {t_start + n_steps * self.timestep:.6f} s"
+            )
 
     def state(self) -> np.ndarray:
         return np.concatenate([self.data.qpos, self.data.qvel])

@@ -1,0 +1,30 @@
+"""Packaging promises: MJCF ships inside the package; the judge never imports the contestants."""
+
+import pathlib
+import subprocess
+import sys
+
+import furuta_bench
+from furuta_bench.mjcf import MODEL_FILES, model_path
+
+
+def test_mjcf_files_ship_with_the_package():
+    package_dir = pathlib.Path(furuta_bench.__file__).parent
+    for plant in MODEL_FILES:
+        path = model_path(plant)
+        assert path.is_file()
+        assert (path.parent / "common" / "scene.xml").is_file()
+        # installed (wheel): inside furuta_bench/models; editable checkout: the top-level models/
+        assert path.parent == package_dir / "models" or path.parent == package_dir.parent / "models"
+
+
+def test_import_furuta_bench_does_not_import_controllers_or_rerun():
+    code = "import sys, furuta_bench.fidelity, furuta_bench.cli; print(sorted(m for m in ('furuta_controllers', 'rerun') if m in sys.modules))"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]"
+
+
+def test_controllers_package_imports_as_furuta_controllers():
+    import furuta_controllers
+
+    assert pathlib.Path(furuta_controllers.__file__).parent.name in {"controllers", "furuta_controllers"}
