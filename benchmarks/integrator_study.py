@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import time
 
+import mujoco
 import numpy as np
 
 from furuta_bench.mjcf import ModelOptions
@@ -37,10 +38,21 @@ def trajectory(plant, x0, volts, steps_per_hold: int) -> np.ndarray:
     return out
 
 
+def step_cost_us(plant: MujocoPlant, n_steps: int = 20000) -> float:
+    """Median over 5 runs of one bare mj_step (C loop, no Python per step), microseconds."""
+    costs = []
+    for _ in range(5):
+        plant.reset([0.0, math.pi - 1.0, 0.0, 0.0])
+        t0 = time.perf_counter()
+        mujoco.mj_step(plant.model, plant.data, nstep=n_steps)
+        costs.append((time.perf_counter() - t0) / n_steps * 1e6)
+    return float(np.median(costs))
+
+
 def main() -> None:
     n = int(round(DURATION / HOLD))
     x0 = [0.0, math.pi - 1.0, 0.0, 0.0]
-    print(f"| plant | input | integrator | step | max angle error vs exact, {DURATION} s (rad) | us per step |")
+    print(f"| plant | input | integrator | step | max angle error vs exact, {DURATION} s (rad) | us per mj_step (median of 5) |")
     print("|---|---|---|---|---|---|")
     for plant_name in ("qube", "srv02"):
         for kind in ("free swing", "square wave"):
@@ -52,9 +64,8 @@ def main() -> None:
                     if reference is None:
                         reference = trajectory(OdePlant(mj.params, timestep=HOLD), x0, volts, 1)
                     per_hold = int(round(HOLD / step))
-                    t0 = time.perf_counter()
                     states = trajectory(mj, x0, volts, per_hold)
-                    us = (time.perf_counter() - t0) / (n * per_hold) * 1e6
+                    us = step_cost_us(mj)
                     error = np.abs(states[:, :2] - reference[:, :2]).max()
                     print(f"| {plant_name} | {kind} | {integrator} | {step * 1e3:g} ms | {error:.1e} | {us:.1f} |")
     print()

@@ -84,9 +84,10 @@ def inductance_timestep(params: FurutaParams) -> float:
     """Largest physics step (from a ladder that divides 1 ms) not above a quarter of Lm/Rm.
 
     RK4 diverges above ``h = 2.78 Lm/Rm`` (measured: 0.5 ms diverges on the QUBE, 0.25 ms on
-    the SRV02). The current's effect on the motion converges only linearly in ``h`` (the
-    current reaches the force one step late), so a quarter of the time constant is needed to
-    get that effect within about 10 % (models/README.md, benchmarks/integrator_study.py).
+    the SRV02). The current's effect on the motion converges only linearly in ``h`` (measured;
+    consistent with the current reaching the force one step late), so a quarter of the time
+    constant is needed to get that effect within about 10 % (models/README.md,
+    benchmarks/integrator_study.py).
     """
     tau = params.electrical_time_constant
     if tau <= 0.0:
