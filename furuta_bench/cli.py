@@ -38,6 +38,16 @@ def parse_set_arguments(items: Sequence[str]) -> dict[str, float]:
     return overrides
 
 
+def rerun_command() -> str:
+    """How to start the rerun viewer from here: ``rerun`` if on PATH, else the venv's own."""
+    import shutil
+
+    beside_python = pathlib.Path(sys.executable).parent / "rerun"
+    if shutil.which("rerun") or not beside_python.exists():
+        return "rerun"
+    return str(beside_python)
+
+
 def _fidelity(args: argparse.Namespace) -> int:
     from furuta_bench.fidelity import run_fidelity
     from furuta_bench.io import ensure_output_dir, write_json_atomic
@@ -63,7 +73,7 @@ def _fidelity(args: argparse.Namespace) -> int:
             series=series,
             views=views,
         )
-        print(f"wrote {rrd_path}  (open it with: rerun {rrd_path})")
+        print(f"wrote {rrd_path}  (open it with: {rerun_command()} {rrd_path})")
     return 0 if all(report.targets().values()) else 1
 
 
