@@ -3,6 +3,11 @@
 rerun-sdk is an optional dependency (``pip install "furuta-bench[viz]"``, pinned exactly:
 files load only one minor version back). Per-call logging costs ~100 us in Python, so series
 are sent as whole columns after the run, never from inside a loop over time steps.
+
+Two recordings are made here: the fidelity report's overlays (:func:`write_timeseries_recording`)
+and a closed-loop run (:func:`write_run_recording`): states, reference, commanded and applied
+voltage, estimated state and other controller internals as time series, and the bodies' 3D
+poses (replayed through MuJoCo) so the pendulum moves in the viewer.
 """
 
 from __future__ import annotations
@@ -10,16 +15,25 @@ from __future__ import annotations
 import dataclasses
 import os
 import pathlib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from furuta_bench.errors import ConfigError
 from furuta_bench.io import write_atomic
 
-__all__ = ["RERUN_INSTALL_HINT", "Series", "require_rerun", "write_timeseries_recording"]
+__all__ = [
+    "RERUN_INSTALL_HINT",
+    "Series",
+    "require_rerun",
+    "write_recording",
+    "write_timeseries_recording",
+    "run_series",
+    "write_run_recording",
+]
 
 RERUN_INSTALL_HINT = 'rerun recordings need rerun-sdk: pip install "furuta-bench[viz]"  (or pass --no-rerun)'
+_BODIES = ("arm", "hub", "pendulum")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +56,30 @@ def require_rerun():
     return rerun
 
 
+def write_recording(path: str | os.PathLike, *, application_id: str, recording_id: str, blueprint, log: Callable) -> pathlib.Path:
+    """Open a file sink, call ``log(rr, recording)``, close it; the file appears atomically."""
+    rr = require_rerun()
+
+    def write(temp: pathlib.Path) -> None:
+        recording = rr.RecordingStream(application_id, recording_id=recording_id)
+        recording.save(str(temp), default_blueprint=blueprint)
+        log(rr, recording)
+        recording.flush()
+        recording.disconnect()
+
+    return write_atomic(path, write)
+
+
+def _send_series(rr, recording, series: Sequence[Series]) -> None:
+    for s in series:
+        recording.log(s.path, rr.SeriesLines(colors=[list(s.color)], names=[s.name]), static=True)
+        recording.send_columns(
+            s.path,
+            indexes=[rr.TimeColumn("time", duration=np.asarray(s.times, dtype=float))],
+            columns=rr.Scalars.columns(scalars=np.asarray(s.values, dtype=float)),
+        )
+
+
 def write_timeseries_recording(
     path: str | os.PathLike,
     *,
@@ -50,31 +88,133 @@ def write_timeseries_recording(
     series: Sequence[Series],
     views: Sequence[tuple[str, str]],
 ) -> pathlib.Path:
-    """Write an ``.rrd`` with the given series on a ``time`` (duration) timeline.
-
-    Args:
-        views: ``(title, origin)`` pairs, one time-series panel each, stacked in the default
-            blueprint; ``origin`` is an entity-path prefix of the series it shows.
-    """
-    rr = require_rerun()
+    """An ``.rrd`` of scalar series on a ``time`` (duration) timeline, one panel per ``(title, origin)``."""
+    require_rerun()
     import rerun.blueprint as rrb
 
     blueprint = rrb.Blueprint(
-        rrb.Vertical(*(rrb.TimeSeriesView(origin=origin, name=title) for title, origin in views)),
-        collapse_panels=True,
+        rrb.Vertical(*(rrb.TimeSeriesView(origin=origin, name=title) for title, origin in views)), collapse_panels=True
+    )
+    return write_recording(
+        path,
+        application_id=application_id,
+        recording_id=recording_id,
+        blueprint=blueprint,
+        log=lambda rr, recording: _send_series(rr, recording, series),
     )
 
-    def write(temp: pathlib.Path) -> None:
-        recording = rr.RecordingStream(application_id, recording_id=recording_id)
-        recording.save(str(temp), default_blueprint=blueprint)
-        for s in series:
-            recording.log(s.path, rr.SeriesLines(colors=[list(s.color)], names=[s.name]), static=True)
-            recording.send_columns(
-                s.path,
-                indexes=[rr.TimeColumn("time", duration=np.asarray(s.times, dtype=float))],
-                columns=rr.Scalars.columns(scalars=np.asarray(s.values, dtype=float)),
-            )
-        recording.flush()
-        recording.disconnect()
 
-    return write_atomic(path, write)
+def run_series(trajectory) -> tuple[list[Series], list[tuple[str, str]]]:
+    """Time series and panels of a closed-loop run."""
+    from furuta_bench.conventions import wrap_to_pi
+
+    t, x = trajectory.t, trajectory.x
+    tu = t[:-1]
+    black, blue, red, green, grey = (30, 30, 30), (31, 119, 180), (214, 39, 40), (44, 160, 44), (150, 150, 150)
+    series = [
+        Series("/signals/theta/true", t, x[:, 0], "theta", black),
+        Series("/signals/theta/reference", t, trajectory.reference, "theta_ref", red),
+        Series("/signals/theta/measured", tu, trajectory.y[:, 0], "theta measured", grey),
+        Series("/signals/alpha/true", t, wrap_to_pi(x[:, 1]), "alpha (wrapped)", black),
+        Series("/signals/alpha/measured", tu, wrap_to_pi(trajectory.y[:, 1]), "alpha measured", grey),
+        Series("/signals/rates/dtheta", t, x[:, 2], "dtheta", blue),
+        Series("/signals/rates/dalpha", t, x[:, 3], "dalpha", black),
+        Series("/signals/voltage/commanded", tu, trajectory.u_cmd, "commanded", blue),
+        Series("/signals/voltage/applied", tu, trajectory.u_applied, "applied", black),
+        Series("/signals/compute_us", tu, trajectory.compute_time * 1e6, "controller compute (us)", green),
+    ]
+    for name, values in trajectory.internals.items():
+        if name.startswith("x_hat."):
+            state = name.removeprefix("x_hat.")
+            group = {"theta": "theta", "alpha": "alpha"}.get(state, "rates")
+            series.append(Series(f"/signals/{group}/estimate_{state}", tu, values, f"{state} estimate", green))
+        else:
+            series.append(Series(f"/signals/internals/{name}", tu, values, name, blue))
+    views = [
+        ("arm angle (rad)", "/signals/theta"),
+        ("pendulum angle from upright (rad)", "/signals/alpha"),
+        ("rates (rad/s)", "/signals/rates"),
+        ("voltage (V)", "/signals/voltage"),
+        ("controller internals", "/signals/internals"),
+        ("controller compute time (us)", "/signals/compute_us"),
+    ]
+    return series, views
+
+
+def _geometry(rr, recording, model) -> None:
+    """Static shapes of the world and of each moving body, in their own frames."""
+    import mujoco
+
+    for g in range(model.ngeom):
+        body = model.geom_bodyid[g]
+        body_name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body) or "world"
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+        if name == "floor":
+            continue
+        kind = model.geom_type[g]
+        size = model.geom_size[g]
+        mat = model.geom_matid[g]
+        rgba = model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g]
+        color = [int(255 * c) for c in rgba]
+        w, qx, qy, qz = model.geom_quat[g]
+        entity = f"world/{body_name if body_name in _BODIES else 'base'}/{name}"
+        recording.log(
+            entity, rr.Transform3D(translation=model.geom_pos[g], quaternion=rr.Quaternion(xyzw=[qx, qy, qz, w])), static=True
+        )
+        if kind == mujoco.mjtGeom.mjGEOM_BOX:
+            shape = rr.Boxes3D(half_sizes=[size], colors=[color], fill_mode="solid")
+        elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            shape = rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[[0, 0, -size[1]]], colors=[color])
+        elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            shape = rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], colors=[color], fill_mode="solid")
+        else:
+            continue
+        recording.log(entity, shape, static=True)
+
+
+def _body_poses(trajectory, model, max_rate: float = 100.0) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """Replay the states through MuJoCo: world positions and xyzw quaternions of each body."""
+    import mujoco
+
+    data = mujoco.MjData(model)
+    stride = max(1, int(round(1.0 / (max_rate * max(trajectory.control_period, 1e-9)))))
+    index = np.arange(0, len(trajectory.t), stride)
+    ids = {b: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in _BODIES}
+    poses = {b: (np.zeros((len(index), 3)), np.zeros((len(index), 4))) for b in _BODIES}
+    for row, k in enumerate(index):
+        data.qpos[:] = trajectory.x[k, :2]
+        mujoco.mj_kinematics(model, data)
+        for body, body_id in ids.items():
+            poses[body][0][row] = data.xpos[body_id]
+            poses[body][1][row] = data.xquat[body_id][[1, 2, 3, 0]]  # wxyz -> xyzw
+    return trajectory.t[index], poses
+
+
+def write_run_recording(path: str | os.PathLike, trajectory, model, *, recording_id: str) -> pathlib.Path:
+    """The ``.rrd`` of a closed-loop run: time series plus the moving 3D model."""
+    require_rerun()
+    import rerun.blueprint as rrb
+
+    series, views = run_series(trajectory)
+    blueprint = rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin="/world", name="plant"),
+            rrb.Vertical(*(rrb.TimeSeriesView(origin=origin, name=title) for title, origin in views)),
+            column_shares=[1, 1],
+        ),
+        collapse_panels=True,
+    )
+    times, poses = _body_poses(trajectory, model)
+
+    def log(rr, recording) -> None:
+        recording.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        _geometry(rr, recording, model)
+        for body, (positions, quaternions) in poses.items():
+            recording.send_columns(
+                f"world/{body}",
+                indexes=[rr.TimeColumn("time", duration=times)],
+                columns=rr.Transform3D.columns(translation=positions, quaternion=quaternions),
+            )
+        _send_series(rr, recording, series)
+
+    return write_recording(path, application_id="furuta_bench", recording_id=recording_id, blueprint=blueprint, log=log)

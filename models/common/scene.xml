@@ -1,16 +1,17 @@
 <!-- Shared look of both plants: materials, floor, lights, off-screen buffer, render quality.
-     Shadows are off: MuJoCo's default shadow map costs 5-10x the frame rate on llvmpipe. -->
+     Shadows, MSAA and floor reflections are off: each costs 1.5-10x the frame rate on llvmpipe
+     (measured: 20 fps at 640x480 with MSAA and reflection, 73 fps without; benchmarks/). -->
 <mujoco>
   <visual>
     <global offwidth="1280" offheight="720"/>
-    <quality shadowsize="0" offsamples="4"/>
+    <quality shadowsize="0" offsamples="0"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
     <rgba haze="0.15 0.25 0.35 1"/>
   </visual>
   <asset>
     <texture name="sky" type="skybox" builtin="gradient" rgb1="0.45 0.55 0.65" rgb2="0.1 0.12 0.15" width="256" height="256"/>
     <texture name="floor" type="2d" builtin="checker" rgb1="0.82 0.80 0.76" rgb2="0.74 0.72 0.68" width="256" height="256"/>
-    <material name="floor" texture="floor" texrepeat="8 8" reflectance="0.05"/>
+    <material name="floor" texture="floor" texrepeat="8 8"/>
     <material name="housing" rgba="0.10 0.10 0.11 1" specular="0.3" shininess="0.4"/>
     <material name="housing_trim" rgba="0.22 0.22 0.24 1"/>
     <material name="metal" rgba="0.72 0.73 0.75 1" specular="0.6" shininess="0.8"/>

@@ -1,0 +1,192 @@
+"""Metrics computed from a recorded Trajectory (never from inside the loop).
+
+Time-domain indicators of seed 001 Table 1 (settling time of pendulum and arm, overshoot,
+rise time, steady-state error) plus tracking errors, control effort, saturation, constraint
+violations, swing-up time, success and controller compute time. The bands are stated with
+each value, so a table is never ambiguous.
+
+Definitions:
+- settling time: the first time after which the signal stays inside ``target +- band`` to the
+  end (None if it never settles). Bands: pendulum 2 deg around upright; arm 2 % of the
+  reference change (seed 001 uses the usual 2 % criterion), at least 1 deg.
+- overshoot: for a reference step, the peak beyond the final reference as % of the step.
+- rise time: 10 % -> 90 % of the step.
+- steady-state error: mean |theta - theta_ref| over the last second.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from furuta_bench.conventions import wrap_to_pi
+from furuta_bench.scenarios import Scenario, SuccessSpec
+from furuta_bench.trajectory import Trajectory
+
+__all__ = [
+    "PENDULUM_BAND",
+    "settling_time",
+    "rise_time",
+    "overshoot_percent",
+    "integral",
+    "compute_time_stats",
+    "success",
+    "episode_metrics",
+]
+
+PENDULUM_BAND = math.radians(2.0)
+ARM_BAND_FRACTION = 0.02
+ARM_BAND_MIN = math.radians(1.0)
+
+
+def settling_time(t: np.ndarray, signal: np.ndarray, target, band: float, start: float = 0.0) -> float | None:
+    """First time ``>= start`` after which ``|signal - target| <= band`` holds to the end; None if never."""
+    t = np.asarray(t, dtype=float)
+    error = np.abs(np.asarray(signal, dtype=float) - target)
+    considered = t >= start - 1e-12
+    outside = np.flatnonzero(considered & (error > band))
+    if outside.size == 0:
+        return float(t[considered][0]) - start if considered.any() else None
+    last = outside[-1]
+    if last + 1 >= len(t):
+        return None
+    return float(t[last + 1]) - start
+
+
+def rise_time(t: np.ndarray, signal: np.ndarray, initial: float, final: float, start: float = 0.0) -> float | None:
+    """Time from 10 % to 90 % of a step ``initial -> final`` that starts at ``start``."""
+    t = np.asarray(t, dtype=float)
+    step = final - initial
+    if step == 0.0:
+        return None
+    progress = (np.asarray(signal, dtype=float) - initial) / step
+    after = t >= start - 1e-12
+    ten = np.flatnonzero(after & (progress >= 0.1))
+    ninety = np.flatnonzero(after & (progress >= 0.9))
+    if ten.size == 0 or ninety.size == 0:
+        return None
+    return float(t[ninety[0]] - t[ten[0]])
+
+
+def overshoot_percent(signal: np.ndarray, initial: float, final: float) -> float | None:
+    """Peak beyond ``final`` in the step's direction, % of ``|final - initial|`` (0 if none)."""
+    step = final - initial
+    if step == 0.0:
+        return None
+    beyond = (np.asarray(signal, dtype=float) - final) * math.copysign(1.0, step)
+    return float(max(beyond.max(), 0.0) / abs(step) * 100.0)
+
+
+def integral(t: np.ndarray, values: np.ndarray) -> float:
+    """Zero-order-hold integral of per-tick values: ``sum(values) * T``."""
+    if len(values) == 0:
+        return 0.0
+    return float(np.sum(values) * (t[1] - t[0]))
+
+
+def compute_time_stats(compute_time: np.ndarray, period: float) -> dict[str, float | int]:
+    """Median, p99 and max of the controller's compute time (microseconds) and deadline misses."""
+    if len(compute_time) == 0:
+        return {"compute_median_us": math.nan, "compute_p99_us": math.nan, "compute_max_us": math.nan, "deadline_misses": 0}
+    us = np.asarray(compute_time) * 1e6
+    return {
+        "compute_median_us": float(np.median(us)),
+        "compute_p99_us": float(np.percentile(us, 99)),
+        "compute_max_us": float(us.max()),
+        "deadline_misses": int(np.sum(np.asarray(compute_time) > period)),
+    }
+
+
+def _step_of(trajectory: Trajectory) -> tuple[float, float, float] | None:
+    """(start time, initial, final) of the first reference change, if the reference is a single step."""
+    ref = trajectory.reference
+    changes = np.flatnonzero(np.abs(np.diff(ref)) > 1e-12)
+    if changes.size == 0:
+        return None
+    # a single jump (not a ramp or a smooth curve)
+    if changes.size == 1 or np.all(np.abs(ref[changes[0] + 1 :] - ref[changes[0] + 1]) < 1e-12):
+        return float(trajectory.t[changes[0] + 1]), float(ref[changes[0]]), float(ref[changes[0] + 1])
+    return None
+
+
+def success(trajectory: Trajectory, spec: SuccessSpec, theta_limit: float | None) -> tuple[bool, list[str]]:
+    """Whether the episode meets its scenario's criteria, and the reasons when it does not."""
+    reasons = []
+    if trajectory.status != "completed":
+        reasons.append(f"episode ended early: {trajectory.status}")
+    t, x = trajectory.t, trajectory.x
+    alpha = np.abs(wrap_to_pi(x[:, 1]))
+    late = t >= spec.upright_by - 1e-12
+    if late.any() and alpha[late].max() > spec.alpha_band:
+        reasons.append(f"|alpha| reached {alpha[late].max():.3f} rad > {spec.alpha_band} rad after t = {spec.upright_by} s")
+    if spec.theta_error_band is not None:
+        final = t >= t[-1] - spec.final_window - 1e-12
+        error = np.abs(x[final, 0] - trajectory.reference[final]).max()
+        if error > spec.theta_error_band:
+            reasons.append(f"|theta - theta_ref| = {error:.3f} rad > {spec.theta_error_band} rad in the last {spec.final_window} s")
+    if theta_limit is not None:
+        excess = np.abs(x[:, 0]).max() - theta_limit
+        if excess > spec.theta_limit_tolerance:
+            reasons.append(f"|theta| exceeded the limit {theta_limit:.3f} rad by {excess:.3f} rad")
+    return not reasons, reasons
+
+
+def episode_metrics(trajectory: Trajectory, scenario: Scenario) -> dict[str, object]:
+    """All metrics of one episode as a flat, JSON-ready dict."""
+    t, x, u = trajectory.t, trajectory.x, trajectory.u_applied
+    T = scenario.control_period
+    alpha = wrap_to_pi(x[:, 1])
+    theta_error = x[:, 0] - trajectory.reference
+    v_limit = scenario.voltage_limit()
+    ok, reasons = success(trajectory, scenario.success, scenario.theta_limit)
+    metrics: dict[str, object] = {
+        "scenario": scenario.id,
+        "controller": trajectory.metadata.get("controller"),
+        "seed": trajectory.metadata.get("seed"),
+        "status": trajectory.status,
+        "success": ok,
+        "failure_reasons": reasons,
+        "duration_run": float(t[-1]),
+        "rms_theta_error": float(np.sqrt(np.mean(theta_error**2))),
+        "rms_alpha": float(np.sqrt(np.mean(alpha**2))),
+        "max_abs_alpha": float(np.abs(alpha).max()),
+        "max_abs_theta": float(np.abs(x[:, 0]).max()),
+        "steady_state_error": float(np.mean(np.abs(theta_error[t >= t[-1] - 1.0 - 1e-12]))),
+        "control_effort_V2s": integral(t, u**2),
+        "max_abs_voltage": float(np.abs(u).max()) if len(u) else 0.0,
+        "saturated_fraction": float(np.mean(np.abs(u) >= v_limit - 1e-9)) if len(u) else 0.0,
+        "pendulum_band_rad": PENDULUM_BAND,
+        "settling_time_pendulum": settling_time(t, alpha, 0.0, PENDULUM_BAND),
+    }
+    step = _step_of(trajectory)
+    if step is not None:
+        start, initial, final = step
+        band = max(ARM_BAND_FRACTION * abs(final - initial), ARM_BAND_MIN)
+        metrics.update(
+            arm_band_rad=band,
+            settling_time_arm=settling_time(t, x[:, 0], final, band, start=start),
+            rise_time_arm=rise_time(t, x[:, 0], initial, final, start=start),
+            overshoot_percent=overshoot_percent(x[t >= start - 1e-12, 0], initial, final),
+        )
+    else:
+        band = ARM_BAND_MIN
+        metrics.update(
+            arm_band_rad=band,
+            settling_time_arm=settling_time(t, theta_error, 0.0, band),
+            rise_time_arm=None,
+            overshoot_percent=None,
+        )
+    if scenario.theta_limit is not None:
+        over = np.abs(x[:, 0]) - scenario.theta_limit
+        metrics["constraint_violation_max"] = float(max(over.max(), 0.0))
+        metrics["constraint_violation_steps"] = int(np.sum(over > 1e-9))
+    upright = np.abs(alpha) < scenario.success.alpha_band
+    if not upright[0]:  # a swing-up: when did it come up for good?
+        up_for_good = settling_time(t, alpha, 0.0, scenario.success.alpha_band)
+        metrics["swingup_time"] = up_for_good
+    metrics.update(compute_time_stats(trajectory.compute_time, T))
+    for key in ("solver_failures", "fallback_steps"):
+        if key in trajectory.internals:
+            metrics[key] = int(np.nansum(trajectory.internals[key]))
+    return metrics

@@ -1,0 +1,113 @@
+"""Sensors like the hardware's: quantised encoder angles, filtered-derivative velocities, noise.
+
+``y = [theta, alpha, dtheta, dalpha]``: the angles are encoder readings (counts times the
+resolution, plus optional Gaussian noise); the velocities are either the true ones
+(``velocity = "ideal"``) or, like the Quanser software, the encoder angle passed through the
+high-pass filter ``H(s) = wc s / (s + wc)`` discretised by zero-order hold at the sampling
+period (``velocity = "filtered"``, wc = 50 rad/s in Quanser's QUBE labs). With
+``velocity = "none"`` the velocity entries are NaN: the controller must estimate them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from furuta_bench.errors import ConfigError
+
+__all__ = ["VELOCITY_MODES", "SensorSpec", "Sensor"]
+
+VELOCITY_MODES = ("filtered", "ideal", "none")
+
+
+@dataclasses.dataclass(frozen=True)
+class SensorSpec:
+    """Measurement model.
+
+    Attributes:
+        arm_counts: encoder counts per revolution on the arm (0: no quantisation).
+        pendulum_counts: encoder counts per revolution on the pendulum (0: no quantisation).
+        velocity: ``filtered``, ``ideal`` or ``none`` (see the module docstring).
+        velocity_cutoff: wc of the velocity filter, rad/s.
+        angle_noise_std: standard deviation of Gaussian noise added to both angles, rad.
+    """
+
+    arm_counts: int = 2048
+    pendulum_counts: int = 2048
+    velocity: str = "filtered"
+    velocity_cutoff: float = 50.0
+    angle_noise_std: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("arm_counts", "pendulum_counts"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ConfigError(f"sensor.{name}: expected a whole number of counts >= 0, got {value!r}")
+        if self.velocity not in VELOCITY_MODES:
+            raise ConfigError(f"sensor.velocity: expected one of {', '.join(VELOCITY_MODES)}, got {self.velocity!r}")
+        if not self.velocity_cutoff > 0.0:
+            raise ConfigError(f"sensor.velocity_cutoff: must be > 0 rad/s, got {self.velocity_cutoff!r}")
+        if not self.angle_noise_std >= 0.0:
+            raise ConfigError(f"sensor.angle_noise_std: must be >= 0, got {self.angle_noise_std!r}")
+
+    @property
+    def arm_resolution(self) -> float:
+        """rad per count (0 when not quantised)."""
+        return 2.0 * math.pi / self.arm_counts if self.arm_counts else 0.0
+
+    @property
+    def pendulum_resolution(self) -> float:
+        return 2.0 * math.pi / self.pendulum_counts if self.pendulum_counts else 0.0
+
+
+def _quantise(angle: float, resolution: float) -> float:
+    return round(angle / resolution) * resolution if resolution else angle
+
+
+class Sensor:
+    """The measurement chain of one episode; ``measure`` is called once per control period."""
+
+    def __init__(self, spec: SensorSpec, period: float, rng: np.random.Generator) -> None:
+        self.spec = spec
+        self.period = period
+        self._rng = rng
+        self._res_arm = spec.arm_resolution
+        self._res_pend = spec.pendulum_resolution
+        self._noise = spec.angle_noise_std
+        # ZOH of H(s) = wc s / (s + wc) = wc - wc^2 / (s + wc): z' = -wc z + u, v = wc (u - wc z)
+        wc = spec.velocity_cutoff
+        self._a = math.exp(-wc * period)
+        self._b = (1.0 - self._a) / wc
+        self._wc = wc
+        self._z = [0.0, 0.0]
+
+    def reset(self, x0) -> None:
+        """Start the filters at rest at the initial angles (as if the sensor had been on)."""
+        theta, alpha = self._angles(float(x0[0]), float(x0[1]), noise=False)
+        self._z = [theta / self._wc, alpha / self._wc]
+
+    def _angles(self, theta: float, alpha: float, noise: bool = True) -> tuple[float, float]:
+        theta = _quantise(theta, self._res_arm)
+        alpha = _quantise(alpha, self._res_pend)
+        if noise and self._noise:
+            n = self._rng.normal(0.0, self._noise, 2)
+            theta += float(n[0])
+            alpha += float(n[1])
+        return theta, alpha
+
+    def measure(self, x) -> np.ndarray:
+        """Measurement for true state ``x``; advances the velocity filters by one period."""
+        theta, alpha = self._angles(float(x[0]), float(x[1]))
+        mode = self.spec.velocity
+        if mode == "ideal":
+            return np.array([theta, alpha, float(x[2]), float(x[3])])
+        if mode == "none":
+            return np.array([theta, alpha, math.nan, math.nan])
+        wc, a, b, z = self._wc, self._a, self._b, self._z
+        dtheta = wc * (theta - wc * z[0])
+        dalpha = wc * (alpha - wc * z[1])
+        z[0] = a * z[0] + b * theta
+        z[1] = a * z[1] + b * alpha
+        return np.array([theta, alpha, dtheta, dalpha])
