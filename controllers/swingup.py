@@ -95,7 +95,7 @@ class EnergySwingUp:
 # came up fastest and held with the arm furthest from its trip limit.
 PLANT_DEFAULTS = {
     "qube": SwingUpSettings(),
-    "srv02": SwingUpSettings(accel_limit=24.0, arm_damping=10.0),
+    "srv02": SwingUpSettings(arm_damping=10.0, energy_margin=0.1),
 }
 
 

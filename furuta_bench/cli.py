@@ -1,4 +1,4 @@
-"""The ``furuta-bench`` command line.
+"""The ``furuta-bench`` command line: list, run, suite, fidelity.
 
 Bad input (unknown names, malformed ``--set``, unwritable output directory) gives one clear
 line on stderr and exit code 2; nothing is half-written.
@@ -9,43 +9,133 @@ from __future__ import annotations
 import argparse
 import math
 import pathlib
+import shutil
 import sys
 from collections.abc import Sequence
 
 from furuta_bench.errors import ConfigError
 from furuta_bench.params import PRESETS
 
-__all__ = ["main", "parse_set_arguments"]
+__all__ = ["main", "parse_set_arguments", "build_parser"]
 
 
-def parse_set_arguments(items: Sequence[str]) -> dict[str, float]:
-    """``["mp=0.026", "Dr=1e-3"]`` -> ``{"mp": 0.026, "Dr": 0.001}``; ConfigError on malformed items."""
-    overrides: dict[str, float] = {}
+def parse_set_arguments(items: Sequence[str]) -> dict[str, float | str]:
+    """``["mp=0.026", "sensor.velocity=ideal"]`` -> ``{"mp": 0.026, "sensor.velocity": "ideal"}``.
+
+    Values are numbers where they parse as numbers, else strings (whoever uses the key checks it).
+    """
+    settings: dict[str, float | str] = {}
     for item in items:
         key, sep, text = item.partition("=")
-        key = key.strip()
-        if not sep or not key:
+        key, text = key.strip(), text.strip()
+        if not sep or not key or not text:
             raise ConfigError(f"--set {item!r}: expected key=value, e.g. --set mp=0.026")
         try:
-            value = float(text)
+            value: float | str = float(text)
         except ValueError:
-            raise ConfigError(f"--set {item!r}: value {text!r} is not a number") from None
-        if not math.isfinite(value):
+            value = text
+        if isinstance(value, float) and not math.isfinite(value):
             raise ConfigError(f"--set {item!r}: value must be finite")
-        if key in overrides:
+        if key in settings:
             raise ConfigError(f"--set {key}: given twice")
-        overrides[key] = value
-    return overrides
+        settings[key] = value
+    return settings
 
 
 def rerun_command() -> str:
     """How to start the rerun viewer from here: ``rerun`` if on PATH, else the venv's own."""
-    import shutil
-
     beside_python = pathlib.Path(sys.executable).parent / "rerun"
     if shutil.which("rerun") or not beside_python.exists():
         return "rerun"
     return str(beside_python)
+
+
+def _scenario_id(plant: str | None, scenario: str) -> str:
+    if "/" in scenario or ".toml:" in scenario:
+        return scenario
+    if plant is None:
+        raise ConfigError(f"--scenario {scenario!r}: give --plant too, or a full id such as qube/{scenario}")
+    return f"{plant}/{scenario}"
+
+
+def _list(args: argparse.Namespace) -> int:
+    from furuta_bench.registry import controller_names, load_controller
+    from furuta_bench.scenarios import builtin_scenarios
+
+    print("plants:")
+    for name, params in PRESETS.items():
+        print(f"  {name:8s} {params.device}")
+    print("controllers:")
+    for name in controller_names():
+        doc = (load_controller(name).__doc__ or "").strip().splitlines()
+        print(f"  {name:15s} {doc[0] if doc else ''}")
+    print("scenarios:")
+    for scenario_id, scenario in builtin_scenarios().items():
+        print(f"  {scenario_id:22s} {scenario.description}")
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from furuta_bench.io import ensure_output_dir
+    from furuta_bench.registry import load_controller
+    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.suite import Episode, markdown_table, run_episode
+
+    settings = parse_set_arguments(args.set)
+    scenario = get_scenario(_scenario_id(args.plant, args.scenario))
+    if args.plant is not None and scenario.plant != args.plant:
+        raise ConfigError(f"scenario {scenario.id} is for plant {scenario.plant}, not {args.plant}")
+    scenario = scenario.with_settings(settings)
+    options = {k.removeprefix("ctrl."): v for k, v in settings.items() if k.startswith("ctrl.")}
+    load_controller(args.controller)
+    if args.rerun:
+        from furuta_bench.viz.recording import require_rerun
+
+        require_rerun()
+    out = ensure_output_dir(args.out)
+    episode = Episode(scenario, args.controller, args.seed, options)
+    metrics = run_episode(episode, out, rerun=args.rerun, video=args.video, log=lambda m: print(m, file=sys.stderr))
+    print(markdown_table([metrics]))
+    if metrics["failure_reasons"]:
+        print("not a success: " + "; ".join(metrics["failure_reasons"]))
+    print(f"\nresults in {metrics['output_dir']}/ (metrics.json, trajectory.npz/.json, plot.png)")
+    outputs = metrics["outputs"]
+    if "rerun" in outputs:
+        print(f"recording: {outputs['rerun']}  (open it with: {rerun_command()} {outputs['rerun']})")
+    if "video" in outputs:
+        print(f"video: {outputs['video']}")
+    for name, error in metrics["output_errors"].items():
+        print(f"{name} not written: {error}", file=sys.stderr)
+    return 0 if metrics["success"] else 1
+
+
+def _suite(args: argparse.Namespace) -> int:
+    from furuta_bench.suite import DEFAULT_SUITE, markdown_table, run_suite
+
+    settings = parse_set_arguments(args.set)
+    pairs = DEFAULT_SUITE
+    if args.plant is not None:
+        pairs = tuple(p for p in pairs if p[0].startswith(args.plant + "/"))
+    if not args.no_rerun:
+        from furuta_bench.viz.recording import require_rerun
+
+        require_rerun()
+    results = run_suite(pairs, args.out, settings=settings, seed=args.seed, rerun=not args.no_rerun, videos=args.videos)
+    print(markdown_table(results))
+    successes = sum(1 for r in results if r["success"])
+    print(f"\n{successes}/{len(results)} episodes met their success criteria.")
+    print(f"Table: {args.out / 'suite.md'}; all metrics: {args.out / 'suite.csv'} and {args.out / 'suite.json'}")
+    print(f"Each episode's folder in {args.out}/ has metrics.json, trajectory.npz, plot.png" + ("" if args.no_rerun else " and run.rrd"))
+    recordings = [r["outputs"]["rerun"] for r in results if "rerun" in r["outputs"]]
+    if recordings:
+        print(f"Open a recording with: {rerun_command()} {recordings[0]}")
+    videos = [r["outputs"]["video"] for r in results if "video" in r["outputs"]]
+    for path in videos:
+        print(f"Video: {path}")
+    skipped = {e for r in results for e in r["output_errors"].values()}
+    for error in sorted(skipped):
+        print(f"not written: {error}", file=sys.stderr)
+    return 0
 
 
 def _fidelity(args: argparse.Namespace) -> int:
@@ -77,22 +167,59 @@ def _fidelity(args: argparse.Namespace) -> int:
     return 0 if all(report.targets().values()) else 1
 
 
+def _add_set(parser: argparse.ArgumentParser, help_text: str) -> None:
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=help_text)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="furuta-bench",
         description="Benchmark suite for rotary inverted (Furuta) pendulum controllers on MuJoCo plants.",
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    plants = sorted(PRESETS)
+
+    listing = commands.add_parser("list", help="list plants, controllers and scenarios")
+    listing.set_defaults(handler=_list)
+
+    set_help = (
+        "change a setting (repeatable): KEY changes the true plant only (mp=0.0264); prior.KEY the "
+        "controller's model; ctrl.NAME a controller option; sensor.X, actuator.X, success.X, duration, "
+        "control_period, theta_limit, arm_trip the scenario"
+    )
+    run_cmd = commands.add_parser("run", help="run one controller on one scenario", description="Run one episode.")
+    run_cmd.add_argument("--plant", choices=plants, default=None, help="plant (needed when --scenario is a short name)")
+    run_cmd.add_argument("--controller", required=True, help="a registered controller (see list)")
+    run_cmd.add_argument("--scenario", required=True, help="scenario: NAME with --plant, PLANT/NAME, or FILE.toml:NAME")
+    _add_set(run_cmd, set_help)
+    run_cmd.add_argument("--seed", type=int, default=0, help="random seed (sensor noise); same seed, same result")
+    run_cmd.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/runs"), help="output directory")
+    run_cmd.add_argument("--video", action="store_true", help="also render an MP4 (needs EGL or OSMesa)")
+    run_cmd.add_argument("--rerun", action="store_true", help="also write a rerun recording (.rrd)")
+    run_cmd.set_defaults(handler=_run)
+
+    suite = commands.add_parser(
+        "suite",
+        help="run the default set of controller x scenario episodes",
+        description="Run the default suite with progress; prints a Markdown table, writes suite.md, suite.csv, "
+        "suite.json and each episode's outputs. Re-running with the same --out resumes.",
+    )
+    suite.add_argument("--plant", choices=plants, default=None, help="only this plant's scenarios")
+    _add_set(suite, set_help)
+    suite.add_argument("--seed", type=int, default=0)
+    suite.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/suite"), help="output directory")
+    suite.add_argument("--videos", choices=("highlights", "all", "none"), default="highlights", help="which episodes get an MP4")
+    suite.add_argument("--no-rerun", action="store_true", help="do not write rerun recordings")
+    suite.set_defaults(handler=_suite)
+
     fidelity = commands.add_parser(
         "fidelity",
         help="compare the analytic models with the MuJoCo simulation",
         description="Open-loop episodes on MuJoCo and on each analytic model; prints a table, writes "
         "fidelity.json and a rerun recording fidelity.rrd. Exit code 1 if a fidelity target fails.",
     )
-    fidelity.add_argument("--plant", required=True, choices=sorted(PRESETS), help="which plant")
-    fidelity.add_argument(
-        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a plant parameter (repeatable), e.g. mp=0.026"
-    )
+    fidelity.add_argument("--plant", required=True, choices=plants, help="which plant")
+    _add_set(fidelity, "override a plant parameter (repeatable), e.g. mp=0.026")
     fidelity.add_argument("--out", type=pathlib.Path, default=None, help="output directory (default: out/fidelity-PLANT)")
     fidelity.add_argument("--no-rerun", action="store_true", help="do not write the .rrd recording")
     fidelity.set_defaults(handler=_fidelity)

@@ -3,8 +3,14 @@
 ``y = [theta, alpha, dtheta, dalpha]``: the angles are encoder readings (counts times the
 resolution, plus optional Gaussian noise); the velocities are either the true ones
 (``velocity = "ideal"``) or, like the Quanser software, the encoder angle passed through the
-high-pass filter ``H(s) = wc s / (s + wc)`` discretised by zero-order hold at the sampling
-period (``velocity = "filtered"``, wc = 50 rad/s in Quanser's QUBE labs). With
+high-pass filter ``H(s) = wc s / (s + wc)`` (``velocity = "filtered"``, wc = 50 rad/s in
+Quanser's QUBE labs), implemented as the backward difference of the angle followed by the
+zero-order-hold equivalent of ``wc / (s + wc)``::
+
+    v_k = a v_{k-1} + (1 - a) (angle_k - angle_{k-1}) / T,     a = exp(-wc T)
+
+This is unbiased for a constant rate, which the ZOH discretisation of ``H`` itself is not
+(it reads ``wc T / (1 - a)`` times the rate: 27 % high at T = 10 ms). With
 ``velocity = "none"`` the velocity entries are NaN: the controller must estimate them.
 """
 
@@ -76,17 +82,15 @@ class Sensor:
         self._res_arm = spec.arm_resolution
         self._res_pend = spec.pendulum_resolution
         self._noise = spec.angle_noise_std
-        # ZOH of H(s) = wc s / (s + wc) = wc - wc^2 / (s + wc): z' = -wc z + u, v = wc (u - wc z)
-        wc = spec.velocity_cutoff
-        self._a = math.exp(-wc * period)
-        self._b = (1.0 - self._a) / wc
-        self._wc = wc
-        self._z = [0.0, 0.0]
+        self._a = math.exp(-spec.velocity_cutoff * period)
+        self._gain = (1.0 - self._a) / period
+        self._previous = [0.0, 0.0]
+        self._velocity = [0.0, 0.0]
 
     def reset(self, x0) -> None:
         """Start the filters at rest at the initial angles (as if the sensor had been on)."""
-        theta, alpha = self._angles(float(x0[0]), float(x0[1]), noise=False)
-        self._z = [theta / self._wc, alpha / self._wc]
+        self._previous = list(self._angles(float(x0[0]), float(x0[1]), noise=False))
+        self._velocity = [0.0, 0.0]
 
     def _angles(self, theta: float, alpha: float, noise: bool = True) -> tuple[float, float]:
         theta = _quantise(theta, self._res_arm)
@@ -105,9 +109,8 @@ class Sensor:
             return np.array([theta, alpha, float(x[2]), float(x[3])])
         if mode == "none":
             return np.array([theta, alpha, math.nan, math.nan])
-        wc, a, b, z = self._wc, self._a, self._b, self._z
-        dtheta = wc * (theta - wc * z[0])
-        dalpha = wc * (alpha - wc * z[1])
-        z[0] = a * z[0] + b * theta
-        z[1] = a * z[1] + b * alpha
-        return np.array([theta, alpha, dtheta, dalpha])
+        a, gain, previous, velocity = self._a, self._gain, self._previous, self._velocity
+        velocity[0] = a * velocity[0] + gain * (theta - previous[0])
+        velocity[1] = a * velocity[1] + gain * (alpha - previous[1])
+        previous[0], previous[1] = theta, alpha
+        return np.array([theta, alpha, velocity[0], velocity[1]])
