@@ -1,6 +1,7 @@
 """Run outputs: trajectory files, metrics, rerun recording, video, plot, the run/suite CLI."""
 
 import json
+import os
 import pathlib
 
 import numpy as np
@@ -52,6 +53,8 @@ def test_rendered_video_frames_are_not_blank(short_swingup, tmp_path):
     try:
         choose_backend()
     except RenderingUnavailable as error:
+        if os.environ.get("CI") == "true":  # .ci/run installs the GL libraries: CI must render
+            raise
         pytest.skip(str(error))
     av = pytest.importorskip("av")
     from furuta_bench.viz.video import render_video
