@@ -43,8 +43,10 @@ def render_video(
     env = dict(os.environ, MUJOCO_GL=backend)
     if backend == "egl":
         env.setdefault("PYOPENGL_PLATFORM", "egl")
+    # -P: do not put the working directory on sys.path, so the child imports the installed
+    # package even when started from a source checkout.
     command = [
-        sys.executable, "-m", "furuta_bench.viz.video", str(trajectory_dir), str(out_path),
+        sys.executable, "-P", "-m", "furuta_bench.viz.video", str(trajectory_dir), str(out_path),
         "--camera", camera, "--fps", str(fps), "--width", str(width), "--height", str(height),
     ]
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=timeout)
