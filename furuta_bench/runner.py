@@ -122,14 +122,16 @@ def run(
     qpos, qvel, ctrl, qfrc = data.qpos, data.qvel, data.ctrl, data.qfrc_applied
     step = controller.step
     clock = time.perf_counter_ns
+    bad_qacc = data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
     ticks = n
     for k in range(n):
         theta, alpha, dtheta, dalpha = float(qpos[0]), float(qpos[1]), float(qvel[0]), float(qvel[1])
         X[k] = (theta, alpha, dtheta, dalpha)
         t = k * T
-        if not (abs(theta) < _HUGE and abs(alpha) < _HUGE and abs(dtheta) < _HUGE and abs(dalpha) < _HUGE):
+        if bad_qacc.number or not (abs(theta) < _HUGE and abs(alpha) < _HUGE and abs(dtheta) < _HUGE and abs(dalpha) < _HUGE):
             status = "diverged"
-            events.append({"time": t, "kind": "diverged", "detail": "non-finite or exploding state"})
+            detail = "MuJoCo warned of a bad acceleration" if bad_qacc.number else "non-finite or exploding state"
+            events.append({"time": t, "kind": "diverged", "detail": detail})
             ticks = k
             break
         if abs(theta) > arm_trip:

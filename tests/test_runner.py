@@ -145,3 +145,13 @@ def test_set_changes_the_true_plant_but_not_the_prior_unless_prefixed():
     trajectory = run(true_only, make_lqr, 0)
     assert trajectory.metadata["true_params"]["mp"] == 0.0264
     assert trajectory.metadata["prior_params"]["mp"] == 0.024
+
+
+def test_a_diverging_simulation_ends_the_episode_as_diverged_not_silently_reset():
+    base = get_scenario("qube/balance-v1")
+    absurd = Disturbance("pendulum_torque", 0.05, 0.01, 1e20)
+    scenario = dataclasses.replace(base, disturbances=(absurd,))
+    trajectory = run(scenario, make_lqr, 0)
+    assert trajectory.status == "diverged"
+    assert trajectory.events[-1]["kind"] == "diverged" and trajectory.t[-1] < 0.1
+    assert not episode_metrics(trajectory, scenario)["success"]
