@@ -1,0 +1,245 @@
+"""Constrained linear MPC with terminal cost and terminal set (seed 002 sec. VIII).
+
+Model: the prior's upright linearisation, ZOH at the control period. Every period it solves,
+in deviation from the reference's steady state ``(x_s, u_s)`` (``x_s = [r, 0, 0, 0]``, ``u_s``
+the voltage that holds the arm there against the cable)::
+
+    min  sum_{k=0}^{N-1} (x_k - x_s)' Q (x_k - x_s) + R (u_k - u_s)^2 + (x_N - x_s)' P (x_N - x_s)
+    s.t. x_{k+1} = A x_k + B u_k,   |u_k| <= V_max,   |theta_k| <= theta_limit (k = 1..N),
+         x_N - x_s in X_f
+
+``P`` is the DARE solution and ``X_f`` the maximal positively invariant set of the LQR
+closed loop inside the constraints (:mod:`.terminal`). The QP is condensed (the inputs are
+the only variables) and solved by DAQP (default) or OSQP. A reference beyond the arm limit
+is clipped to it (a minimal target selection): the arm then holds at the limit.
+
+Failure handling, checked by status name on every call: if the QP is not solved, the
+controller applies the previous plan shifted by one step while it lasts, then the LQR law
+(clipped); ``internals()`` reports ``solver_failures`` and ``fallback_steps`` per step.
+
+Optional disturbance estimator (seed 002 sec. VIII-G / VI-D): an augmented steady-state
+Kalman filter estimates ``x`` and a constant input disturbance ``w`` from the two angles; the
+MPC gets ``x_hat`` and an outer loop applies ``u = u_mpc - K_w w_hat`` with ``K_w = 1``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+import scipy.linalg
+
+from furuta_bench.errors import ConfigError
+from furuta_bench.interfaces import ControllerContext
+
+from furuta_controllers._model import upright_model, wrap
+from furuta_controllers._settings import settings_from_options
+from furuta_controllers.lqr import LQRSettings, design_lqr
+from furuta_controllers.mpc.prediction import state_prediction
+from furuta_controllers.mpc.qp import make_qp
+from furuta_controllers.mpc.terminal import InvariantSet, maximal_invariant_set
+
+__all__ = ["ConstrainedMPCSettings", "ConstrainedMPC", "make_mpc", "make_mpc_osqp", "make_mpc_disturbance"]
+
+_NO_BOUND = 1e20
+
+
+@dataclasses.dataclass(frozen=True)
+class ConstrainedMPCSettings:
+    horizon: float = 20.0
+    """N, steps (seed 002: 15-40)."""
+    q_theta: float = LQRSettings.q_theta
+    q_alpha: float = LQRSettings.q_alpha
+    q_dtheta: float = LQRSettings.q_dtheta
+    q_dalpha: float = LQRSettings.q_dalpha
+    r: float = LQRSettings.r
+    theta_limit: float = math.nan
+    """|theta| limit, rad; NaN: the scenario's limit, else pi/2 (seed 002)."""
+    terminal_set: float = 1.0
+    """1: constrain x_N to the MPI set of the LQR loop; 0: terminal cost only."""
+    disturbance_estimator: float = 0.0
+    """1: augmented Kalman filter with disturbance estimate and K_w = 1 outer loop."""
+    q_disturbance: float = 1e-7
+    """Process-noise weight of the disturbance state (seed 002 sec. VI-D)."""
+
+
+@functools.lru_cache(maxsize=32)
+def _terminal_set(A_cl_bytes: bytes, K_bytes: bytes, theta_limit: float, v_limit: float) -> InvariantSet:
+    A_cl = np.frombuffer(A_cl_bytes).reshape(4, 4)
+    K = np.frombuffer(K_bytes).reshape(1, 4)
+    e = np.eye(1, 4)
+    G = np.vstack([e, -e, K, -K])
+    g = np.array([theta_limit, theta_limit, v_limit, v_limit])
+    return maximal_invariant_set(A_cl, G, g)
+
+
+class ConstrainedMPC:
+    def __init__(self, context: ControllerContext, settings: ConstrainedMPCSettings = ConstrainedMPCSettings(), backend: str = "daqp") -> None:
+        s = settings
+        N = int(s.horizon)
+        if N < 1 or N != s.horizon:
+            raise ConfigError(f"mpc: horizon must be a whole number >= 1, got {s.horizon!r}")
+        self.settings, self.horizon, self.backend = s, N, backend
+        T = context.control_period
+        self._period, self._reference = T, context.reference
+        self._v_limit = context.voltage_limit
+        limit = s.theta_limit if not math.isnan(s.theta_limit) else (context.theta_limit or math.pi / 2)
+        self.theta_limit = float(limit)
+        A, B = upright_model(context.prior, T)
+        self.A, self.B = A, B
+        lqr = design_lqr(A, B, LQRSettings(s.q_theta, s.q_alpha, s.q_dtheta, s.q_dalpha, s.r), T)
+        self.K, self.P = lqr.K[:4], lqr.P
+        Q, R = lqr.Q, float(lqr.R[0, 0])
+        # steady state holding theta = r: (I - A) x_s = B u_s with x_s = r e1  ->  u_s = hold * r
+        e1 = np.eye(4)[:, 0]
+        self._hold = float(np.linalg.lstsq(B, (np.eye(4) - A) @ e1, rcond=None)[0][0])
+        Phi, Gamma = state_prediction(A, B, N)
+        Q_bar = scipy.linalg.block_diag(*([Q] * (N - 1) + [self.P]))
+        H = 2.0 * (Gamma.T @ Q_bar @ Gamma + R * np.eye(N))
+        self._H = 0.5 * (H + H.T)
+        self._fx = 2.0 * Gamma.T @ Q_bar @ Phi  # f = fx x0 - fr r_vec
+        S_x = np.kron(np.eye(N), e1[:, None])  # X_s = S_x [r_1..r_N]
+        self._fr_x = 2.0 * Gamma.T @ Q_bar @ S_x  # acts on r_1..r_N
+        self._fr_u = 2.0 * R * self._hold  # acts on r_0..r_{N-1}
+        rows = [Gamma[4 * k] for k in range(N)]  # theta_{k+1}
+        self._theta_rows = np.array(rows)
+        self._theta_free = np.array([Phi[4 * k] for k in range(N)])
+        constraint_rows = [self._theta_rows]
+        self.terminal: InvariantSet | None = None
+        if s.terminal_set:
+            A_cl = A - B @ self.K[None, :]
+            self.terminal = _terminal_set(A_cl.tobytes(), self.K.tobytes(), self.theta_limit, self._v_limit)
+            self._terminal_gamma = self.terminal.H @ Gamma[-4:]
+            self._terminal_phi = self.terminal.H @ Phi[-4:]
+            constraint_rows.append(self._terminal_gamma)
+        A_ineq = np.vstack(constraint_rows)
+        self._n_theta = N
+        box = np.full(N, self._v_limit)
+        self._lower = np.concatenate([-box, np.full(len(A_ineq), -_NO_BOUND)])
+        self._upper = np.concatenate([box, np.full(len(A_ineq), _NO_BOUND)])
+        self.qp = make_qp(backend, self._H, A_ineq, -box, box, self._lower[N:], self._upper[N:])
+        self._offsets = np.arange(N + 1) * T
+        self._estimator = _DisturbanceKalman(A, B, s.q_disturbance, self._v_limit) if s.disturbance_estimator else None
+        self.reset()
+
+    def reset(self) -> None:
+        self._plan: np.ndarray | None = None
+        self._plan_index = 0
+        self._failures = 0.0
+        self._fallback = 0.0
+        self._iterations = 0.0
+        self._w_hat = 0.0
+        self._first_input = 0.0
+        if self._estimator is not None:
+            self._estimator.reset()
+
+    def _references(self, t: float) -> np.ndarray:
+        r = np.asarray(self._reference(t + self._offsets), dtype=float)
+        bound = 0.98 * self.theta_limit
+        return np.clip(r, -bound, bound)
+
+    def _optimise(self, x: np.ndarray, t: float) -> float:
+        r = self._references(t)
+        f = self._fx @ x - self._fr_x @ r[1:] - self._fr_u * r[:-1]
+        N = self.horizon
+        free = self._theta_free @ x
+        lower, upper = self._lower.copy(), self._upper.copy()
+        lower[N : 2 * N] = -self.theta_limit - free
+        upper[N : 2 * N] = self.theta_limit - free
+        if self.terminal is not None:
+            x_s = np.array([r[-1], 0.0, 0.0, 0.0])
+            upper[2 * N :] = self.terminal.h + self.terminal.H @ x_s - self._terminal_phi @ x
+        result = self.qp.solve(f, lower, upper)
+        self._iterations = float(result.iterations)
+        if result.ok:
+            self._plan, self._plan_index = result.z, 0
+            self._failures = self._fallback = 0.0
+            return float(result.z[0])
+        self._failures, self._fallback = 1.0, 1.0
+        if self._plan is not None and self._plan_index + 1 < N:
+            self._plan_index += 1
+            return float(self._plan[self._plan_index])
+        self._plan = None
+        u_s = self._hold * r[0]
+        u = u_s - float(self.K @ (x - np.array([r[0], 0.0, 0.0, 0.0])))
+        return min(max(u, -self._v_limit), self._v_limit)
+
+    def step(self, y, t: float) -> float:
+        if self._estimator is not None:
+            x, self._w_hat = self._estimator.update(y)
+        else:
+            x = np.array([float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])])
+        u = self._optimise(x, t)
+        self._first_input = u
+        if self._estimator is not None:
+            u = u - self._w_hat
+            self._estimator.predict(u)
+        return u
+
+    def internals(self) -> dict[str, float]:
+        values = {
+            "solver_failures": self._failures,
+            "fallback_steps": self._fallback,
+            "qp_iterations": self._iterations,
+            "planned_u0": self._first_input,
+        }
+        if self._estimator is not None:
+            values["disturbance_estimate"] = self._w_hat
+        return values
+
+
+class _DisturbanceKalman:
+    """Steady-state KF on ``[x; w]``: ``x+ = A x + B (u + w)``, ``w+ = w``, measuring the angles.
+
+    Weights: seed 002 Table IV for ``x``, ``Q_w`` for the disturbance, ``R = 1e-9``.
+    """
+
+    def __init__(self, A, B, q_w: float, v_limit: float) -> None:
+        self.A = np.block([[A, B], [np.zeros((1, 4)), np.ones((1, 1))]])
+        self.B = np.vstack([B, np.zeros((1, 1))])
+        C = np.eye(2, 5)
+        Q = np.diag([1e-2, 1e-3, 1e-2, 1e-2, q_w])
+        R = 1e-9 * np.eye(2)
+        P = scipy.linalg.solve_discrete_are(self.A.T, C.T, Q, R)
+        self.gain = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
+        self.C, self._v_limit = C, v_limit
+        self.reset()
+
+    def reset(self) -> None:
+        self._prior: np.ndarray | None = None
+        self._x = np.zeros(5)
+
+    def update(self, y) -> tuple[np.ndarray, float]:
+        angles = np.array([float(y[0]), wrap(float(y[1]))])
+        if self._prior is None:
+            self._prior = np.array([angles[0], angles[1], 0.0, 0.0, 0.0])
+        innovation = angles - self.C @ self._prior
+        innovation[1] = wrap(innovation[1])
+        self._x = self._prior + self.gain @ innovation
+        return self._x[:4].copy(), float(self._x[4])
+
+    def predict(self, u: float) -> None:
+        u = min(max(u, -self._v_limit), self._v_limit)
+        self._prior = self.A @ self._x + self.B[:, 0] * u
+
+
+def _make(context: ControllerContext, name: str, backend: str, **defaults) -> ConstrainedMPC:
+    settings = settings_from_options(dataclasses.replace(ConstrainedMPCSettings(), **defaults), context.options, name)
+    return ConstrainedMPC(context, settings, backend)
+
+
+def make_mpc(context: ControllerContext) -> ConstrainedMPC:
+    """Constrained MPC, terminal cost and set, condensed QP on DAQP (seed 002 sec. VIII)."""
+    return _make(context, "mpc", "daqp")
+
+
+def make_mpc_osqp(context: ControllerContext) -> ConstrainedMPC:
+    """The same constrained MPC with OSQP on the condensed QP."""
+    return _make(context, "mpc_osqp", "osqp")
+
+
+def make_mpc_disturbance(context: ControllerContext) -> ConstrainedMPC:
+    """Constrained MPC with seed 002's disturbance estimator and K_w = 1 outer loop (DAQP)."""
+    return _make(context, "mpc_disturbance", "daqp", disturbance_estimator=1.0)
