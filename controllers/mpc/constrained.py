@@ -41,7 +41,7 @@ from furuta_controllers.mpc.prediction import state_prediction
 from furuta_controllers.mpc.qp import make_qp
 from furuta_controllers.mpc.terminal import InvariantSet, maximal_invariant_set
 
-__all__ = ["ConstrainedMPCSettings", "ConstrainedMPC", "make_mpc", "make_mpc_osqp", "make_mpc_disturbance"]
+__all__ = ["ConstrainedMPCSettings", "ConstrainedMPC", "make_mpc", "make_mpc_osqp", "make_mpc_osqp_sparse", "make_mpc_disturbance"]
 
 _NO_BOUND = 1e20
 
@@ -63,6 +63,10 @@ class ConstrainedMPCSettings:
     """1: augmented Kalman filter with disturbance estimate and K_w = 1 outer loop."""
     q_disturbance: float = 1e-7
     """Process-noise weight of the disturbance state (seed 002 sec. VI-D)."""
+    preview: float = 1.0
+    """1: the reference over the horizon (the MPC moves before a step); 0: held at r(t)."""
+    warm_start: float = 1.0
+    """1: reuse the solver's previous working set / iterate; 0: solve cold (benchmarks)."""
 
 
 @functools.lru_cache(maxsize=32)
@@ -77,6 +81,7 @@ def _terminal_set(A_cl_bytes: bytes, K_bytes: bytes, theta_limit: float, v_limit
 
 class ConstrainedMPC:
     def __init__(self, context: ControllerContext, settings: ConstrainedMPCSettings = ConstrainedMPCSettings(), backend: str = "daqp") -> None:
+        """``backend``: ``daqp`` or ``osqp`` on the condensed QP, or ``osqp_sparse``."""
         s = settings
         N = int(s.horizon)
         if N < 1 or N != s.horizon:
@@ -119,7 +124,10 @@ class ConstrainedMPC:
         box = np.full(N, self._v_limit)
         self._lower = np.concatenate([-box, np.full(len(A_ineq), -_NO_BOUND)])
         self._upper = np.concatenate([box, np.full(len(A_ineq), _NO_BOUND)])
-        self.qp = make_qp(backend, self._H, A_ineq, -box, box, self._lower[N:], self._upper[N:])
+        if backend == "osqp_sparse":
+            self.qp = _SparseOSQP(self, Q, R)
+        else:
+            self.qp = make_qp(backend, self._H, A_ineq, -box, box, self._lower[N:], self._upper[N:], warm=bool(s.warm_start))
         self._offsets = np.arange(N + 1) * T
         self._estimator = _DisturbanceKalman(A, B, s.q_disturbance, self._v_limit) if s.disturbance_estimator else None
         self.reset()
@@ -134,14 +142,20 @@ class ConstrainedMPC:
         self._first_input = 0.0
         if self._estimator is not None:
             self._estimator.reset()
+        self.qp.reset()
 
     def _references(self, t: float) -> np.ndarray:
-        r = np.asarray(self._reference(t + self._offsets), dtype=float)
+        if self.settings.preview:
+            r = np.asarray(self._reference(t + self._offsets), dtype=float)
+        else:
+            r = np.full(self.horizon + 1, float(self._reference(t)))
         bound = 0.98 * self.theta_limit
         return np.clip(r, -bound, bound)
 
     def _optimise(self, x: np.ndarray, t: float) -> float:
         r = self._references(t)
+        if self.backend == "osqp_sparse":
+            return self._apply(self.qp.solve(x, r), x, r)
         f = self._fx @ x - self._fr_x @ r[1:] - self._fr_u * r[:-1]
         N = self.horizon
         free = self._theta_free @ x
@@ -151,7 +165,11 @@ class ConstrainedMPC:
         if self.terminal is not None:
             x_s = np.array([r[-1], 0.0, 0.0, 0.0])
             upper[2 * N :] = self.terminal.h + self.terminal.H @ x_s - self._terminal_phi @ x
-        result = self.qp.solve(f, lower, upper)
+        return self._apply(self.qp.solve(f, lower, upper), x, r)
+
+    def _apply(self, result, x: np.ndarray, r: np.ndarray) -> float:
+        """First input of the plan, or the fallback chain when the QP was not solved."""
+        N = self.horizon
         self._iterations = float(result.iterations)
         if result.ok:
             self._plan, self._plan_index = result.z, 0
@@ -188,6 +206,63 @@ class ConstrainedMPC:
         if self._estimator is not None:
             values["disturbance_estimate"] = self._w_hat
         return values
+
+
+class _SparseOSQP:
+    """The same MPC in OSQP's sparse (stage-wise) form: variables ``[x_1..x_N, u_0..u_{N-1}]``
+    with the dynamics as equality rows (the OSQP documentation's MPC example)."""
+
+    def __init__(self, mpc: "ConstrainedMPC", Q: np.ndarray, R: float) -> None:
+        import osqp
+
+        N, A, B = mpc.horizon, mpc.A, mpc.B
+        nx, nz = 4 * N, 5 * N
+        self.N, self.A = N, A
+        P_cost = scipy.sparse.block_diag([scipy.sparse.kron(scipy.sparse.eye(N - 1), Q), mpc.P, R * scipy.sparse.eye(N)], format="csc")
+        dynamics = scipy.sparse.kron(scipy.sparse.eye(N), -scipy.sparse.eye(4)) + scipy.sparse.kron(scipy.sparse.eye(N, k=-1), A)
+        A_eq = scipy.sparse.hstack([dynamics, scipy.sparse.kron(scipy.sparse.eye(N), B)])
+        A_u = scipy.sparse.hstack([scipy.sparse.csc_matrix((N, nx)), scipy.sparse.eye(N)])
+        A_theta = scipy.sparse.hstack([scipy.sparse.kron(scipy.sparse.eye(N), np.eye(1, 4)), scipy.sparse.csc_matrix((N, N))])
+        blocks = [A_eq, A_u, A_theta]
+        if mpc.terminal is not None:
+            select = scipy.sparse.hstack([scipy.sparse.csc_matrix((4, nx - 4)), scipy.sparse.eye(4), scipy.sparse.csc_matrix((4, N))])
+            blocks.append(scipy.sparse.csc_matrix(mpc.terminal.H) @ select)
+        self._A = scipy.sparse.vstack(blocks, format="csc")
+        self._Q, self._P, self._R, self._mpc = Q, mpc.P, R, mpc
+        m = self._A.shape[0]
+        self._lower, self._upper = np.full(m, -_NO_BOUND), np.full(m, _NO_BOUND)
+        self._lower[:nx] = self._upper[:nx] = 0.0  # dynamics (the first block is set per solve)
+        self._lower[nx : nx + N], self._upper[nx : nx + N] = -mpc._v_limit, mpc._v_limit
+        self._lower[nx + N : nx + 2 * N], self._upper[nx + N : nx + 2 * N] = -mpc.theta_limit, mpc.theta_limit
+        self._nx, self._nz, self._m = nx, nz, m
+        self._osqp = osqp
+        self._args = (scipy.sparse.triu(2.0 * P_cost, format="csc"), np.zeros(nz), self._A, self._lower, self._upper)
+        self._settings = dict(warm_starting=bool(mpc.settings.warm_start), polishing=False, eps_abs=1e-4, eps_rel=1e-4, max_iter=4000, verbose=False)
+        self.reset()
+
+    def reset(self) -> None:
+        self._solver = self._osqp.OSQP()
+        self._solver.setup(*self._args, **self._settings)
+
+    def solve(self, x0: np.ndarray, r: np.ndarray):
+        from furuta_controllers.mpc.qp import QPResult
+
+        N, nx, mpc = self.N, self._nx, self._mpc
+        x_s = np.zeros((N, 4))
+        x_s[:, 0] = r[1:]
+        weights = [self._Q] * (N - 1) + [self._P]
+        q_x = np.concatenate([-2.0 * W @ xs for W, xs in zip(weights, x_s)])
+        q_u = -2.0 * self._R * mpc._hold * r[:-1]
+        lower, upper = self._lower.copy(), self._upper.copy()
+        lower[:4] = upper[:4] = -(self.A @ x0)
+        if mpc.terminal is not None:
+            upper[nx + 2 * N :] = mpc.terminal.h + mpc.terminal.H @ np.array([r[-1], 0.0, 0.0, 0.0])
+        self._solver.update(q=np.concatenate([q_x, q_u]), l=lower, u=upper)
+        result = self._solver.solve(raise_error=False)
+        status = str(result.info.status).lower().replace(" ", "_")
+        ok = status == "solved" and result.x is not None and bool(np.all(np.isfinite(result.x)))
+        z = result.x[nx:] if ok else None
+        return QPResult("optimal" if ok else status, ok, z, int(result.info.iter))
 
 
 class _DisturbanceKalman:
@@ -238,6 +313,11 @@ def make_mpc(context: ControllerContext) -> ConstrainedMPC:
 def make_mpc_osqp(context: ControllerContext) -> ConstrainedMPC:
     """The same constrained MPC with OSQP on the condensed QP."""
     return _make(context, "mpc_osqp", "osqp")
+
+
+def make_mpc_osqp_sparse(context: ControllerContext) -> ConstrainedMPC:
+    """The same constrained MPC with OSQP on the sparse (stage-wise) QP."""
+    return _make(context, "mpc_osqp_sparse", "osqp_sparse")
 
 
 def make_mpc_disturbance(context: ControllerContext) -> ConstrainedMPC:

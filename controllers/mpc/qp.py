@@ -60,6 +60,10 @@ class DaqpQP:
         self._model = None
         self._f = np.zeros(self.n)
 
+    def reset(self) -> None:
+        """Forget the working set (so a reset controller repeats itself exactly)."""
+        self._model = None
+
     def _setup(self, f) -> None:
         self._model = self._daqp.Model()
         flag, _ = self._model.setup(self._H, f, self._A, self._upper, self._lower)
@@ -83,32 +87,35 @@ class DaqpQP:
 
 
 class OsqpQP:
-    """OSQP 1.x on the same condensed problem (warm started, no polishing; ``solve(raise_error=False)``)."""
+    """OSQP 1.x on the same condensed problem (warm started unless ``warm=False``, no polishing,
+    eps 1e-4; ``solve(raise_error=False)``: OSQP 1.x renamed ``warm_start``/``polish`` to
+    ``warm_starting``/``polishing``)."""
 
     name = "osqp"
 
-    def __init__(self, H, A, lb, ub, bl, bu, *, eps: float = 1e-4, max_iter: int = 4000, time_limit: float = 1e10) -> None:
+    def __init__(self, H, A, lb, ub, bl, bu, *, warm: bool = True, eps: float = 1e-4, max_iter: int = 4000, time_limit: float = 1e10) -> None:
         import osqp
 
         n = H.shape[0]
         self.n = n
         self._osqp = osqp
         constraint = scipy.sparse.vstack([scipy.sparse.identity(n, format="csc"), scipy.sparse.csc_matrix(A)], format="csc")
-        self._solver = osqp.OSQP()
-        self._solver.setup(
+        self._setup_args = (
             scipy.sparse.triu(scipy.sparse.csc_matrix(H), format="csc"),
             np.zeros(n),
             constraint,
             np.concatenate([lb, bl]),
             np.concatenate([ub, bu]),
-            warm_starting=True,
-            polishing=False,
-            eps_abs=eps,
-            eps_rel=eps,
-            max_iter=max_iter,
-            time_limit=time_limit,
-            verbose=False,
         )
+        self._settings = dict(
+            warm_starting=warm, polishing=False, eps_abs=eps, eps_rel=eps, max_iter=max_iter, time_limit=time_limit, verbose=False
+        )
+        self.reset()
+
+    def reset(self) -> None:
+        """A fresh workspace (OSQP adapts rho across solves, so a warm-start reset is not enough)."""
+        self._solver = self._osqp.OSQP()
+        self._solver.setup(*self._setup_args, **self._settings)
 
     def solve(self, f: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> QPResult:
         self._solver.update(q=np.asarray(f, dtype=float), l=lower, u=upper)
@@ -122,11 +129,12 @@ class OsqpQP:
 QP_BACKENDS = ("daqp", "osqp")
 
 
-def make_qp(backend: str, H, A, lb, ub, bl, bu):
+def make_qp(backend: str, H, A, lb, ub, bl, bu, *, warm: bool = True):
+    """A QP of the named backend; ``warm=False`` re-solves from scratch every time (benchmarks)."""
     if backend == "daqp":
-        return DaqpQP(H, A, lb, ub, bl, bu)
+        return DaqpQP(H, A, lb, ub, bl, bu, warm=warm)
     if backend == "osqp":
-        return OsqpQP(H, A, lb, ub, bl, bu)
+        return OsqpQP(H, A, lb, ub, bl, bu, warm=warm)
     raise ConfigError(f"unknown QP backend {backend!r}; expected one of: {', '.join(QP_BACKENDS)}")
 
 

@@ -1,0 +1,166 @@
+"""The MPC family: equivalence with LQR, constraints held, infeasibility handled, backends agree."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from furuta_bench.metrics import episode_metrics
+from furuta_bench.references import Constant
+from furuta_bench.registry import load_controller
+from furuta_bench.runner import controller_context, run
+from furuta_bench.scenarios import get_scenario
+from furuta_bench.sensors import SensorSpec
+from furuta_bench.testing import default_context
+from furuta_controllers._model import upright_model
+from furuta_controllers.lqr import LQR, LQRSettings
+from furuta_controllers.mpc.constrained import ConstrainedMPC, ConstrainedMPCSettings
+from furuta_controllers.mpc.lifted import LiftedMPC, LiftedMPCSettings
+from furuta_controllers.mpc.prediction import output_prediction, state_prediction
+
+
+@pytest.fixture(scope="module")
+def closed_loop_states():
+    """Measurements of an LQR run with flicks and voltage pulses: realistic MPC inputs."""
+    trajectory = run(get_scenario("qube/disturbance-v1"), load_controller("lqr"), 0)
+    return trajectory.y
+
+
+def test_prediction_matrices_match_simulation():
+    A, B = upright_model(default_context().prior, 0.01)
+    Phi, Gamma = state_prediction(A, B, 7)
+    rng = np.random.default_rng(0)
+    x0, U = rng.normal(size=4), rng.normal(size=7)
+    x, states = x0.copy(), []
+    for u in U:
+        x = A @ x + B[:, 0] * u
+        states.append(x)
+    np.testing.assert_allclose(Phi @ x0 + Gamma @ U, np.concatenate(states), rtol=1e-12, atol=1e-12)
+    E, F = output_prediction(A, B, np.eye(2, 4), 7)
+    np.testing.assert_allclose(E @ x0 + F @ U, np.concatenate([s[:2] for s in states]), rtol=1e-12, atol=1e-12)
+
+
+def test_unconstrained_mpc_equals_lqr(closed_loop_states):
+    """Terminal cost P from the DARE: with no constraint active the MPC is exactly the LQR."""
+    context = dataclasses.replace(default_context("qube"), reference=Constant(0.0))
+    mpc = ConstrainedMPC(context, ConstrainedMPCSettings(horizon=20))
+    lqr = LQR(context, LQRSettings())
+    small = [y for y in closed_loop_states if abs(y[1]) < 0.02 and abs(y[3]) < 0.3][:100]
+    assert len(small) > 50
+    for y in small:
+        assert mpc.step(y, 0.0) == pytest.approx(lqr.step(y, 0.0), abs=1e-6)
+    assert mpc.internals()["solver_failures"] == 0.0
+
+
+def test_mpc_step_response_equals_lqr_on_the_plant_when_no_constraint_is_active():
+    """Seed 002 Fig. 26/31: LQR and MPC step responses to pi/4 nearly identical. With the
+    reference held over the horizon (no preview) and exact sensors they agree to round-off;
+    with preview the MPC starts moving before the step and tracks better."""
+    base = get_scenario("qube/step-v1")
+    exact = dataclasses.replace(base, sensor=SensorSpec(arm_counts=0, pendulum_counts=0, velocity="ideal"))
+    mpc = run(exact, load_controller("mpc"), 0, controller_options={"preview": 0.0})
+    lqr = run(exact, load_controller("lqr"), 0)
+    assert np.abs(mpc.x - lqr.x).max() < 1e-9
+    with_preview = episode_metrics(run(base, load_controller("mpc"), 0), base)
+    assert with_preview["success"]
+    assert with_preview["rms_theta_error"] < 0.8 * episode_metrics(run(base, load_controller("lqr"), 0), base)["rms_theta_error"]
+
+
+def test_ramp_into_the_arm_limit_the_constraint_holds_and_lqr_breaks_it():
+    scenario = get_scenario("qube/ramp-v1")
+    mpc = run(scenario, load_controller("mpc"), 0)
+    metrics = episode_metrics(mpc, scenario)
+    assert metrics["success"], metrics["failure_reasons"]
+    assert np.abs(mpc.x[:, 0]).max() <= scenario.theta_limit + 0.02
+    assert np.abs(mpc.x[-1, 0]) > scenario.theta_limit - 0.1  # it went to the limit and held there
+    lqr = run(scenario, load_controller("lqr"), 0)
+    assert np.abs(lqr.x[:, 0]).max() > scenario.theta_limit + 0.2
+
+
+def test_input_constraint_is_enforced_in_the_plan(closed_loop_states):
+    context = controller_context(get_scenario("qube/disturbance-v1").with_settings({"actuator.voltage_limit": 2.0}))
+    mpc = load_controller("mpc")(context)
+    mpc.reset()
+    outputs = [mpc.step(y, 0.01 * k) for k, y in enumerate(closed_loop_states)]
+    assert max(abs(u) for u in outputs) <= 2.0 + 1e-9
+    assert max(abs(u) for u in outputs) > 1.9  # the limit was active
+
+
+def test_infeasible_qp_falls_back_without_nan():
+    """Start beyond the arm limit: no plan can satisfy |theta| <= pi/2, the QP is infeasible."""
+    context = default_context("qube")
+    mpc = ConstrainedMPC(context, ConstrainedMPCSettings(horizon=20))
+    y = np.array([2.2, 0.05, 0.0, 0.0])
+    u = mpc.step(y, 0.0)
+    assert math.isfinite(u) and abs(u) <= context.voltage_limit
+    internals = mpc.internals()
+    assert internals["solver_failures"] == 1.0 and internals["fallback_steps"] == 1.0
+    scenario = get_scenario("qube/ramp-v1").with_settings({"duration": 1.0})
+    scenario = dataclasses.replace(scenario, initial_state=(1.9, 0.0, 0.0, 0.0))
+    trajectory = run(scenario, load_controller("mpc"), 0)
+    assert np.all(np.isfinite(trajectory.u_applied))
+    metrics = episode_metrics(trajectory, scenario)
+    assert metrics["solver_failures"] >= 1 and metrics["fallback_steps"] >= 1
+
+
+@pytest.mark.parametrize("backend", ["mpc_osqp", "mpc_osqp_sparse"])
+def test_qp_backends_agree_with_daqp(backend, closed_loop_states):
+    context = controller_context(get_scenario("qube/disturbance-v1"))
+    reference, other = load_controller("mpc")(context), load_controller(backend)(context)
+    reference.reset()
+    other.reset()
+    ys = closed_loop_states[:300]
+    errors = [abs(reference.step(y, 0.01 * k) - other.step(y, 0.01 * k)) for k, y in enumerate(ys)]
+    assert max(errors) < 0.01  # volts (OSQP eps 1e-4)
+
+
+def test_terminal_set_is_positively_invariant_and_contains_the_origin():
+    mpc = ConstrainedMPC(default_context("qube"), ConstrainedMPCSettings(horizon=10))
+    S = mpc.terminal
+    assert S is not None and S.contains(np.zeros(4)) and S.iterations >= 2 and S.facets >= 4
+    A_cl = mpc.A - mpc.B @ mpc.K[None, :]
+    rng = np.random.default_rng(3)
+    inside = 0
+    for _ in range(4000):
+        x = rng.uniform(-1, 1, 4) * [1.5, 0.3, 3.0, 6.0]
+        if S.contains(x):
+            inside += 1
+            assert S.contains(A_cl @ x, tolerance=1e-7)
+            assert abs(x[0]) <= mpc.theta_limit + 1e-9 and abs(mpc.K @ x) <= 10.0 + 1e-9
+    assert inside > 20
+
+
+def test_lifted_mpc_gain_is_eq_10():
+    context = default_context("qube")
+    mpc = LiftedMPC(dataclasses.replace(context, reference=Constant(0.1)), LiftedMPCSettings(horizon=30))
+    A, B = upright_model(context.prior, context.control_period)
+    E, F = output_prediction(A, B, np.eye(2, 4), 30)
+    Q = np.kron(np.eye(30), np.diag([1000.0, 5.0]))
+    x = np.array([0.05, -0.02, 0.3, 0.1])
+    W = np.tile([0.1, 0.0], 30)
+    rho = np.linalg.solve(F.T @ Q @ F + np.eye(30), F.T @ Q @ (W - E @ x))  # eq. (10)
+    assert mpc.step(x, 0.0) == pytest.approx(rho[0], rel=1e-9)
+
+
+def test_uncertainty_compensation_recovers_a_constant_input_disturbance():
+    """On the Euler model the least-squares estimate of eq. (14) is exact."""
+    context = dataclasses.replace(default_context("qube"), reference=Constant(0.0), control_period=0.002)
+    mpc = LiftedMPC(context, LiftedMPCSettings(horizon=30), "compensated")
+    A_c, B_c = mpc._A_c, mpc._B_c
+    x, d, T = np.array([0.02, 0.03, 0.0, 0.0]), 0.7, context.control_period
+    for k in range(5):
+        u = mpc.step(x, k * T)
+        u = min(max(u, -10.0), 10.0)
+        x = x + T * (A_c @ x + B_c * (u + d))
+    mpc.step(x, 5 * T)
+    assert mpc.internals()["disturbance_estimate"] == pytest.approx(d, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["lifted_mpc", "lifted_mpc_integral", "lifted_mpc_compensated"])
+def test_seed001_controllers_balance_in_its_simulation_setting(name):
+    scenario = get_scenario("qube/seed001-v1")
+    trajectory = run(scenario, load_controller(name), 0)
+    metrics = episode_metrics(trajectory, scenario)
+    assert metrics["success"], metrics["failure_reasons"]
+    assert metrics["settling_time_pendulum"] < 2.0
