@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import pathlib
 import tempfile
 from collections.abc import Callable
 
+import numpy as np
+
 from furuta_bench.errors import ConfigError
 
-__all__ = ["ensure_output_dir", "write_atomic", "write_json_atomic"]
+__all__ = ["ensure_output_dir", "write_atomic", "json_safe", "write_json_atomic"]
 
 
 def ensure_output_dir(path: str | os.PathLike) -> pathlib.Path:
@@ -48,7 +51,22 @@ def _current_umask() -> int:
     return mask
 
 
+def json_safe(obj: object) -> object:
+    """``obj`` with NaN and infinities replaced by None (JSON has no NaN) and numpy scalars as floats."""
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
 def write_json_atomic(path: str | os.PathLike, obj: object) -> pathlib.Path:
-    """Write ``obj`` as indented JSON (sorted keys, so reruns give identical files)."""
-    text = json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n"
+    """Write ``obj`` as indented JSON (sorted keys, so reruns give identical files; NaN -> null)."""
+    text = json.dumps(json_safe(obj), indent=2, sort_keys=True, allow_nan=False) + "\n"
     return write_atomic(path, lambda temp: temp.write_text(text, encoding="utf-8"))

@@ -41,7 +41,10 @@ ARM_BAND_MIN = math.radians(1.0)
 
 
 def settling_time(t: np.ndarray, signal: np.ndarray, target, band: float, start: float = 0.0) -> float | None:
-    """First time ``>= start`` after which ``|signal - target| <= band`` holds to the end; None if never."""
+    """Time, counted from ``start``, after which ``|signal - target| <= band`` holds to the end.
+
+    None if the signal is still outside the band at the last sample.
+    """
     t = np.asarray(t, dtype=float)
     error = np.abs(np.asarray(signal, dtype=float) - target)
     considered = t >= start - 1e-12
@@ -132,8 +135,35 @@ def success(trajectory: Trajectory, spec: SuccessSpec, theta_limit: float | None
     return not reasons, reasons
 
 
+def _finite_prefix(trajectory: Trajectory, n_states: int) -> Trajectory:
+    if n_states == len(trajectory.t):
+        return trajectory
+    import dataclasses
+
+    ticks = max(n_states - 1, 0)
+    return dataclasses.replace(
+        trajectory,
+        t=trajectory.t[:n_states],
+        x=trajectory.x[:n_states],
+        reference=trajectory.reference[:n_states],
+        y=trajectory.y[:ticks],
+        u_cmd=trajectory.u_cmd[:ticks],
+        u_applied=trajectory.u_applied[:ticks],
+        compute_time=trajectory.compute_time[:ticks],
+        internals={k: v[:ticks] for k, v in trajectory.internals.items()},
+    )
+
+
 def episode_metrics(trajectory: Trajectory, scenario: Scenario) -> dict[str, object]:
-    """All metrics of one episode as a flat, JSON-ready dict."""
+    """All metrics of one episode as a flat, JSON-ready dict.
+
+    A diverged episode's last state may be non-finite: state metrics use the finite samples
+    (the episode is not a success anyway); an episode that ended before its first tick gives
+    None where there is nothing to measure.
+    """
+    finite = np.all(np.isfinite(trajectory.x), axis=1)
+    finite[1:] &= np.cumprod(finite[:-1]).astype(bool)  # stop at the first non-finite sample
+    trajectory = _finite_prefix(trajectory, int(finite.sum()))
     t, x, u = trajectory.t, trajectory.x, trajectory.u_applied
     T = scenario.control_period
     alpha = wrap_to_pi(x[:, 1])

@@ -90,7 +90,7 @@ class CubicPolynomial:
 
     The boundary accelerations solve eq. (38) for the boundary velocities ``v0``, ``v_f``;
     eq. (39) gives ``theta(t) = theta0 + v0 t + w0 t^2 / 2 + (w_f - w0) t^3 / (6 t_f)``. After
-    ``t_f`` the reference holds ``theta_f``.
+    ``t_f`` it continues at the final velocity ``v_f`` (so it holds ``theta_f`` when ``v_f = 0``).
     """
 
     theta0: float

@@ -30,7 +30,7 @@ from furuta_bench.scenarios import Scenario
 from furuta_bench.sensors import Sensor
 from furuta_bench.trajectory import Trajectory, environment_metadata
 
-__all__ = ["controller_context", "substeps_per_period", "disturbance_profiles", "run"]
+__all__ = ["controller_context", "substeps_per_period", "episode_ticks", "disturbance_profiles", "run"]
 
 _HUGE = 1e8  # rad or rad/s: a state beyond this has diverged
 
@@ -57,6 +57,15 @@ def substeps_per_period(control_period: float, physics_timestep: float) -> int:
         raise ConfigError(
             f"control period {control_period:g} s is not a whole multiple of the physics step {physics_timestep:g} s"
         )
+    return n
+
+
+def episode_ticks(duration: float, control_period: float) -> int:
+    """Number of control ticks; the duration must be a whole number of periods (ConfigError)."""
+    ratio = duration / control_period
+    n = int(round(ratio))
+    if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+        raise ConfigError(f"duration {duration:g} s is not a whole number of control periods of {control_period:g} s")
     return n
 
 
@@ -91,7 +100,7 @@ def run(
     model, data = plant.model, plant.data
     T = scenario.control_period
     n_sub = substeps_per_period(T, plant.timestep)
-    n = int(round(scenario.duration / T))
+    n = episode_ticks(scenario.duration, T)
     sensor_stream, _spare = np.random.SeedSequence(seed).spawn(2)
     sensor = Sensor(scenario.sensor, T, np.random.default_rng(sensor_stream))
     context = controller_context(scenario, controller_options)
@@ -152,22 +161,29 @@ def run(
         C[k] = (clock() - start) * 1e-9
         U_cmd[k] = u
         if internals_of is not None:
-            for key, value in internals_of().items():
-                column = internals.get(key)
-                if column is None:
-                    column = internals[key] = np.full(n, np.nan)
-                column[k] = value
-        if not math.isfinite(u):
+            try:
+                for key, value in internals_of().items():
+                    column = internals.get(key)
+                    if column is None:
+                        column = internals[key] = np.full(n, np.nan)
+                    column[k] = value
+            except Exception as error:
+                u = math.nan
+                events.append(
+                    {"time": t, "kind": "controller_fault", "detail": f"internals() failed: {type(error).__name__}: {error}"}
+                )
+        if math.isfinite(u):
+            u = min(max(u, -v_limit), v_limit)
+            if delay:
+                pending.append(u)
+                u = pending.pop(0)
+            v = min(max(u + v_dist[k], -v_limit), v_limit)
+        else:  # the fault guard: 0 V at once (nothing queued is applied), and the episode ends
             status = "controller_fault"
             if not events or events[-1]["kind"] != "controller_fault":
                 events.append({"time": t, "kind": "controller_fault", "detail": f"non-finite command {u!r}; 0 V applied"})
-            u = 0.0
+            v = 0.0
             ticks = k + 1
-        u = min(max(u, -v_limit), v_limit)
-        if delay:
-            pending.append(u)
-            u = pending.pop(0)
-        v = min(max(u + v_dist[k], -v_limit), v_limit)
         U[k] = v
         ctrl[0] = v
         qfrc[0] = tau_arm[k]
@@ -176,9 +192,12 @@ def run(
         if status != "completed":
             break
     X[ticks] = (float(qpos[0]), float(qpos[1]), float(qvel[0]), float(qvel[1]))
-    if status == "completed" and not np.all(np.abs(X[ticks]) < _HUGE):
+    if status == "completed" and (bad_qacc.number or not np.all(np.abs(X[ticks]) < _HUGE)):
         status = "diverged"
         events.append({"time": ticks * T, "kind": "diverged", "detail": "non-finite or exploding state"})
+    elif status == "completed" and abs(X[ticks, 0]) > arm_trip:
+        status = "arm_trip"
+        events.append({"time": ticks * T, "kind": "arm_trip", "detail": f"|theta| = {abs(X[ticks, 0]):.3f} rad > {arm_trip:.3f} rad"})
 
     metadata = {
         "scenario_id": scenario.id,

@@ -78,6 +78,10 @@ class ActuatorSpec:
     delay_periods: int = 0
 
     def __post_init__(self) -> None:
+        if self.voltage_limit is not None and (
+            isinstance(self.voltage_limit, bool) or not isinstance(self.voltage_limit, (int, float))
+        ):
+            raise ConfigError(f"actuator.voltage_limit: expected a number of volts, got {self.voltage_limit!r}")
         if self.voltage_limit is not None and not self.voltage_limit > 0.0:
             raise ConfigError(f"actuator.voltage_limit: must be > 0 V, got {self.voltage_limit!r}")
         if isinstance(self.delay_periods, bool) or not isinstance(self.delay_periods, int) or self.delay_periods < 0:
@@ -105,6 +109,14 @@ class SuccessSpec:
     theta_error_band: float | None = None
     final_window: float = 1.0
     theta_limit_tolerance: float = 0.02
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if value is None and field.name == "theta_error_band":
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise ConfigError(f"success.{field.name}: expected a number >= 0, got {value!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,6 +151,13 @@ class Scenario:
             raise ConfigError(f"{where}: control_period must be > 0 s, got {self.control_period!r}")
         if len(self.initial_state) != 4 or not all(math.isfinite(v) for v in self.initial_state):
             raise ConfigError(f"{where}: initial_state needs 4 finite numbers, got {self.initial_state!r}")
+        if not self.arm_trip > 0.0:
+            raise ConfigError(f"{where}: arm_trip must be > 0 rad, got {self.arm_trip!r}")
+        if self.theta_limit is not None and not self.theta_limit > 0.0:
+            raise ConfigError(f"{where}: theta_limit must be > 0 rad, got {self.theta_limit!r}")
+        ratio = self.duration / self.control_period
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+            raise ConfigError(f"{where}: duration {self.duration:g} s is not a whole number of control periods ({self.control_period:g} s)")
         self.true_params()  # validate both parameter sets now, not mid-run
         self.prior_params()
         self.reference()
@@ -156,7 +175,9 @@ class Scenario:
         return params_for(self.plant).replace(self.prior_overrides)
 
     def voltage_limit(self) -> float:
-        return self.actuator.voltage_limit if self.actuator.voltage_limit is not None else self.true_params().V_max
+        """The limit the amplifier enforces: the actuator spec's, never above the plant's ``V_max``."""
+        v_max = self.true_params().V_max
+        return min(self.actuator.voltage_limit, v_max) if self.actuator.voltage_limit is not None else v_max
 
     def reference(self):
         return make_reference(self.reference_spec, where=f"scenario {self.id}: reference")
@@ -181,7 +202,7 @@ class Scenario:
             elif head in specs and rest:
                 specs[head][rest] = _coerce(getattr(self, head), rest, value, head)
             elif key in ("duration", "control_period", "theta_limit", "arm_trip"):
-                top[key] = float(value)
+                top[key] = _number(value, key)
             else:
                 true_o[key] = value
         changed = dataclasses.replace(
@@ -211,16 +232,20 @@ class Scenario:
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
-def _coerce(spec, name: str, value: float, where: str):
+def _coerce(spec, name: str, value, where: str):
+    """A ``--set`` value for ``spec.name``, converted to the field's kind (ConfigError if it cannot be)."""
     fields = {f.name: f for f in dataclasses.fields(spec)}
     if name not in fields:
         raise ConfigError(f"{where}.{name}: unknown field (fields: {', '.join(sorted(fields))})")
     current = getattr(spec, name)
+    if isinstance(current, str):
+        return str(value)
+    number = _number(value, f"{where}.{name}")
     if isinstance(current, int) and not isinstance(current, bool):
-        if float(value) != int(value):
+        if number != int(number):
             raise ConfigError(f"{where}.{name}: expected a whole number, got {value!r}")
-        return int(value)
-    return value
+        return int(number)
+    return number
 
 
 # --- loading from TOML --------------------------------------------------------------------------
@@ -263,7 +288,7 @@ def _spec(cls, table, where: str, defaults: Mapping[str, object] | None = None):
             values.update(_angles_table({key: value}, where))
     for f in dataclasses.fields(cls):  # TOML integers for integer fields
         if f.name in values and f.type in ("int", int):
-            if float(values[f.name]) != int(values[f.name]):
+            if isinstance(values[f.name], str) or float(values[f.name]) != int(values[f.name]):
                 raise ConfigError(f"{where}.{f.name}: expected a whole number, got {values[f.name]!r}")
             values[f.name] = int(values[f.name])
     return cls(**values)

@@ -47,6 +47,10 @@ class SensorSpec:
     angle_noise_std: float = 0.0
 
     def __post_init__(self) -> None:
+        for name in ("velocity_cutoff", "angle_noise_std"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ConfigError(f"sensor.{name}: expected a finite number, got {value!r}")
         for name in ("arm_counts", "pendulum_counts"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:

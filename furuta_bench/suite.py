@@ -23,7 +23,7 @@ from furuta_bench.errors import ConfigError
 from furuta_bench.io import ensure_output_dir, write_atomic, write_json_atomic
 from furuta_bench.metrics import episode_metrics
 from furuta_bench.registry import load_controller
-from furuta_bench.runner import run
+from furuta_bench.runner import controller_context, run
 from furuta_bench.scenarios import Scenario, get_scenario
 from furuta_bench.trajectory import environment_metadata
 
@@ -80,7 +80,7 @@ def episode_key(episode: Episode) -> str:
         "controller": episode.controller,
         "options": dict(sorted(episode.controller_options.items())),
         "seed": episode.seed,
-        "versions": [env["furuta_bench"], env["mujoco"], env["numpy"], (env.get("git") or {}).get("revision")],
+        "versions": [env["furuta_bench"], env["mujoco"], env["numpy"], env["scipy"], env.get("git")],
     }
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
@@ -100,6 +100,9 @@ def run_episode(
     ``output_errors`` and never lose the results already written.
     """
     factory = load_controller(episode.controller)
+    directory = ensure_output_dir(out_dir / episode.directory_name)
+    # metrics.json marks a complete episode: remove the old one before anything is overwritten
+    (directory / "metrics.json").unlink(missing_ok=True)
     started = time.perf_counter()
     trajectory = run(
         episode.scenario,
@@ -109,7 +112,6 @@ def run_episode(
         controller_options=episode.controller_options,
     )
     elapsed = time.perf_counter() - started
-    directory = ensure_output_dir(out_dir / episode.directory_name)
     trajectory.save(directory)
     metrics = episode_metrics(trajectory, episode.scenario)
     metrics["wall_time_s"] = elapsed
@@ -123,8 +125,8 @@ def run_episode(
             from furuta_bench.viz.plots import plot_run
 
             metrics["outputs"]["plot"] = str(plot_run(trajectory, directory / "plot.png"))
-        except ConfigError as error:
-            errors["plot"] = str(error)
+        except Exception as error:  # an output problem never loses the results
+            errors["plot"] = f"{type(error).__name__}: {error}" if not isinstance(error, ConfigError) else str(error)
     if rerun:
         try:
             from furuta_bench.mjcf import load_model
@@ -133,15 +135,15 @@ def run_episode(
             model, _ = load_model(episode.scenario.plant, episode.scenario.true_params())
             path = write_run_recording(directory / "run.rrd", trajectory, model, recording_id=episode.directory_name)
             metrics["outputs"]["rerun"] = str(path)
-        except ConfigError as error:
-            errors["rerun"] = str(error)
+        except Exception as error:
+            errors["rerun"] = f"{type(error).__name__}: {error}" if not isinstance(error, ConfigError) else str(error)
     if video:
         try:
             from furuta_bench.viz.video import render_video
 
             metrics["outputs"]["video"] = str(render_video(directory, directory / "video.mp4"))
-        except ConfigError as error:
-            errors["video"] = str(error)
+        except Exception as error:
+            errors["video"] = f"{type(error).__name__}: {error}" if not isinstance(error, ConfigError) else str(error)
             if log:
                 log(f"  video skipped: {error}")
     metrics["output_errors"] = errors
@@ -179,8 +181,10 @@ def run_suite(
     options = {k.removeprefix("ctrl."): v for k, v in settings.items() if k.startswith("ctrl.")}
     episodes = []
     for scenario_id, controller in pairs:
-        load_controller(controller)  # fail on unknown names before any work
-        episodes.append(Episode(get_scenario(scenario_id).with_settings(settings), controller, seed, options))
+        episode = Episode(get_scenario(scenario_id).with_settings(settings), controller, seed, options)
+        # fail on unknown names and options before any work (building a controller is cheap)
+        load_controller(controller)(controller_context(episode.scenario, options))
+        episodes.append(episode)
     out_dir = ensure_output_dir(out_dir)
     results = []
     for i, episode in enumerate(episodes, start=1):

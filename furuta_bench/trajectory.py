@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import json
 import pathlib
 import platform
@@ -105,13 +106,15 @@ def _git_revision() -> dict[str, object] | None:
         revision = subprocess.run(
             ["git", "-C", str(source), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=True
         ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "-C", str(source), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True, text=True, timeout=5, check=True,
-        ).stdout.strip()
+        diff = subprocess.run(
+            ["git", "-C", str(source), "diff", "HEAD"], capture_output=True, timeout=5, check=True
+        ).stdout
     except (OSError, subprocess.SubprocessError):
         return None
-    return {"revision": revision, "dirty": bool(dirty)}
+    info: dict[str, object] = {"revision": revision, "dirty": bool(diff)}
+    if diff:  # uncommitted edits: identify them, so results of different edits never mix
+        info["diff_sha256"] = hashlib.sha256(diff).hexdigest()
+    return info
 
 
 @functools.lru_cache(maxsize=1)

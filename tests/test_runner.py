@@ -155,3 +155,28 @@ def test_a_diverging_simulation_ends_the_episode_as_diverged_not_silently_reset(
     assert trajectory.status == "diverged"
     assert trajectory.events[-1]["kind"] == "diverged" and trajectory.t[-1] < 0.1
     assert not episode_metrics(trajectory, scenario)["success"]
+
+
+def test_a_fault_under_delay_applies_0_V_at_once_not_the_queued_command():
+    scenario = get_scenario("qube/balance-v1").with_settings({"actuator.delay_periods": 2})
+    trajectory = run(scenario, lambda ctx: Scripted(ctx, lambda k, y: math.nan if k == 4 else 5.0), 0)
+    assert trajectory.status == "controller_fault" and trajectory.n == 5
+    assert list(trajectory.u_applied) == [0.0, 0.0, 5.0, 5.0, 0.0]
+
+
+def test_the_actuator_limit_never_exceeds_the_plant_voltage_limit():
+    scenario = get_scenario("qube/balance-v1").with_settings({"actuator.voltage_limit": 15.0, "duration": 0.1})
+    assert scenario.voltage_limit() == 10.0
+    trajectory = run(scenario, lambda ctx: Scripted(ctx, lambda k, y: 14.0), 0)
+    assert trajectory.u_applied.max() == 10.0
+
+
+def test_a_diverged_episode_still_gets_its_metrics_written(tmp_path):
+    from furuta_bench.suite import Episode, run_episode
+
+    absurd = Disturbance("pendulum_torque", 0.05, 0.01, 1e20)
+    scenario = dataclasses.replace(get_scenario("qube/balance-v1"), disturbances=(absurd,))
+    metrics = run_episode(Episode(scenario, "lqr"), tmp_path, plot=False)
+    assert metrics["status"] == "diverged" and metrics["success"] is False
+    saved = (tmp_path / Episode(scenario, "lqr").directory_name / "metrics.json").read_text()
+    assert '"status": "diverged"' in saved and "NaN" not in saved
