@@ -91,3 +91,12 @@ def test_lifted_mpc(benchmark, states_20ms, name):
     scenario, states = states_20ms
     controller = load_controller(name)(controller_context(scenario))
     solve_each_state(benchmark, controller, scenario, states)
+
+
+@pytest.mark.benchmark(group="nonlinear MPC (RTI: one Gauss-Newton step + DAQP; IPOPT: converged)")
+@pytest.mark.parametrize(("name", "horizon", "count"), [("nmpc", 20, 2000), ("nmpc", 40, 1000), ("nmpc_ipopt", 20, 300)])
+def test_nonlinear_mpc(benchmark, states_10ms, name, horizon, count):
+    pytest.importorskip("casadi")
+    scenario, states = states_10ms
+    controller = load_controller(name)(controller_context(scenario, {"horizon": float(horizon)}))
+    solve_each_state(benchmark, controller, scenario, states[:count])

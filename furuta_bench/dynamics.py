@@ -80,8 +80,11 @@ class FurutaDynamics:
         m12 = -self._c * co
         return np.array([[m11, m12], [m12, self._m22]])
 
-    def _accelerations(self, theta: float, alpha: float, dtheta: float, dalpha: float, voltage: float):
-        s, co = math.sin(alpha), math.cos(alpha)
+    def accelerations(self, theta, alpha, dtheta, dalpha, voltage, *, sin=math.sin, cos=math.cos):
+        """``(ddtheta, ddalpha)``. Written with arithmetic and ``sin``/``cos`` only, so symbolic
+        scalars work too: pass ``sin=casadi.sin, cos=casadi.cos`` to get CasADi expressions of
+        exactly these equations (the nonlinear MPC does)."""
+        s, co = sin(alpha), cos(alpha)
         k, c = self._k, self._c
         m11 = self._m11_const + k * s * s
         m12 = -c * co
@@ -103,7 +106,7 @@ class FurutaDynamics:
         The voltage is used as given (no saturation: that is the actuator's job).
         """
         theta, alpha, dtheta, dalpha = (float(v) for v in x)
-        ddtheta, ddalpha = self._accelerations(theta, alpha, dtheta, dalpha, float(voltage))
+        ddtheta, ddalpha = self.accelerations(theta, alpha, dtheta, dalpha, float(voltage))
         return np.array([dtheta, dalpha, ddtheta, ddalpha])
 
     # --- Jacobians -------------------------------------------------------------------------------
@@ -118,7 +121,7 @@ class FurutaDynamics:
         s, co = math.sin(alpha), math.cos(alpha)
         k, c = self._k, self._c
         s2, c2 = 2.0 * s * co, co * co - s * s  # sin(2 alpha), cos(2 alpha)
-        qdd = np.array(self._accelerations(theta, alpha, dtheta, dalpha, voltage))
+        qdd = np.array(self.accelerations(theta, alpha, dtheta, dalpha, voltage))
         # dr/d[theta, alpha, dtheta, dalpha] and dr/dV
         dr = np.array(
             [
