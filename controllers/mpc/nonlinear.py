@@ -12,7 +12,8 @@ constraints ``|V| <= V_max``, ``|theta_k| <= theta_limit``. Two solvers:
 
 ``ipopt`` (``nmpc_ipopt``)
     The converged reference: the same NLP solved by IPOPT, warm-started from the previous
-    solution, with a hard time budget (``max_cpu_time``).
+    solution, with a hard iteration budget (30) and, optionally, a wall-clock budget
+    (``--set ctrl.time_budget=0.01``; off by default because it makes runs machine-dependent).
 
 Failures (QP infeasible, IPOPT not converged or out of time, non-finite plans) are detected
 by status name and fall back to the previous plan shifted, then to LQR, like the linear MPC.
@@ -49,9 +50,11 @@ class NonlinearMPCSettings:
     theta_limit: float = math.nan
     """|theta| limit, rad; NaN: the scenario's limit, else pi/2."""
     time_budget: float = math.nan
-    """IPOPT's max_cpu_time, s; NaN: the control period."""
-    max_iterations: float = 50.0
-    """IPOPT only."""
+    """IPOPT's wall-clock budget (max_cpu_time), s. NaN (default): no clock limit, only
+    ``max_iterations``, so that runs stay bit-identical; a clock budget makes the result depend
+    on the machine's load."""
+    max_iterations: float = 30.0
+    """IPOPT's iteration budget (deterministic)."""
 
 
 def _require_casadi():
@@ -94,6 +97,7 @@ class NonlinearMPC:
         self.settings, self.method, self.horizon = s, method, N
         T = context.control_period
         self._period, self._reference, self._v_limit = T, context.reference, context.voltage_limit
+        self.last_status = None
         limit = s.theta_limit if not math.isnan(s.theta_limit) else (context.theta_limit or math.pi / 2)
         self.theta_limit = float(limit)
         A, B = upright_model(context.prior, T)
@@ -104,7 +108,7 @@ class NonlinearMPC:
         self._stages = F_jac.map(N)
         self._offsets = np.arange(N + 1) * T
         if method == "ipopt":
-            self._build_ipopt(ca, s, T)
+            self._build_ipopt(ca, s)
         self.reset()
 
     # --- shared --------------------------------------------------------------------------------
@@ -193,7 +197,7 @@ class NonlinearMPC:
         return u0
 
     # --- IPOPT -----------------------------------------------------------------------------------
-    def _build_ipopt(self, ca, s: NonlinearMPCSettings, T: float) -> None:
+    def _build_ipopt(self, ca, s: NonlinearMPCSettings) -> None:
         N = self.horizon
         X = ca.SX.sym("X", 4, N + 1)
         U = ca.SX.sym("U", N)
@@ -213,12 +217,10 @@ class NonlinearMPC:
         cost += ca.mtimes([e.T, self.P, e])
         w = ca.vertcat(ca.vec(X), U)
         nlp = {"x": w, "p": ca.vertcat(p_x0, p_r), "f": cost, "g": ca.vertcat(*gaps)}
-        budget = s.time_budget if not math.isnan(s.time_budget) else T
-        options = {
-            "print_time": False,
-            "ipopt": {"print_level": 0, "max_iter": int(s.max_iterations), "max_cpu_time": budget, "tol": 1e-6,
-                      "warm_start_init_point": "yes", "sb": "yes"},
-        }
+        ipopt = {"print_level": 0, "max_iter": int(s.max_iterations), "tol": 1e-6, "warm_start_init_point": "yes", "sb": "yes"}
+        if not math.isnan(s.time_budget):
+            ipopt["max_cpu_time"] = s.time_budget
+        options = {"print_time": False, "ipopt": ipopt}
         self._nlp = ca.nlpsol("nmpc", "ipopt", nlp, options)
         lbx = np.full((4, N + 1), -np.inf)
         ubx = np.full((4, N + 1), np.inf)
@@ -259,5 +261,5 @@ def make_nmpc(context: ControllerContext) -> NonlinearMPC:
 
 
 def make_nmpc_ipopt(context: ControllerContext) -> NonlinearMPC:
-    """Nonlinear MPC solved to convergence by IPOPT, time budget = control period (N = 20)."""
+    """Nonlinear MPC solved to convergence by IPOPT, iteration budget 30 (N = 20)."""
     return NonlinearMPC(context, settings_from_options(NonlinearMPCSettings(), context.options, "nmpc_ipopt"), "ipopt")
