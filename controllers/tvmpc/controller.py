@@ -1,0 +1,232 @@
+"""Continuous-time TV-MPC with dynamics decomposition and Laguerre functions (seed 000).
+
+Each period ``h``, at the measured state ``x_m`` (all states measured, Assumption 3.2):
+
+1. ``A_m(x_m)`` by the ordered-difference decomposition of the prior's exact EOM and
+   ``B_m(x_m) = g(x_m)`` (eq. (8)-(10), :mod:`.sdc`);
+2. the augmented model with embedded integrator, eq. (13)-(14)::
+
+       d/dt [z; e] = [A_m 0; C_m 0] [z; e] + [B_m; 0] udot,    z = xdot_m,  e = C_m x_m - r
+
+   with ``C_m`` selecting ``theta`` and ``dtheta`` (q = 2) and ``r = [theta_ref, dtheta_ref]``;
+   ``z`` is the model's ``f(x_m) + g(x_m) u`` (the accelerations are not measured);
+3. ``Omega``, ``psi`` of eq. (21)-(22) (:mod:`.prediction`), optionally with exponential data
+   weighting (eq. (32)-(37)): ``A`` replaced by ``A_gamma = A - gamma I`` and ``Q`` by
+   ``Q_gamma = Q + 2 (gamma + beta) P``, ``P`` from the continuous ARE of ``(A + beta I, B, Q, R)``
+   (equivalent to eq. (37); scipy);
+4. ``eta = -Omega^-1 psi x`` (eq. (23)) or, with constraints, the QP of eq. (28) by OSQP;
+   ``udot = L(0)' eta`` (eq. (26)-(27)) and ``u = u_prev + h udot`` (eq. (29)-(31)).
+
+``internals()`` exposes what seed 000 plots: the condition number of ``Omega``, the largest
+real part of the prediction model's eigenvalues (Hurwitz or not, Fig. 9/15), the fitness
+``||A_m(x_pred) - A_m(x_m)||`` of the previous period's one-step prediction (Fig. 8/13) and
+``dV/dt``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import scipy.linalg
+
+from furuta_bench.dynamics import FurutaDynamics
+from furuta_bench.errors import ConfigError
+from furuta_bench.interfaces import ControllerContext
+
+from furuta_controllers._model import wrap
+from furuta_controllers._settings import settings_from_options
+from furuta_controllers.tvmpc.laguerre import laguerre_generator
+from furuta_controllers.tvmpc.prediction import LaguerreCost
+from furuta_controllers.tvmpc.sdc import decompose, input_matrix
+
+__all__ = ["TVMPCSettings", "CASE_A", "CASE_B", "TVMPC", "make_tvmpc_case_a", "make_tvmpc_case_b"]
+
+_C_M = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])  # outputs theta, dtheta
+
+
+@dataclasses.dataclass(frozen=True)
+class TVMPCSettings:
+    prediction_horizon: float = 2.0
+    """T_p, s."""
+    q: float = 1.0
+    """Q = q C'C on the augmented state (the output errors)."""
+    r: float = 0.1
+    p: float = 1.1
+    """Laguerre scaling factor."""
+    n_laguerre: float = 50.0
+    gamma: float = 0.0
+    """Exponential data weighting; 0 = off (Case A)."""
+    beta: float = 0.0
+    """Prescribed degree of stability (only with gamma > 0)."""
+    constraints: float = 0.0
+    """1: enforce |V| <= V_max over the horizon with OSQP (eq. (28)); 0: the unconstrained law."""
+
+
+CASE_A = TVMPCSettings(q=800.0, r=0.01, gamma=0.0, beta=0.0)
+"""Seed 000 Table 3."""
+CASE_B = TVMPCSettings(q=1.0, r=0.1, gamma=15.0, beta=-0.1)
+"""Seed 000 Table 4."""
+
+
+class TVMPC:
+    def __init__(self, context: ControllerContext, settings: TVMPCSettings = CASE_B) -> None:
+        s = settings
+        n = int(s.n_laguerre)
+        if n < 1 or n != s.n_laguerre or not s.prediction_horizon > 0.0:
+            raise ConfigError("tvmpc: n_laguerre must be a whole number >= 1 and prediction_horizon > 0")
+        self.settings = s
+        self._dynamics = FurutaDynamics(context.prior, "exact")
+        self._f = lambda x: self._dynamics.f(x, 0.0)
+        self._period, self._reference, self._v_limit = context.control_period, context.reference, context.voltage_limit
+        self.A_p, self.L0 = laguerre_generator(s.p, n)
+        self._cost = LaguerreCost(self.A_p, self.L0, s.prediction_horizon)
+        C = np.hstack([np.zeros((2, 4)), np.eye(2)])
+        self.Q = s.q * C.T @ C
+        self._constraint_rows = None
+        if s.constraints:
+            self._setup_constraints()
+        self.reset()
+
+    def reset(self) -> None:
+        self._steps = 0
+        self._u = 0.0
+        self._udot = 0.0
+        self._condition = math.nan
+        self._max_real = math.nan
+        self._fitness = math.nan
+        self._predicted_next: np.ndarray | None = None
+        self._qp = None
+
+    # --- model -----------------------------------------------------------------------------------
+    def augmented_model(self, x_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(A, B, A_m)`` of eq. (13) at the state ``x_m``."""
+        A_m = decompose(self._f, x_m)
+        B_m = input_matrix(self._dynamics, x_m)
+        A = np.zeros((6, 6))
+        A[:4, :4] = A_m
+        A[4:, :4] = _C_M
+        B = np.vstack([B_m, np.zeros((2, 1))])
+        return A, B, A_m
+
+    def cost_matrices(self, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(Omega, psi, A_pred)`` with the exponential weighting of eq. (32)-(37) when gamma > 0."""
+        s = self.settings
+        Q, A_pred = self.Q, A
+        if s.gamma > 0.0:
+            P = _care(A + s.beta * np.eye(6), B, self.Q, s.r)
+            Q = self.Q + 2.0 * (s.gamma + s.beta) * P
+            A_pred = A - s.gamma * np.eye(6)
+        Omega, psi = self._cost.matrices(A_pred, B, Q, s.r)
+        return Omega, psi, A_pred
+
+    # --- control ---------------------------------------------------------------------------------
+    def step(self, y, t: float) -> float:
+        x_m = np.array([float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])])
+        A, B, A_m = self.augmented_model(x_m)
+        if self._predicted_next is not None:
+            self._fitness = float(np.linalg.norm(decompose(self._f, self._predicted_next) - A_m, 2))
+        Omega, psi, A_pred = self.cost_matrices(A, B)
+        self._steps += 1
+        if self._steps % 10 == 1:  # the 2-norm condition number, every 10th period (it costs 0.1 ms)
+            eigenvalues = np.linalg.eigvalsh(Omega)  # Omega is symmetric
+            self._condition = float(abs(eigenvalues).max() / max(abs(eigenvalues).min(), 1e-300))
+        self._max_real = float(np.linalg.eigvals(A_pred).real.max())
+        r, r_rate = self._reference(t), self._reference_rate(t)
+        z = self._dynamics.f(x_m, self._u)  # xdot_m: the model's, the accelerations are not measured
+        x = np.concatenate([z, [x_m[0] - r, x_m[2] - r_rate]])
+        if self._constraint_rows is not None:
+            eta = self._constrained_eta(Omega, psi @ x)
+        else:
+            eta = -_solve_spd(Omega, psi @ x)
+        self._udot = float(self.L0 @ eta)
+        self._u = self._u + self._period * self._udot  # eq. (29)-(31)
+        h = self._period
+        self._predicted_next = x_m + h * z  # one-step (Euler) prediction for the fitness check
+        return self._u
+
+    def _reference_rate(self, t: float) -> float:
+        h = 1e-5
+        return (self._reference(t + h) - self._reference(t - h)) / (2.0 * h)
+
+    # --- constraints (eq. (28)) ---------------------------------------------------------------
+    def _setup_constraints(self) -> None:
+        """``|u(tau)| <= V_max`` at 10 instants of the horizon: ``u(tau) = u_prev + S(tau)' eta``
+        with ``S(tau) = int_0^tau L = A_p^-1 (e^{A_p tau} - I) L(0)``."""
+        s = self.settings
+        taus = np.linspace(self._period, s.prediction_horizon, 10)
+        A_p_inv = np.linalg.inv(self.A_p)
+        self._constraint_rows = np.array([A_p_inv @ (scipy.linalg.expm(self.A_p * tau) - np.eye(len(self.L0))) @ self.L0 for tau in taus])
+
+    def _constrained_eta(self, Omega: np.ndarray, linear: np.ndarray) -> np.ndarray:
+        import osqp
+        import scipy.sparse
+
+        rows = self._constraint_rows
+        lower = -self._v_limit - self._u
+        upper = self._v_limit - self._u
+        solver = osqp.OSQP()
+        solver.setup(
+            scipy.sparse.triu(scipy.sparse.csc_matrix(2.0 * Omega), format="csc"),
+            2.0 * linear,
+            scipy.sparse.csc_matrix(rows),
+            np.full(len(rows), lower),
+            np.full(len(rows), upper),
+            verbose=False,
+            eps_abs=1e-7,
+            eps_rel=1e-7,
+            polishing=True,
+        )
+        result = solver.solve(raise_error=False)
+        if str(result.info.status).lower() != "solved" or result.x is None or not np.all(np.isfinite(result.x)):
+            return -np.linalg.solve(Omega, linear)  # fall back to the unconstrained law (then clipped)
+        return np.asarray(result.x)
+
+    def internals(self) -> dict[str, float]:
+        return {
+            "omega_condition": self._condition,
+            "max_real_eigenvalue": self._max_real,
+            "fitness": self._fitness,
+            "dV_dt": self._udot,
+        }
+
+
+def _solve_spd(Omega: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``Omega^-1 b`` by Cholesky (Omega is the Hessian, symmetric positive definite); LU if the
+    Cholesky factorisation fails (Case A's Omega is numerically indefinite)."""
+    try:
+        return scipy.linalg.cho_solve(scipy.linalg.cho_factor(Omega, check_finite=False), b, check_finite=False)
+    except np.linalg.LinAlgError:
+        return np.linalg.solve(Omega, b)
+
+
+def _care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, r: float) -> np.ndarray:
+    """Stabilising solution of ``A'P + PA - P B B' P / r + Q = 0`` (eq. (37)).
+
+    From the stable invariant subspace of the Hamiltonian (ordered real Schur form, one 12x12
+    factorisation, ~10x cheaper than ``scipy.linalg.solve_continuous_are``, which it falls back
+    to when the subspace is ill-conditioned or the residual is not small).
+    """
+    n = A.shape[0]
+    H = np.block([[A, -np.outer(B[:, 0], B[:, 0]) / r], [-Q, -A.T]])
+    _, U, stable = scipy.linalg.schur(H, output="real", sort="lhp")
+    if stable == n:
+        U11, U21 = U[:n, :n], U[n:, :n]
+        if np.linalg.cond(U11) < 1e10:
+            P = np.linalg.solve(U11.T, U21.T).T
+            P = 0.5 * (P + P.T)
+            residual = A.T @ P + P @ A - np.outer(P @ B[:, 0], P @ B[:, 0]) / r + Q
+            if np.abs(residual).max() <= 1e-8 * max(1.0, np.abs(P).max()):
+                return P
+    return scipy.linalg.solve_continuous_are(A, B, Q, np.array([[r]]))
+
+
+def make_tvmpc_case_a(context: ControllerContext) -> TVMPC:
+    """Seed 000 TV-MPC, Case A (Table 3: no exponential data weighting)."""
+    return TVMPC(context, settings_from_options(CASE_A, context.options, "tvmpc_case_a"))
+
+
+def make_tvmpc_case_b(context: ControllerContext) -> TVMPC:
+    """Seed 000 TV-MPC, Case B (Table 4: exponential data weighting, gamma = 15, beta = -0.1)."""
+    return TVMPC(context, settings_from_options(CASE_B, context.options, "tvmpc_case_b"))

@@ -1,0 +1,118 @@
+"""Seed 000 TV-MPC: decomposition, Laguerre functions, algebraic cost matrices, the two cases."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.linalg
+
+from furuta_bench.dynamics import FurutaDynamics
+from furuta_bench.metrics import episode_metrics
+from furuta_bench.params import params_for
+from furuta_bench.registry import load_controller
+from furuta_bench.runner import run
+from furuta_bench.scenarios import get_scenario
+from furuta_controllers.tvmpc.laguerre import laguerre_functions, laguerre_generator
+from furuta_controllers.tvmpc.prediction import LaguerreCost, laguerre_cost_matrices
+from furuta_controllers.tvmpc.sdc import decompose, input_matrix, upright_closed_form
+
+
+@pytest.mark.parametrize("plant", ["qube", "srv02"])
+def test_decomposition_reproduces_f_exactly_including_zero_components(plant):
+    dynamics = FurutaDynamics(params_for(plant))
+    f = lambda x: dynamics.f(x, 0.0)  # noqa: E731
+    rng = np.random.default_rng(0)
+    states = [rng.uniform(-2, 2, 4) * [1, 1.5, 5, 10] for _ in range(30)]
+    states += [np.array([0.0, 0.4, 1.0, -2.0]), np.array([0.3, 0.0, 0.0, 1.0]), np.array([0.0, 0.0, 0.0, 0.0]), np.array([0.2, 1.0, 3.0, 0.0])]
+    for x in states:
+        A = decompose(f, x)
+        assert np.all(np.isfinite(A))
+        np.testing.assert_allclose(A @ x, f(x) - f(np.zeros(4)), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(input_matrix(dynamics, x)[:, 0], dynamics.f(x, 1.0) - f(x), rtol=1e-12, atol=1e-15)
+
+
+def test_decomposition_matches_the_closed_form_at_upright():
+    dynamics = FurutaDynamics(params_for("srv02"))
+    f = lambda x: dynamics.f(x, 0.0)  # noqa: E731
+    for dtheta, dalpha in [(0.5, -1.0), (0.0, 2.0), (3.0, 0.0)]:
+        A = decompose(f, np.array([0.0, 0.0, dtheta, dalpha]))
+        closed = upright_closed_form(dynamics, dtheta, dalpha)
+        np.testing.assert_allclose(A[:, [0, 2, 3]], closed[:, [0, 2, 3]], rtol=1e-6, atol=1e-9)
+    # and the zero-alpha column is the limit (the linearisation's alpha column)
+    A0 = decompose(f, np.zeros(4))
+    np.testing.assert_allclose(A0, dynamics.linearize()[0], rtol=1e-5, atol=1e-6)
+
+
+def test_laguerre_functions_are_orthonormal_on_zero_to_infinity():
+    times = np.linspace(0.0, 60.0, 60001)
+    L = laguerre_functions(0.8, 8, times)
+    gram = scipy.integrate.simpson(L[:, :, None] * L[:, None, :], x=times, axis=0)
+    np.testing.assert_allclose(gram, np.eye(8), atol=1e-6)
+
+
+@pytest.mark.parametrize("shift", [0.0, 3.0], ids=["with integrator", "shifted"])
+def test_algebraic_omega_and_psi_equal_fine_quadrature(shift):
+    rng = np.random.default_rng(2)
+    A = rng.normal(size=(6, 6))
+    A[4:] = 0.0
+    A[4, 0] = A[5, 2] = 1.0  # the embedded integrator: two zero eigenvalues
+    A -= shift * np.eye(6)
+    B = rng.normal(size=(6, 1))
+    Q = np.diag([0, 0, 0, 0, 1.0, 2.0]) + 0.05 * np.eye(6)
+    A_p, L0 = laguerre_generator(1.1, 5)
+    T = 1.5
+    Omega, psi = laguerre_cost_matrices(A, B, Q, 0.1, A_p, L0, T)
+    Omega_fast, psi_fast = LaguerreCost(A_p, L0, T).matrices(A, B, Q, 0.1)
+
+    def phi_t(t):  # phi(t)' = int_0^t e^{A (t - s)} B L(s)' ds, by adaptive quadrature
+        if t == 0.0:
+            return np.zeros((6, 5))
+        integrand = lambda s: scipy.linalg.expm(A * (t - s)) @ B @ (scipy.linalg.expm(A_p * s) @ L0)[None, :]  # noqa: E731
+        return scipy.integrate.quad_vec(integrand, 0.0, t, epsabs=1e-13)[0]
+
+    taus = np.linspace(0.0, T, 301)
+    P = np.array([phi_t(t) for t in taus])
+    E = np.array([scipy.linalg.expm(A * t) for t in taus])
+    Omega_q = 0.1 * np.eye(5) + scipy.integrate.simpson(np.einsum("tin,ij,tjm->tnm", P, Q, P), x=taus, axis=0)
+    psi_q = scipy.integrate.simpson(np.einsum("tin,ij,tjk->tnk", P, Q, E), x=taus, axis=0)
+    for O, p in ((Omega, psi), (Omega_fast, psi_fast)):
+        np.testing.assert_allclose(O, Omega_q, rtol=2e-5, atol=1e-8 * np.abs(Omega_q).max())
+        np.testing.assert_allclose(p, psi_q, rtol=2e-5, atol=1e-8 * np.abs(psi_q).max())
+
+
+@pytest.fixture(scope="module")
+def case_runs():
+    runs = {}
+    for case in ("a", "b"):
+        scenario = get_scenario(f"srv02/tvmpc-case-{case}-v1")
+        runs[case] = (scenario, run(scenario, load_controller(f"tvmpc_case_{case}"), 0))
+    return runs
+
+
+def test_case_b_tracks_the_cubic_reference_on_the_mujoco_plant(case_runs):
+    scenario, trajectory = case_runs["b"]
+    metrics = episode_metrics(trajectory, scenario)
+    assert metrics["success"], metrics["failure_reasons"]
+    rate_reference = np.gradient(trajectory.reference, trajectory.t)
+    assert np.abs(trajectory.x[:, 2] - rate_reference).max() < 0.10  # paper: within 0.10 rad/s
+    assert np.abs(trajectory.x[:, 0] - trajectory.reference).max() < 0.15  # paper 0.10 rad; see docs
+    assert np.nanmax(trajectory.internals["max_real_eigenvalue"]) < 0.0  # A_gamma stays Hurwitz
+    assert np.nanmax(trajectory.internals["fitness"]) < 0.05
+
+
+def test_case_a_is_orders_of_magnitude_worse_conditioned_than_case_b(case_runs):
+    cond_a = np.nanmedian(case_runs["a"][1].internals["omega_condition"])
+    cond_b = np.nanmedian(case_runs["b"][1].internals["omega_condition"])
+    assert cond_b < 100.0 and cond_a > 1e6 * cond_b
+    assert np.nanmax(case_runs["a"][1].internals["max_real_eigenvalue"]) > 0.0  # unstable prediction model
+
+
+def test_tvmpc_voltage_law_integrates_udot():
+    from furuta_bench.testing import default_context
+    from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
+
+    controller = TVMPC(default_context("srv02"), CASE_B)
+    u0 = controller.step(np.array([0.05, 0.02, 0.0, 0.0]), 0.0)
+    udot = controller.internals()["dV_dt"]
+    assert u0 == pytest.approx(0.01 * udot) and math.isfinite(u0)
