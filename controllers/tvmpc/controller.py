@@ -126,13 +126,14 @@ class TVMPC:
         x_m = np.array([float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])])
         A, B, A_m = self.augmented_model(x_m)
         if self._predicted_next is not None:
-            self._fitness = float(np.linalg.norm(decompose(self._f, self._predicted_next) - A_m, 2))
+            difference = decompose(self._f, self._predicted_next) - A_m  # Euclidean (spectral) norm:
+            self._fitness = float(np.sqrt(max(np.linalg.eigvalsh(difference.T @ difference)[-1], 0.0)))
         Omega, psi, A_pred = self.cost_matrices(A, B)
         self._steps += 1
         if self._steps % 10 == 1:  # the 2-norm condition number, every 10th period (it costs 0.1 ms)
             eigenvalues = np.linalg.eigvalsh(Omega)  # Omega is symmetric
             self._condition = float(abs(eigenvalues).max() / max(abs(eigenvalues).min(), 1e-300))
-        self._max_real = float(np.linalg.eigvals(A_pred).real.max())
+        self._max_real = float(self._cost.last_eigenvalues.real.max())
         r, r_rate = self._reference(t), self._reference_rate(t)
         z = self._dynamics.f(x_m, self._u)  # xdot_m: the model's, the accelerations are not measured
         x = np.concatenate([z, [x_m[0] - r, x_m[2] - r_rate]])
@@ -205,19 +206,23 @@ def _care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, r: float) -> np.ndarray:
     """Stabilising solution of ``A'P + PA - P B B' P / r + Q = 0`` (eq. (37)).
 
     From the stable invariant subspace of the Hamiltonian (ordered real Schur form, one 12x12
-    factorisation, ~10x cheaper than ``scipy.linalg.solve_continuous_are``, which it falls back
-    to when the subspace is ill-conditioned or the residual is not small).
+    factorisation, several times cheaper than ``scipy.linalg.solve_continuous_are``, which it
+    falls back to when the residual is not small).
     """
     n = A.shape[0]
-    H = np.block([[A, -np.outer(B[:, 0], B[:, 0]) / r], [-Q, -A.T]])
-    _, U, stable = scipy.linalg.schur(H, output="real", sort="lhp")
+    H = np.empty((2 * n, 2 * n))
+    H[:n, :n], H[:n, n:], H[n:, :n], H[n:, n:] = A, -np.outer(B[:, 0], B[:, 0]) / r, -Q, -A.T
+    _, U, stable = scipy.linalg.schur(H, output="real", sort="lhp", check_finite=False)
     if stable == n:
         U11, U21 = U[:n, :n], U[n:, :n]
-        if np.linalg.cond(U11) < 1e10:
+        try:
             P = np.linalg.solve(U11.T, U21.T).T
+        except np.linalg.LinAlgError:
+            P = None
+        if P is not None:
             P = 0.5 * (P + P.T)
             residual = A.T @ P + P @ A - np.outer(P @ B[:, 0], P @ B[:, 0]) / r + Q
-            if np.abs(residual).max() <= 1e-8 * max(1.0, np.abs(P).max()):
+            if np.isfinite(residual).all() and np.abs(residual).max() <= 1e-8 * max(1.0, np.abs(P).max()):
                 return P
     return scipy.linalg.solve_continuous_are(A, B, Q, np.array([[r]]))
 

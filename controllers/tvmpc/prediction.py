@@ -72,6 +72,8 @@ class LaguerreCost:
         self._exp_Ap = scipy.linalg.expm(A_p * T_p)
         self._S, self._V = scipy.linalg.schur(A_p, output="real")  # A_p = V S V'
         self._trsyl = scipy.linalg.get_lapack_funcs("trsyl", (self._S,))
+        self.last_eigenvalues = np.zeros(0)
+        """Eigenvalues of the last model ``A`` (the prediction model: Hurwitz or not)."""
 
     def _solve(self, T_a, U_a, T_b, U_b, C, isgn: int, transpose_b: bool = False, transpose_a: bool = False) -> np.ndarray:
         """``op(A) X + isgn X op(B) = C`` with ``A = U_a T_a U_a'``, ``B = U_b T_b U_b'`` (real
@@ -86,7 +88,7 @@ class LaguerreCost:
     def matrices(self, A: np.ndarray, B: np.ndarray, Q: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
         """``(Omega, psi)`` of eq. (22)."""
         S, V, T_p = self._S, self._V, self.T_p
-        T_a, U_a = scipy.linalg.schur(A, output="real")
+        T_a, U_a = scipy.linalg.schur(A, output="real", check_finite=False)
         # X: A X - X A_p' = -B L0'  (A_p' = V S' V')
         X = self._solve(T_a, U_a, S, V, -np.outer(B[:, 0], self.L0), -1, transpose_b=True)
         exp_A = scipy.linalg.expm(A * T_p)
@@ -98,6 +100,7 @@ class LaguerreCost:
         # I2: A_p Y + Y A = e^{A_p T} M e^{A T} - M  (A_p has eigenvalues -p; A and A_p share none
         # unless A has the eigenvalue +p)
         eig_a = np.linalg.eigvals(A)
+        self.last_eigenvalues = eig_a
         if np.min(np.abs(eig_a - self.L0[0] ** 2 / 2.0)) > 1e-8:
             I2 = self._solve(S, V, T_a, U_a, exp_Ap @ XtQ @ exp_A - XtQ, 1)
         else:
