@@ -1,4 +1,4 @@
-"""Side-by-side numbers for docs/reproduction.md: seed 001 Table 1 and seed 002 sec. VIII-IX.
+"""Side-by-side numbers for docs/reproduction.md: seed 001 Table 1, seed 002 sec. VIII-IX, seed 000 Cases A/B.
 
 Run:  python benchmarks/reproduce_papers.py   (about a minute)
 """
@@ -73,6 +73,65 @@ def seed002_comparisons() -> None:
         print(f"| {name} | {' | '.join(cells)} | {trajectory.status} |")
 
 
+def seed000_cases(figures: str = "docs/figures") -> None:
+    """Seed 000 Case A / Case B on the SRV02: numbers and the figures of its Fig. 4-15."""
+    import pathlib
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    print()
+    print("Seed 000 TV-MPC on the MuJoCo SRV02 + ROTPEN (cubic -20 -> +20 deg, h = 10 ms, all states measured)")
+    print("| case | cond(Omega) paper | ours (median / max) | max theta error paper | ours | max dtheta error paper | ours | A_gamma Hurwitz | max fitness | status |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    paper = {"a": ("2.82e13", "0.046 rad", "-"), "b": ("12.45", "0.10 rad", "0.10 rad/s")}
+    out = pathlib.Path(figures)
+    out.mkdir(parents=True, exist_ok=True)
+    for case in ("a", "b"):
+        scenario = get_scenario(f"srv02/tvmpc-case-{case}-v1")
+        trajectory = run(scenario, load_controller(f"tvmpc_case_{case}"), 0)
+        t, x, internals = trajectory.t, trajectory.x, trajectory.internals
+        rate_reference = np.gradient(trajectory.reference, t)
+        cond = internals["omega_condition"]
+        hurwitz = bool(np.nanmax(internals["max_real_eigenvalue"]) < 0.0)
+        print(
+            f"| {case.upper()} | {paper[case][0]} | {np.nanmedian(cond):.3g} / {np.nanmax(cond):.3g} | {paper[case][1]} | "
+            f"{np.abs(x[:, 0] - trajectory.reference).max():.3f} rad | {paper[case][2]} | "
+            f"{np.abs(x[:, 2] - rate_reference).max():.3f} rad/s | {'yes' if hurwitz else 'no'} | "
+            f"{np.nanmax(internals['fitness']):.2g} | {trajectory.status} |"
+        )
+        figure, axes = plt.subplots(3, 2, figsize=(11, 8), constrained_layout=True)
+        axes[0, 0].plot(t, np.degrees(x[:, 0]), "k", label="theta")
+        axes[0, 0].plot(t, np.degrees(trajectory.reference), "r--", label="theta_ref")
+        axes[0, 0].set_ylabel("arm (deg)")
+        axes[0, 1].plot(t, x[:, 2], "k", label="dtheta")
+        axes[0, 1].plot(t, rate_reference, "r--", label="dtheta_ref")
+        axes[0, 1].set_ylabel("arm rate (rad/s)")
+        axes[1, 0].plot(t, np.degrees(wrap_to_pi(x[:, 1])), "k")
+        axes[1, 0].set_ylabel("pendulum (deg)")
+        axes[1, 1].step(t[:-1], trajectory.u_applied, "k", where="post", label="V")
+        axes[1, 1].plot(t[:-1], internals["dV_dt"], "tab:blue", alpha=0.7, label="dV/dt")
+        axes[1, 1].set_ylabel("V, dV/dt")
+        axes[2, 0].plot(t[:-1], internals["fitness"], "k")
+        axes[2, 0].set_ylabel("||A_m(x_pred) - A_m(x)||")
+        axes[2, 0].set_xlabel("time (s)")
+        axes[2, 1].plot(t[:-1], internals["max_real_eigenvalue"], "k")
+        axes[2, 1].axhline(0.0, color="tab:red", linewidth=0.8)
+        axes[2, 1].set_ylabel("max Re eig of prediction model")
+        axes[2, 1].set_xlabel("time (s)")
+        for ax in axes.flat:
+            ax.grid(alpha=0.3)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
+        figure.suptitle(f"Seed 000 Case {case.upper()} on the MuJoCo SRV02 ({trajectory.status})")
+        figure.savefig(out / f"seed000_case_{case}.png", dpi=90)
+        plt.close(figure)
+    print(f"Figures: {out}/seed000_case_a.png, {out}/seed000_case_b.png")
+
+
 if __name__ == "__main__":
     seed001_table()
     seed002_comparisons()
+    seed000_cases()

@@ -54,6 +54,8 @@ DEFAULT_SUITE: tuple[tuple[str, str], ...] = (
     *(("srv02/step-v1", c) for c in ("lqr", "pid", "mpc")),
     *(("srv02/cubic-v1", c) for c in ("lqr", "lqr_integral", "mpc")),
     *(("srv02/disturbance-v1", c) for c in ("lqr", "pid")),
+    ("srv02/tvmpc-case-a-v1", "tvmpc_case_a"),
+    ("srv02/tvmpc-case-b-v1", "tvmpc_case_b"),
     ("srv02/swingup-v1", "swingup_lqr"),
 )
 """(scenario id, controller) pairs; videos of the suite are made for the swing-ups."""
