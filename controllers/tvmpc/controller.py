@@ -97,7 +97,7 @@ class TVMPC:
         self._max_real = math.nan
         self._fitness = math.nan
         self._predicted_next: np.ndarray | None = None
-        self._qp = None
+        self._P: np.ndarray | None = None
 
     # --- model -----------------------------------------------------------------------------------
     def augmented_model(self, x_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -115,7 +115,8 @@ class TVMPC:
         s = self.settings
         Q, A_pred = self.Q, A
         if s.gamma > 0.0:
-            P = _care(A + s.beta * np.eye(6), B, self.Q, s.r)
+            P = _care(A + s.beta * np.eye(6), B, self.Q, s.r, self._P)
+            self._P = P
             Q = self.Q + 2.0 * (s.gamma + s.beta) * P
             A_pred = A - s.gamma * np.eye(6)
         Omega, psi = self._cost.matrices(A_pred, B, Q, s.r)
@@ -125,14 +126,19 @@ class TVMPC:
     def step(self, y, t: float) -> float:
         x_m = np.array([float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])])
         A, B, A_m = self.augmented_model(x_m)
-        if self._predicted_next is not None:
+        self._steps += 1
+        diagnostics = self._steps % 10 == 1  # condition number and fitness every 10th period (0.2 ms)
+        if diagnostics and self._predicted_next is not None:
             difference = decompose(self._f, self._predicted_next) - A_m  # Euclidean (spectral) norm:
             self._fitness = float(np.sqrt(max(np.linalg.eigvalsh(difference.T @ difference)[-1], 0.0)))
+        elif not diagnostics:
+            self._fitness = math.nan
         Omega, psi, A_pred = self.cost_matrices(A, B)
-        self._steps += 1
-        if self._steps % 10 == 1:  # the 2-norm condition number, every 10th period (it costs 0.1 ms)
+        if diagnostics:  # the 2-norm condition number
             eigenvalues = np.linalg.eigvalsh(Omega)  # Omega is symmetric
             self._condition = float(abs(eigenvalues).max() / max(abs(eigenvalues).min(), 1e-300))
+        else:
+            self._condition = math.nan
         self._max_real = float(self._cost.last_eigenvalues.real.max())
         r, r_rate = self._reference(t), self._reference_rate(t)
         z = self._dynamics.f(x_m, self._u)  # xdot_m: the model's, the accelerations are not measured
@@ -202,14 +208,33 @@ def _solve_spd(Omega: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.linalg.solve(Omega, b)
 
 
-def _care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, r: float) -> np.ndarray:
+def _care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, r: float, guess: np.ndarray | None = None) -> np.ndarray:
     """Stabilising solution of ``A'P + PA - P B B' P / r + Q = 0`` (eq. (37)).
+
+    With the previous period's solution as ``guess``, two Newton-Kleinman steps (one 6x6
+    Lyapunov equation each) usually reach the residual tolerance; otherwise:
 
     From the stable invariant subspace of the Hamiltonian (ordered real Schur form, one 12x12
     factorisation, several times cheaper than ``scipy.linalg.solve_continuous_are``, which it
     falls back to when the residual is not small).
     """
     n = A.shape[0]
+
+    def converged(P: np.ndarray) -> bool:
+        residual = A.T @ P + P @ A - np.outer(P @ B[:, 0], P @ B[:, 0]) / r + Q
+        return bool(np.isfinite(residual).all() and np.abs(residual).max() <= 1e-8 * max(1.0, np.abs(P).max()))
+
+    if guess is not None:
+        P = guess
+        for _ in range(2):
+            K = (B[:, 0] @ P) / r
+            A_cl = A - np.outer(B[:, 0], K)
+            if np.linalg.eigvals(A_cl).real.max() >= 0.0:
+                break
+            P = scipy.linalg.solve_continuous_lyapunov(A_cl.T, -(Q + r * np.outer(K, K)))
+            P = 0.5 * (P + P.T)
+            if converged(P):
+                return P
     H = np.empty((2 * n, 2 * n))
     H[:n, :n], H[:n, n:], H[n:, :n], H[n:, n:] = A, -np.outer(B[:, 0], B[:, 0]) / r, -Q, -A.T
     _, U, stable = scipy.linalg.schur(H, output="real", sort="lhp", check_finite=False)
@@ -221,8 +246,7 @@ def _care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, r: float) -> np.ndarray:
             P = None
         if P is not None:
             P = 0.5 * (P + P.T)
-            residual = A.T @ P + P @ A - np.outer(P @ B[:, 0], P @ B[:, 0]) / r + Q
-            if np.isfinite(residual).all() and np.abs(residual).max() <= 1e-8 * max(1.0, np.abs(P).max()):
+            if converged(P):
                 return P
     return scipy.linalg.solve_continuous_are(A, B, Q, np.array([[r]]))
 
