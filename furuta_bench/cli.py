@@ -167,6 +167,26 @@ def _fidelity(args: argparse.Namespace) -> int:
     return 0 if all(report.targets().values()) else 1
 
 
+def _identify(args: argparse.Namespace) -> int:
+    from furuta_bench.io import ensure_output_dir, write_atomic, write_json_atomic
+
+    try:
+        from furuta_controllers.sysid.report import IdentificationSettings, identification_study, markdown_report
+    except ImportError as error:  # the pipeline lives with the contestants
+        raise ConfigError(f"system identification needs furuta_controllers: {error}") from None
+    if not args.amplitude > 0.0 or not args.duration > 0.0:
+        raise ConfigError("--amplitude and --duration must be > 0")
+    out_dir = ensure_output_dir(args.out if args.out is not None else pathlib.Path("out") / f"identify-{args.plant}")
+    settings = IdentificationSettings(amplitude=args.amplitude, duration=args.duration, seed=args.seed)
+    report = identification_study(args.plant, settings)
+    text = markdown_report(report)
+    print(text)
+    json_path = write_json_atomic(out_dir / "identified_model.json", report)
+    md_path = write_atomic(out_dir / "report.md", lambda temp: temp.write_text(text + "\n", encoding="utf-8"))
+    print(f"\nwrote {json_path} and {md_path}")
+    return 0
+
+
 def _add_set(parser: argparse.ArgumentParser, help_text: str) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=help_text)
 
@@ -211,6 +231,21 @@ def build_parser() -> argparse.ArgumentParser:
     suite.add_argument("--videos", choices=("highlights", "all", "none"), default="highlights", help="which episodes get an MP4")
     suite.add_argument("--no-rerun", action="store_true", help="do not write rerun recordings")
     suite.set_defaults(handler=_suite)
+
+    identify = commands.add_parser(
+        "identify",
+        help="identify the plant's linear model from simulated experiments (seed 002 Algorithm 1)",
+        description="PRBS experiment about hanging with the realistic sensors, PO-MOESP, structure transform, "
+        "output-error refinement, flip to upright; validation on square waves and coloured PRBS; errors against "
+        "the true linearisation; LQR designed from the identified model on the plant. Writes identified_model.json "
+        "and report.md.",
+    )
+    identify.add_argument("--plant", required=True, choices=plants)
+    identify.add_argument("--amplitude", type=float, default=1.0, help="PRBS amplitude, V")
+    identify.add_argument("--duration", type=float, default=30.0, help="identification experiment, s")
+    identify.add_argument("--seed", type=int, default=0)
+    identify.add_argument("--out", type=pathlib.Path, default=None, help="output directory (default: out/identify-PLANT)")
+    identify.set_defaults(handler=_identify)
 
     fidelity = commands.add_parser(
         "fidelity",

@@ -1,0 +1,187 @@
+"""The whole identification study of one plant: experiments, fit, validation, ground truth, closed loop.
+
+Used by ``furuta-bench identify``. Ground truth is known here (the simulated plant's analytic
+linearisation), so the report can give what no hardware paper can: entry and pole errors of
+the identified model.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from furuta_bench.dynamics import HANGING, UPRIGHT, FurutaDynamics, discretize_zoh
+from furuta_bench.experiments import coloured_prbs, prbs, record_open_loop, square_wave
+from furuta_bench.interfaces import ControllerContext
+from furuta_bench.metrics import episode_metrics
+from furuta_bench.runner import run
+from furuta_bench.scenarios import get_scenario
+
+from furuta_controllers._model import wrap
+from furuta_controllers.lqr import LQRSettings, design_lqr
+from furuta_controllers.sysid.identify import StructuredIdentifier, residual_correlations, vaf
+
+__all__ = ["IdentificationSettings", "ModelLQR", "identification_study", "markdown_report"]
+
+
+@dataclasses.dataclass(frozen=True)
+class IdentificationSettings:
+    amplitude: float = 1.0
+    """PRBS and validation amplitude, V."""
+    duration: float = 30.0
+    """Identification experiment, s."""
+    validation_amplitude: float = 0.3
+    """Square waves and coloured PRBS of validation, V: the QUBE's cable spring is so weak that
+    0.5 V of coloured PRBS already drives its arm past the 2 rad trip."""
+    validation_duration: float = 15.0
+    period: float = 0.01
+    block_rows: int = 15
+    seed: int = 0
+
+
+class ModelLQR:
+    """LQR (same weights as ``lqr``) designed from a given continuous upright model ``(A, B)``."""
+
+    def __init__(self, context: ControllerContext, A: np.ndarray, B: np.ndarray) -> None:
+        A_d, B_d = discretize_zoh(A, B, context.control_period)
+        design = design_lqr(A_d, B_d, LQRSettings(), context.control_period)
+        self._k, self._g, self._reference = design.K, design.G, context.reference
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, y, t: float) -> float:
+        x = np.array([float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])])
+        return float(self._g * self._reference(t) - self._k @ x)
+
+
+def _relative_errors(identified: np.ndarray, true: np.ndarray) -> dict[str, float]:
+    nonzero = np.abs(true) > 1e-9 * np.abs(true).max()
+    return {
+        "max_rel_entry_error": float((np.abs(identified - true)[nonzero] / np.abs(true[nonzero])).max()),
+        "max_abs_error_zero_entries": float(np.abs(identified - true)[~nonzero].max()) if (~nonzero).any() else 0.0,
+    }
+
+
+def _pole_errors(identified: np.ndarray, true: np.ndarray) -> dict[str, object]:
+    p_id = np.sort_complex(np.linalg.eigvals(identified))
+    p_true = np.sort_complex(np.linalg.eigvals(true))
+    scale = np.maximum(np.abs(p_true), 1e-6)
+    return {
+        "identified": [[float(p.real), float(p.imag)] for p in p_id],
+        "true": [[float(p.real), float(p.imag)] for p in p_true],
+        "max_rel_error": float((np.abs(p_id - p_true) / scale)[np.abs(p_true) > 1e-6].max()),
+    }
+
+
+def identification_study(plant: str, settings: IdentificationSettings = IdentificationSettings()) -> dict:
+    """Run everything and return a JSON-ready report (the identified matrices included)."""
+    s = settings
+    started = time.perf_counter()
+    rng = np.random.default_rng(s.seed)
+    n = int(round(s.duration / s.period))
+    u, y, _ = record_open_loop(plant, prbs(n, s.amplitude, rng), period=s.period, seed=s.seed)
+    model = StructuredIdentifier(s.period, block_rows=s.block_rows).fit(u, y)
+    fit_time = time.perf_counter() - started
+
+    n_val = int(round(s.validation_duration / s.period))
+    validation_inputs = {
+        "square_8_rad_s": square_wave(n_val, s.validation_amplitude, 8.0, s.period),
+        "square_4_rad_s": square_wave(n_val, s.validation_amplitude, 4.0, s.period),
+        "coloured_prbs": coloured_prbs(n_val, s.validation_amplitude, 20.0, s.period, rng),
+    }
+    validation = {}
+    for name, inputs in validation_inputs.items():
+        u_v, y_v, _ = record_open_loop(plant, inputs, period=s.period, seed=s.seed)
+        y_hat = model.predict(u_v, np.concatenate([y_v[0], [0.0, 0.0]]))
+        correlations = residual_correlations(y_v - y_hat, u_v)
+        band = correlations["band"]
+        validation[name] = {
+            "vaf_percent": [float(v) for v in vaf(y_v, y_hat)],
+            "residual_autocorrelation_outside_99_band": [
+                float(np.mean(np.abs(c[1:]) > band)) for c in correlations["autocorrelation"]
+            ],
+            "input_cross_correlation_outside_99_band": [
+                float(np.mean(np.abs(c) > band)) for c in correlations["cross_correlation"]
+            ],
+        }
+
+    true = FurutaDynamics(get_scenario(f"{plant}/balance-v1").true_params())
+    A_h, B_h = true.linearize(HANGING)
+    A_u, B_u = true.linearize(UPRIGHT)
+    ground_truth = {
+        "hanging_A": _relative_errors(model.A_hanging_, A_h),
+        "hanging_B": _relative_errors(model.B_hanging_, B_h),
+        "upright_A": _relative_errors(model.A_upright_, A_u),
+        "upright_B": _relative_errors(model.B_upright_, B_u),
+        "hanging_poles": _pole_errors(model.A_hanging_, A_h),
+        "upright_poles": _pole_errors(model.A_upright_, A_u),
+    }
+
+    closed_loop = {}
+    for scenario_id in (f"{plant}/balance-v1", f"{plant}/step-v1"):
+        scenario = get_scenario(scenario_id)
+        for label, (A, B) in (("identified", (model.A_upright_, model.B_upright_)), ("true", (A_u, B_u))):
+            trajectory = run(scenario, lambda context, A=A, B=B: ModelLQR(context, A, B), s.seed, controller_name=f"lqr_{label}")
+            m = episode_metrics(trajectory, scenario)
+            closed_loop[f"{scenario_id} lqr from {label} model"] = {
+                key: m[key] for key in ("success", "status", "rms_theta_error", "max_abs_alpha", "settling_time_arm", "control_effort_V2s")
+            }
+    return {
+        "plant": plant,
+        "settings": dataclasses.asdict(s),
+        "identified": {
+            "A_hanging": model.A_hanging_.tolist(),
+            "B_hanging": model.B_hanging_.ravel().tolist(),
+            "A_upright": model.A_upright_.tolist(),
+            "B_upright": model.B_upright_.ravel().tolist(),
+            "subspace_singular_values": model.singular_values_[:8].tolist(),
+            "refinement_cost": model.refinement_cost_,
+        },
+        "identification_data": {"samples": len(u), "max_abs_theta": float(np.abs(y[:, 0]).max()), "max_abs_alpha_from_hanging": float(np.abs(y[:, 1]).max())},
+        "validation": validation,
+        "ground_truth": ground_truth,
+        "closed_loop": closed_loop,
+        "fit_time_s": fit_time,
+        "total_time_s": time.perf_counter() - started,
+    }
+
+
+def markdown_report(report: dict) -> str:
+    """The study as Markdown (what ``furuta-bench identify`` prints and writes to report.md)."""
+    g = report["ground_truth"]
+    lines = [
+        f"# Identification of the {report['plant']} plant (seed 002 Algorithm 1)",
+        "",
+        f"PRBS +-{report['settings']['amplitude']} V about hanging, {report['identification_data']['samples']} samples at "
+        f"{report['settings']['period'] * 1e3:g} ms, encoder-quantised angles; fit {report['fit_time_s']:.2f} s, whole study "
+        f"{report['total_time_s']:.2f} s.",
+        "",
+        "## Identified model against the true plant's linearisation",
+        "",
+        "| model | max rel. error of A entries | of B entries | max rel. pole error |",
+        "|---|---|---|---|",
+        f"| hanging | {g['hanging_A']['max_rel_entry_error']:.2%} | {g['hanging_B']['max_rel_entry_error']:.2%} | {g['hanging_poles']['max_rel_error']:.2%} |",
+        f"| upright (flipped) | {g['upright_A']['max_rel_entry_error']:.2%} | {g['upright_B']['max_rel_entry_error']:.2%} | {g['upright_poles']['max_rel_error']:.2%} |",
+        "",
+        "| upright poles, identified | true |",
+        "|---|---|",
+    ]
+    for p_id, p_true in zip(g["upright_poles"]["identified"], g["upright_poles"]["true"]):
+        lines.append(f"| {p_id[0]:.3f} {p_id[1]:+.3f}j | {p_true[0]:.3f} {p_true[1]:+.3f}j |")
+    lines += ["", "## Validation on independent data (free-run simulation)", "",
+              "| experiment | VAF arm (%) | VAF pendulum (%) | residual autocorrelation outside 99 % band (arm, pendulum) | input cross-correlation outside band |",
+              "|---|---|---|---|---|"]
+    for name, v in report["validation"].items():
+        lines.append(
+            f"| {name} | {v['vaf_percent'][0]:.2f} | {v['vaf_percent'][1]:.2f} | "
+            f"{v['residual_autocorrelation_outside_99_band'][0]:.0%}, {v['residual_autocorrelation_outside_99_band'][1]:.0%} | "
+            f"{v['input_cross_correlation_outside_99_band'][0]:.0%}, {v['input_cross_correlation_outside_99_band'][1]:.0%} |"
+        )
+    lines += ["", "## Closing the loop", "", "| episode | success | RMS theta error (rad) | max abs alpha (rad) | arm settling (s) |", "|---|---|---|---|---|"]
+    for name, m in report["closed_loop"].items():
+        settle = "-" if m["settling_time_arm"] is None else f"{m['settling_time_arm']:.2f}"
+        lines.append(f"| {name} | {m['success']} | {m['rms_theta_error']:.3f} | {m['max_abs_alpha']:.3f} | {settle} |")
+    return "\n".join(lines)
