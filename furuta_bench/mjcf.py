@@ -131,6 +131,7 @@ def apply_params(spec: mujoco.MjSpec, params: FurutaParams, options: ModelOption
     arm_joint.damping = [p.Dr, 0.0, 0.0]
     arm_joint.stiffness = [p.K_cable, 0.0, 0.0]
     arm_joint.springref = 0.0
+    arm_joint.frictionloss = p.arm_friction
     spec.joint("pendulum").damping = [p.Dp, 0.0, 0.0]
 
     motor = spec.actuator("motor")

@@ -69,6 +69,10 @@ class FurutaParams:
     """Viscous damping of the arm joint, N m s / rad."""
     K_cable: float
     """Cable stiffness: restoring torque per radian of arm angle, N m / rad (seed 002 sec. II)."""
+    arm_friction: float = 0.0
+    """Coulomb (dry) friction torque on the arm, N m: MuJoCo's joint ``frictionloss``. It makes the
+    motor's dead zone of seed 002 sec. III-B (no motion below ``arm_friction Rm / (eta Kg kt)``
+    volts). Off by default; the analytic models ignore it."""
 
     # --- pendulum -----------------------------------------------------------------------------
     mp: float
@@ -102,7 +106,7 @@ class FurutaParams:
                 raise ConfigError(f"FurutaParams.{field.name}: expected a finite number, got {value!r}")
             object.__setattr__(self, field.name, float(value))
         strictly_positive = ("Rm", "kt", "km", "Kg", "V_max", "mr", "Lr", "Jr", "mp", "Lp", "lp", "Jp", "Jp_axial", "g")
-        non_negative = ("Lm", "Jm", "lr", "J_hub", "Dr", "K_cable", "Dp")
+        non_negative = ("Lm", "Jm", "lr", "J_hub", "Dr", "K_cable", "Dp", "arm_friction")
         for name in strictly_positive:
             if getattr(self, name) <= 0.0:
                 raise ConfigError(f"FurutaParams.{name}: must be > 0 (got {getattr(self, name)!r})")
@@ -132,6 +136,11 @@ class FurutaParams:
     def motor_damping(self) -> float:
         """Back-EMF damping on the arm, eta Kg^2 kt km / Rm, N m s / rad."""
         return self.eta * self.Kg**2 * self.kt * self.km / self.Rm
+
+    @property
+    def dead_zone_voltage(self) -> float:
+        """Voltage below which the arm does not start moving from rest, V (``arm_friction / motor_gain``)."""
+        return self.arm_friction / self.motor_gain
 
     @property
     def J_rotor_reflected(self) -> float:

@@ -25,7 +25,7 @@
     <geom name="housing" type="box" pos="0 0 0.051" size="0.051 0.051 0.051" material="housing"/>
     <geom name="top_plate" type="box" pos="0 0 0.1035" size="0.049 0.049 0.0015" material="housing_trim"/>
     <body name="arm" pos="0 0 0.14">
-      <joint name="arm" type="hinge" axis="0 0 1" damping="0.0003" stiffness="0.00093" springref="0"/>
+      <joint name="arm" type="hinge" axis="0 0 1" damping="0.0003" stiffness="0.00093" springref="0" frictionloss="0"/>
       <!-- Quanser's Jr = mr Lr^2 / 12 taken as the arm's inertia about the motor axis (README) -->
       <inertial pos="0 0 0" mass="0.095" diaginertia="1e-07 5.719791666666668e-05 5.719791666666668e-05"/>
       <geom name="shaft" type="cylinder" fromto="0 0 -0.036 0 0 -0.01" size="0.003" material="metal"/>

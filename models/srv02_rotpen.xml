@@ -21,7 +21,7 @@
     <geom name="housing" type="box" pos="0.02 0 0.29" size="0.062 0.045 0.05" material="housing"/>
     <geom name="gear_cover" type="box" pos="0.02 0 0.3425" size="0.06 0.043 0.0025" material="metal"/>
     <body name="arm" pos="0 0 0.37">
-      <joint name="arm" type="hinge" axis="0 0 1" damping="0.015" stiffness="0" springref="0"/>
+      <joint name="arm" type="hinge" axis="0 0 1" damping="0.015" stiffness="0" springref="0" frictionloss="0"/>
       <inertial pos="0.0619 0 0" mass="0.257" diaginertia="1e-05 0.0009982910141666669 0.0009982910141666669"/>
       <geom name="arm_bar" type="box" pos="0.083 0 0" size="0.1405 0.0125 0.003" material="metal"/>
       <geom name="encoder" type="cylinder" fromto="0.200 0 0.006 0.232 0 0.006" size="0.014" material="housing_trim"/>

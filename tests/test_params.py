@@ -31,6 +31,7 @@ def encoded_parameters(model: mujoco.MjModel) -> dict[str, float]:
         "Dr": model.dof_damping[model.jnt_dofadr[arm_joint]],
         "K_cable": model.jnt_stiffness[arm_joint],
         "Dp": model.dof_damping[model.jnt_dofadr[pend_joint]],
+        "arm_friction": model.dof_frictionloss[model.jnt_dofadr[arm_joint]],
         "Kg": gear,
         "Jm": model.actuator_armature[motor],
         "V_max": model.actuator_ctrlrange[motor][1],
@@ -42,7 +43,7 @@ def encoded_parameters(model: mujoco.MjModel) -> dict[str, float]:
 
 
 def expected_parameters(p) -> dict[str, float]:
-    names = ("mr", "lr", "Jr", "J_hub", "Lr", "mp", "lp", "Jp", "Jp_axial", "Dr", "K_cable", "Dp", "Kg", "Jm", "V_max", "g")
+    names = ("mr", "lr", "Jr", "J_hub", "Lr", "mp", "lp", "Jp", "Jp_axial", "Dr", "K_cable", "Dp", "arm_friction", "Kg", "Jm", "V_max", "g")
     values = {name: getattr(p, name) for name in names}
     values["motor_gain"] = p.motor_gain
     values["motor_damping"] = p.motor_damping
@@ -77,7 +78,7 @@ def test_mjcf_contract(plant_name):
 
 @pytest.mark.parametrize(
     "overrides",
-    [{"mp": 0.026}, {"Dr": 1.5e-3, "Dp": 5e-4}, {"K_cable": 2e-3}, {"V_max": 5.0}, {"Rm": 9.0, "km": 0.05}, {"Lr": 0.1, "lp": 0.07}],
+    [{"mp": 0.026}, {"Dr": 1.5e-3, "Dp": 5e-4}, {"K_cable": 2e-3}, {"V_max": 5.0}, {"Rm": 9.0, "km": 0.05}, {"Lr": 0.1, "lp": 0.07}, {"arm_friction": 1e-3}],
 )
 def test_overrides_take_effect_in_the_compiled_model(plant_name, overrides):
     model, used = load_model(plant_name, overrides=overrides)

@@ -8,7 +8,7 @@ from furuta_bench.dynamics import HANGING, UPRIGHT, FurutaDynamics, discretize_z
 from furuta_bench.errors import ConfigError
 from furuta_bench.params import params_for
 from furuta_controllers.sysid.identify import StructuredIdentifier, vaf
-from furuta_controllers.sysid.report import identification_study
+from furuta_controllers.sysid.report import IdentificationSettings, identification_study
 from furuta_controllers.sysid.structured import flip_to_upright
 
 
@@ -46,7 +46,7 @@ def test_flip_rule_turns_the_hanging_linearisation_into_the_upright_one(plant):
 
 
 def test_identification_on_the_mujoco_plant_with_encoders_stays_within_bounds():
-    report = identification_study("qube")
+    report = identification_study("qube", IdentificationSettings(compare_prediction_error=False))
     truth = report["ground_truth"]
     assert truth["upright_poles"]["max_rel_error"] < 0.05  # measured 2.8 %
     assert truth["hanging_poles"]["max_rel_error"] < 0.05
@@ -55,6 +55,11 @@ def test_identification_on_the_mujoco_plant_with_encoders_stays_within_bounds():
         assert min(v["vaf_percent"]) > 95.0, name
     for name, m in report["closed_loop"].items():
         assert m["success"], name
+    assert abs(report["dead_zone"]["estimated_dead_zone_V"] - report["dead_zone"]["true_dead_zone_V"]) <= 0.03
+    grey = report["grey_box"]
+    for name in ("Dr", "K_cable"):
+        assert abs(grey["fitted"][name] - grey["true"][name]) < 0.05 * grey["true"][name], name
+    assert abs(grey["arm_damping_fitted"] - grey["arm_damping_true"]) < 0.05 * grey["arm_damping_true"]
 
 
 def test_bad_data_get_clear_errors():

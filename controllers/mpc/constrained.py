@@ -31,6 +31,7 @@ import math
 import numpy as np
 import scipy.linalg
 
+from furuta_bench.dynamics import discretize_zoh
 from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
 
@@ -80,8 +81,15 @@ def _terminal_set(A_cl_bytes: bytes, K_bytes: bytes, theta_limit: float, v_limit
 
 
 class ConstrainedMPC:
-    def __init__(self, context: ControllerContext, settings: ConstrainedMPCSettings = ConstrainedMPCSettings(), backend: str = "daqp") -> None:
-        """``backend``: ``daqp`` or ``osqp`` on the condensed QP, or ``osqp_sparse``."""
+    def __init__(
+        self,
+        context: ControllerContext,
+        settings: ConstrainedMPCSettings = ConstrainedMPCSettings(),
+        backend: str = "daqp",
+        model: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """``backend``: ``daqp`` or ``osqp`` on the condensed QP, or ``osqp_sparse``. ``model``: a
+        continuous upright ``(A, B)`` to design with instead of the prior's (e.g. an identified one)."""
         s = settings
         N = int(s.horizon)
         if N < 1 or N != s.horizon:
@@ -92,7 +100,7 @@ class ConstrainedMPC:
         self._v_limit = context.voltage_limit
         limit = s.theta_limit if not math.isnan(s.theta_limit) else (context.theta_limit or math.pi / 2)
         self.theta_limit = float(limit)
-        A, B = upright_model(context.prior, T)
+        A, B = upright_model(context.prior, T) if model is None else discretize_zoh(model[0], model[1], T)
         self.A, self.B = A, B
         lqr = design_lqr(A, B, LQRSettings(s.q_theta, s.q_alpha, s.q_dtheta, s.q_dalpha, s.r), T)
         self.K, self.P = lqr.K[:4], lqr.P

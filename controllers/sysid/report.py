@@ -17,11 +17,15 @@ from furuta_bench.experiments import coloured_prbs, prbs, record_open_loop, squa
 from furuta_bench.interfaces import ControllerContext
 from furuta_bench.metrics import episode_metrics
 from furuta_bench.runner import run
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.scenarios import builtin_scenarios, get_scenario
 
 from furuta_controllers._model import wrap
 from furuta_controllers.lqr import LQRSettings, design_lqr
+from furuta_controllers.mpc.constrained import ConstrainedMPC
+from furuta_controllers.sysid.deadzone import DeadZoneCalibration
+from furuta_controllers.sysid.greybox import GreyBoxFit
 from furuta_controllers.sysid.identify import StructuredIdentifier, residual_correlations, vaf
+from furuta_controllers.sysid.structured import refine_prediction_error, simulate
 
 __all__ = ["IdentificationSettings", "ModelLQR", "identification_study", "markdown_report"]
 
@@ -39,6 +43,8 @@ class IdentificationSettings:
     period: float = 0.01
     block_rows: int = 15
     seed: int = 0
+    compare_prediction_error: bool = True
+    """Also fit the prediction-error model with a noise model (seed 002 Fig. 12); the slow part."""
 
 
 class ModelLQR:
@@ -92,14 +98,23 @@ def identification_study(plant: str, settings: IdentificationSettings = Identifi
         "square_4_rad_s": square_wave(n_val, s.validation_amplitude, 4.0, s.period),
         "coloured_prbs": coloured_prbs(n_val, s.validation_amplitude, 20.0, s.period, rng),
     }
+    # the prediction-error alternative with a noise model (seed 002 Fig. 12), from the same start
+    # (on the first 600 samples: its Python predictor loop is the slow part of the study)
+    if s.compare_prediction_error:
+        A_pe, B_pe, _, _ = refine_prediction_error(model.transformed_["A"], model.transformed_["B"], u[:600], y[:600], s.period)
+    else:
+        A_pe, B_pe = model.A_hanging_, model.B_hanging_
     validation = {}
     for name, inputs in validation_inputs.items():
         u_v, y_v, _ = record_open_loop(plant, inputs, period=s.period, seed=s.seed)
-        y_hat = model.predict(u_v, np.concatenate([y_v[0], [0.0, 0.0]]))
+        start = np.concatenate([y_v[0], [0.0, 0.0]])
+        y_hat = model.predict(u_v, start)
+        y_pe = simulate(A_pe, B_pe, u_v, s.period, start)
         correlations = residual_correlations(y_v - y_hat, u_v)
         band = correlations["band"]
         validation[name] = {
             "vaf_percent": [float(v) for v in vaf(y_v, y_hat)],
+            "vaf_percent_prediction_error_model": [float(v) for v in vaf(y_v, y_pe)] if s.compare_prediction_error else None,
             "residual_autocorrelation_outside_99_band": [
                 float(np.mean(np.abs(c[1:]) > band)) for c in correlations["autocorrelation"]
             ],
@@ -121,14 +136,33 @@ def identification_study(plant: str, settings: IdentificationSettings = Identifi
     }
 
     closed_loop = {}
-    for scenario_id in (f"{plant}/balance-v1", f"{plant}/step-v1"):
+    designs = {
+        "lqr": lambda A, B: (lambda context: ModelLQR(context, A, B)),
+        "mpc": lambda A, B: (lambda context: ConstrainedMPC(context, model=(A, B))),
+    }
+    ramp = f"{plant}/ramp-v1"
+    cases = [(f"{plant}/balance-v1", "lqr"), (f"{plant}/step-v1", "lqr"), (f"{plant}/step-v1", "mpc")]
+    if ramp in builtin_scenarios():
+        cases.append((ramp, "mpc"))
+    for scenario_id, design in cases:
         scenario = get_scenario(scenario_id)
         for label, (A, B) in (("identified", (model.A_upright_, model.B_upright_)), ("true", (A_u, B_u))):
-            trajectory = run(scenario, lambda context, A=A, B=B: ModelLQR(context, A, B), s.seed, controller_name=f"lqr_{label}")
+            trajectory = run(scenario, designs[design](A, B), s.seed, controller_name=f"{design}_{label}")
             m = episode_metrics(trajectory, scenario)
-            closed_loop[f"{scenario_id} lqr from {label} model"] = {
-                key: m[key] for key in ("success", "status", "rms_theta_error", "max_abs_alpha", "settling_time_arm", "control_effort_V2s")
+            closed_loop[f"{scenario_id} {design} from {label} model"] = {
+                key: m[key] for key in ("success", "status", "rms_theta_error", "max_abs_alpha", "max_abs_theta", "settling_time_arm")
             }
+
+    # dead-zone calibration on the plant with dry friction (the default plant has none), and a
+    # grey-box fit of the hard-to-measure physical parameters from the PRBS data
+    friction = {"qube": 1e-3, "srv02": 0.02}[plant]
+    with_friction = get_scenario(f"{plant}/balance-v1").true_params().replace({"arm_friction": friction})
+    calibration = DeadZoneCalibration(counts_per_rev=get_scenario(f"{plant}/balance-v1").sensor.arm_counts).fit(
+        lambda v: record_open_loop(plant, v, period=s.period, seed=s.seed, settings={"arm_friction": friction})[:2]
+    )
+    prior = get_scenario(f"{plant}/balance-v1").prior_params()
+    grey = GreyBoxFit(prior, s.period).fit(u, y)
+    true_params = get_scenario(f"{plant}/balance-v1").true_params()
     return {
         "plant": plant,
         "settings": dataclasses.asdict(s),
@@ -144,6 +178,19 @@ def identification_study(plant: str, settings: IdentificationSettings = Identifi
         "validation": validation,
         "ground_truth": ground_truth,
         "closed_loop": closed_loop,
+        "dead_zone": {
+            "arm_friction_N_m": friction,
+            "true_dead_zone_V": with_friction.dead_zone_voltage,
+            "estimated_dead_zone_V": calibration.dead_zone_,
+            "step_V": calibration.step,
+        },
+        "grey_box": {
+            "fitted": grey.values_,
+            "true": {name: float(getattr(true_params, name)) for name in grey.values_},
+            "arm_damping_fitted": grey.arm_damping_,
+            "arm_damping_true": float(true_params.Dr + true_params.motor_damping),
+            "km_tied_to_kt": grey.tie_km_to_kt,
+        },
         "fit_time_s": fit_time,
         "total_time_s": time.perf_counter() - started,
     }
@@ -172,16 +219,33 @@ def markdown_report(report: dict) -> str:
     for p_id, p_true in zip(g["upright_poles"]["identified"], g["upright_poles"]["true"]):
         lines.append(f"| {p_id[0]:.3f} {p_id[1]:+.3f}j | {p_true[0]:.3f} {p_true[1]:+.3f}j |")
     lines += ["", "## Validation on independent data (free-run simulation)", "",
-              "| experiment | VAF arm (%) | VAF pendulum (%) | residual autocorrelation outside 99 % band (arm, pendulum) | input cross-correlation outside band |",
-              "|---|---|---|---|---|"]
+              "| experiment | VAF arm (%) | VAF pendulum (%) | same, prediction-error model (%) | residual autocorrelation outside 99 % band (arm, pendulum) | input cross-correlation outside band |",
+              "|---|---|---|---|---|---|"]
     for name, v in report["validation"].items():
+        pe = v["vaf_percent_prediction_error_model"]
+        pe_text = "-" if pe is None else f"{pe[0]:.2f}, {pe[1]:.2f}"
         lines.append(
-            f"| {name} | {v['vaf_percent'][0]:.2f} | {v['vaf_percent'][1]:.2f} | "
+            f"| {name} | {v['vaf_percent'][0]:.2f} | {v['vaf_percent'][1]:.2f} | {pe_text} | "
             f"{v['residual_autocorrelation_outside_99_band'][0]:.0%}, {v['residual_autocorrelation_outside_99_band'][1]:.0%} | "
             f"{v['input_cross_correlation_outside_99_band'][0]:.0%}, {v['input_cross_correlation_outside_99_band'][1]:.0%} |"
         )
-    lines += ["", "## Closing the loop", "", "| episode | success | RMS theta error (rad) | max abs alpha (rad) | arm settling (s) |", "|---|---|---|---|---|"]
+    lines += ["", "## Closing the loop", "", "| episode | success | RMS theta error (rad) | max abs alpha (rad) | max abs theta (rad) | arm settling (s) |", "|---|---|---|---|---|---|"]
     for name, m in report["closed_loop"].items():
         settle = "-" if m["settling_time_arm"] is None else f"{m['settling_time_arm']:.2f}"
-        lines.append(f"| {name} | {m['success']} | {m['rms_theta_error']:.3f} | {m['max_abs_alpha']:.3f} | {settle} |")
+        lines.append(f"| {name} | {m['success']} | {m['rms_theta_error']:.3f} | {m['max_abs_alpha']:.3f} | {m['max_abs_theta']:.3f} | {settle} |")
+    dz, gb = report["dead_zone"], report["grey_box"]
+    lines += [
+        "",
+        "## Dead-zone calibration (seed 002 sec. III-B)",
+        "",
+        f"Plant with {dz['arm_friction_N_m']:g} N m of dry friction on the arm: true dead zone {dz['true_dead_zone_V']:.3f} V, "
+        f"square-wave calibration {dz['estimated_dead_zone_V']:.3f} V (steps of {dz['step_V']:g} V).",
+        "",
+        "## Grey-box fit (km tied to kt)" if gb["km_tied_to_kt"] else "## Grey-box fit",
+        "",
+        "| parameter | fitted | true |",
+        "|---|---|---|",
+        *(f"| {name} | {gb['fitted'][name]:.4g} | {gb['true'][name]:.4g} |" for name in gb["fitted"]),
+        f"| total arm damping Dr + eta Kg^2 kt km / Rm | {gb['arm_damping_fitted']:.4g} | {gb['arm_damping_true']:.4g} |",
+    ]
     return "\n".join(lines)

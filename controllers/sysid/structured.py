@@ -19,7 +19,7 @@ import scipy.optimize
 from furuta_bench.dynamics import discretize_zoh
 from furuta_bench.errors import ConfigError
 
-__all__ = ["to_continuous", "structured_form", "simulate", "refine_output_error", "flip_to_upright"]
+__all__ = ["to_continuous", "structured_form", "simulate", "refine_output_error", "refine_prediction_error", "flip_to_upright"]
 
 
 def to_continuous(A_d: np.ndarray, B_d: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
@@ -103,3 +103,34 @@ def flip_to_upright(A_hanging: np.ndarray, B_hanging: np.ndarray) -> tuple[np.nd
         A[i, j] = -A[i, j]
     B[3] = -B[3]
     return A, B
+
+
+def refine_prediction_error(A0: np.ndarray, B0: np.ndarray, u: np.ndarray, y: np.ndarray, period: float):
+    """Prediction-error fit with a noise model (seed 002 IV-C, Fig. 12): the innovation form
+    ``x+ = A_d x + B_d u + K (y - C x)`` with the Kalman-like gain ``K`` (4x2) fitted too,
+    minimising the one-step-ahead prediction errors. Returns ``(A, B, K, result)``."""
+    scale = np.std(y, axis=0) + 1e-12
+    C = np.eye(2, 4)
+
+    def predictions(p):
+        A, B, x0 = _unpack(p[:14])
+        K = p[14:].reshape(4, 2)
+        A_d, B_d = discretize_zoh(A, B, period)
+        x = x0.copy()
+        out = np.empty((len(u), 2))
+        for k, value in enumerate(u):
+            out[k] = C @ x
+            x = A_d @ x + B_d[:, 0] * value + K @ (y[k] - out[k])
+        return out
+
+    def residuals(p):
+        return ((predictions(p) - y) / scale).ravel()
+
+    A_s = A0.copy()
+    A_s[:2] = [[0, 0, 1, 0], [0, 0, 0, 1]]
+    B_s = B0.copy()
+    B_s[:2] = 0.0
+    start = np.concatenate([_pack(A_s, B_s, np.concatenate([y[0], (y[1] - y[0]) / period])), np.zeros(8)])
+    result = scipy.optimize.least_squares(residuals, start, method="lm", xtol=1e-10, ftol=1e-10, max_nfev=300)
+    A, B, _ = _unpack(result.x[:14])
+    return A, B, result.x[14:].reshape(4, 2), result
