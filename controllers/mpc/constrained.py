@@ -38,6 +38,7 @@ from furuta_bench.interfaces import ControllerContext
 from furuta_controllers._model import upright_model, wrap
 from furuta_controllers._settings import settings_from_options
 from furuta_controllers.lqr import LQRSettings, design_lqr
+from furuta_controllers.mpc._common import arm_limit, clipped_references, lqr_fallback
 from furuta_controllers.mpc.prediction import state_prediction
 from furuta_controllers.mpc.qp import make_qp
 from furuta_controllers.mpc.terminal import InvariantSet, maximal_invariant_set
@@ -98,8 +99,7 @@ class ConstrainedMPC:
         T = context.control_period
         self._period, self._reference = T, context.reference
         self._v_limit = context.voltage_limit
-        limit = s.theta_limit if not math.isnan(s.theta_limit) else (context.theta_limit or math.pi / 2)
-        self.theta_limit = float(limit)
+        self.theta_limit = arm_limit(s.theta_limit, context)
         A, B = upright_model(context.prior, T) if model is None else discretize_zoh(model[0], model[1], T)
         self.A, self.B = A, B
         lqr = design_lqr(A, B, LQRSettings(s.q_theta, s.q_alpha, s.q_dtheta, s.q_dalpha, s.r), T)
@@ -153,12 +153,8 @@ class ConstrainedMPC:
         self.qp.reset()
 
     def _references(self, t: float) -> np.ndarray:
-        if self.settings.preview:
-            r = np.asarray(self._reference(t + self._offsets), dtype=float)
-        else:
-            r = np.full(self.horizon + 1, float(self._reference(t)))
-        bound = 0.98 * self.theta_limit
-        return np.clip(r, -bound, bound)
+        times = t + self._offsets if self.settings.preview else np.full(self.horizon + 1, t)
+        return clipped_references(self._reference, times, self.theta_limit)
 
     def _optimise(self, x: np.ndarray, t: float) -> float:
         r = self._references(t)
@@ -188,9 +184,7 @@ class ConstrainedMPC:
             self._plan_index += 1
             return float(self._plan[self._plan_index])
         self._plan = None
-        u_s = self._hold * r[0]
-        u = u_s - float(self.K @ (x - np.array([r[0], 0.0, 0.0, 0.0])))
-        return min(max(u, -self._v_limit), self._v_limit)
+        return lqr_fallback(self.K, self._hold, x, r[0], self._v_limit)
 
     def step(self, y, t: float) -> float:
         if self._estimator is not None:

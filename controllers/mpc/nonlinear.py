@@ -33,6 +33,7 @@ from furuta_bench.interfaces import ControllerContext
 from furuta_controllers._model import upright_model, wrap
 from furuta_controllers._settings import settings_from_options
 from furuta_controllers.lqr import LQRSettings, design_lqr
+from furuta_controllers.mpc._common import arm_limit, clipped_references, lqr_fallback
 
 __all__ = ["NonlinearMPCSettings", "NonlinearMPC", "discrete_model", "make_nmpc", "make_nmpc_ipopt"]
 
@@ -98,8 +99,7 @@ class NonlinearMPC:
         T = context.control_period
         self._period, self._reference, self._v_limit = T, context.reference, context.voltage_limit
         self.last_status = None
-        limit = s.theta_limit if not math.isnan(s.theta_limit) else (context.theta_limit or math.pi / 2)
-        self.theta_limit = float(limit)
+        self.theta_limit = arm_limit(s.theta_limit, context)
         A, B = upright_model(context.prior, T)
         lqr = design_lqr(A, B, LQRSettings(s.q_theta, s.q_alpha, s.q_dtheta, s.q_dalpha, s.r), T)
         self.K, self.P, self.Q, self.R = lqr.K[:4], lqr.P, lqr.Q, float(lqr.R[0, 0])
@@ -120,9 +120,7 @@ class NonlinearMPC:
         self._ipopt_guess = None
 
     def _references(self, t: float) -> np.ndarray:
-        r = np.asarray(self._reference(t + self._offsets), dtype=float)
-        bound = 0.98 * self.theta_limit
-        return np.clip(r, -bound, bound)
+        return clipped_references(self._reference, t + self._offsets, self.theta_limit)
 
     def _fallback_input(self, x: np.ndarray, r0: float) -> float:
         self._failures = self._fallback = 1.0
@@ -131,8 +129,7 @@ class NonlinearMPC:
             self._plan_index += 1
             return float(self._U[self._plan_index])
         self._X = None
-        u = self._hold * r0 - float(self.K @ (x - np.array([r0, 0.0, 0.0, 0.0])))
-        return min(max(u, -self._v_limit), self._v_limit)
+        return lqr_fallback(self.K, self._hold, x, r0, self._v_limit)
 
     def step(self, y, t: float) -> float:
         x = np.array([float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])])

@@ -1,0 +1,29 @@
+"""Pieces the linear and nonlinear MPCs share: the arm limit, the clipped reference preview,
+and the LQR fallback law."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from furuta_bench.interfaces import ControllerContext
+
+__all__ = ["arm_limit", "clipped_references", "lqr_fallback"]
+
+
+def arm_limit(setting: float, context: ControllerContext) -> float:
+    """The |theta| limit: the controller setting, else the scenario's, else pi/2 (seed 002)."""
+    return float(setting if not math.isnan(setting) else (context.theta_limit or math.pi / 2))
+
+
+def clipped_references(reference, times: np.ndarray, theta_limit: float) -> np.ndarray:
+    """The reference at ``times``, clipped just inside the limit (a minimal target selection)."""
+    bound = 0.98 * theta_limit
+    return np.clip(np.asarray(reference(times), dtype=float), -bound, bound)
+
+
+def lqr_fallback(K: np.ndarray, hold: float, x: np.ndarray, r0: float, v_limit: float) -> float:
+    """``u_s - K (x - x_s)`` about the reference's steady state, clipped to the voltage limit."""
+    u = hold * r0 - float(K @ (x - np.array([r0, 0.0, 0.0, 0.0])))
+    return min(max(u, -v_limit), v_limit)
