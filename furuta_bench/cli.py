@@ -171,7 +171,7 @@ def _identify(args: argparse.Namespace) -> int:
     from furuta_bench.io import ensure_output_dir, write_atomic, write_json_atomic
 
     try:
-        from furuta_controllers.sysid.report import IdentificationSettings, identification_study, markdown_report
+        from furuta_controllers.sysid.report import IdentificationSettings, identification_study, markdown_report, plot_validation
     except ImportError as error:  # the pipeline lives with the contestants
         raise ConfigError(f"system identification needs furuta_controllers: {error}") from None
     if not args.amplitude > 0.0 or not args.duration > 0.0:
@@ -181,9 +181,16 @@ def _identify(args: argparse.Namespace) -> int:
     report = identification_study(args.plant, settings)
     text = markdown_report(report)
     print(text)
+    plot_path = out_dir / "validation.png"
+    try:
+        plot_validation(report, plot_path)
+    except ImportError:
+        plot_path = None
+        print('validation plot skipped: matplotlib missing (pip install "furuta-bench[viz]")', file=sys.stderr)
+    report.pop("_curves")
     json_path = write_json_atomic(out_dir / "identified_model.json", report)
     md_path = write_atomic(out_dir / "report.md", lambda temp: temp.write_text(text + "\n", encoding="utf-8"))
-    print(f"\nwrote {json_path} and {md_path}")
+    print(f"\nwrote {json_path}, {md_path}" + (f" and {plot_path}" if plot_path else ""))
     return 0
 
 

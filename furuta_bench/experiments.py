@@ -18,7 +18,7 @@ from furuta_bench.errors import ConfigError
 from furuta_bench.runner import run
 from furuta_bench.scenarios import Scenario, get_scenario
 
-__all__ = ["prbs", "square_wave", "coloured_prbs", "Playback", "record_open_loop"]
+__all__ = ["prbs", "square_wave", "coloured_prbs", "chirp", "Playback", "record_open_loop"]
 
 
 def prbs(n: int, amplitude: float, rng: np.random.Generator) -> np.ndarray:
@@ -36,6 +36,12 @@ def coloured_prbs(n: int, amplitude: float, cutoff: float, period: float, rng: n
     b, a = scipy.signal.butter(2, cutoff, fs=2.0 * math.pi / period)
     v = scipy.signal.lfilter(b, a, rng.standard_normal(n))
     return amplitude * v / np.std(v)
+
+
+def chirp(n: int, amplitude: float, f0: float, f1: float, period: float) -> np.ndarray:
+    """A linear sweep from ``f0`` to ``f1`` Hz over the experiment (seed 002 IV-A's first try)."""
+    t = np.arange(n) * period
+    return amplitude * scipy.signal.chirp(t, f0=f0, t1=t[-1], f1=f1, method="linear")
 
 
 class Playback:

@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from furuta_bench.dynamics import HANGING, UPRIGHT, FurutaDynamics, discretize_zoh
-from furuta_bench.experiments import coloured_prbs, prbs, record_open_loop, square_wave
+from furuta_bench.experiments import chirp, coloured_prbs, prbs, record_open_loop, square_wave
 from furuta_bench.interfaces import ControllerContext
 from furuta_bench.metrics import episode_metrics
 from furuta_bench.runner import run
@@ -27,7 +27,7 @@ from furuta_controllers.sysid.greybox import GreyBoxFit
 from furuta_controllers.sysid.identify import StructuredIdentifier, residual_correlations, vaf
 from furuta_controllers.sysid.structured import refine_prediction_error, simulate
 
-__all__ = ["IdentificationSettings", "ModelLQR", "identification_study", "markdown_report"]
+__all__ = ["IdentificationSettings", "ModelLQR", "identification_study", "plot_validation", "markdown_report"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -97,7 +97,9 @@ def identification_study(plant: str, settings: IdentificationSettings = Identifi
         "square_8_rad_s": square_wave(n_val, s.validation_amplitude, 8.0, s.period),
         "square_4_rad_s": square_wave(n_val, s.validation_amplitude, 4.0, s.period),
         "coloured_prbs": coloured_prbs(n_val, s.validation_amplitude, 20.0, s.period, rng),
+        "chirp_0.5_to_5_Hz": chirp(n_val, s.validation_amplitude, 0.5, 5.0, s.period),
     }
+    curves = {}
     # the prediction-error alternative with a noise model (seed 002 Fig. 12), from the same start
     # (on the first 600 samples: its Python predictor loop is the slow part of the study)
     if s.compare_prediction_error:
@@ -111,6 +113,7 @@ def identification_study(plant: str, settings: IdentificationSettings = Identifi
         y_hat = model.predict(u_v, start)
         y_pe = simulate(A_pe, B_pe, u_v, s.period, start)
         correlations = residual_correlations(y_v - y_hat, u_v)
+        curves[name] = (np.arange(len(u_v)) * s.period, y_v, y_hat, correlations)
         band = correlations["band"]
         validation[name] = {
             "vaf_percent": [float(v) for v in vaf(y_v, y_hat)],
@@ -193,7 +196,38 @@ def identification_study(plant: str, settings: IdentificationSettings = Identifi
         },
         "fit_time_s": fit_time,
         "total_time_s": time.perf_counter() - started,
+        "_curves": curves,  # for plot_validation; not written to JSON
     }
+
+
+def plot_validation(report: dict, path) -> None:
+    """Measured against simulated outputs and the residual correlations with their 99 % band
+    (seed 002 Fig. 9-11), one row per validation experiment."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from furuta_bench.io import write_atomic
+
+    curves = report["_curves"]
+    figure, axes = plt.subplots(len(curves), 3, figsize=(14, 3.0 * len(curves)), constrained_layout=True, squeeze=False)
+    for row, (name, (t, y, y_hat, c)) in enumerate(curves.items()):
+        axes[row, 0].plot(t, y[:, 0], color="0.6", label="measured arm")
+        axes[row, 0].plot(t, y_hat[:, 0], color="tab:blue", linewidth=0.9, label="model arm")
+        axes[row, 0].plot(t, y[:, 1], color="0.3", label="measured pendulum")
+        axes[row, 0].plot(t, y_hat[:, 1], color="tab:red", linewidth=0.9, label="model pendulum")
+        axes[row, 0].set_title(f"{name}: outputs (rad)")
+        lags = np.arange(c["autocorrelation"].shape[1])
+        for i, colour in enumerate(("tab:blue", "tab:red")):
+            axes[row, 1].plot(lags[1:], c["autocorrelation"][i, 1:], color=colour)
+            axes[row, 2].plot(lags, c["cross_correlation"][i], color=colour)
+        for ax, title in ((axes[row, 1], "residual autocorrelation"), (axes[row, 2], "input / residual cross-correlation")):
+            ax.axhspan(-c["band"], c["band"], color="tab:green", alpha=0.2)
+            ax.set_title(f"{title} (99 % band green)")
+        axes[row, 0].legend(fontsize=7)
+    write_atomic(path, lambda temp: figure.savefig(temp, format="png", dpi=80))
+    plt.close(figure)
 
 
 def markdown_report(report: dict) -> str:
