@@ -115,20 +115,31 @@ def test_qp_backends_agree_with_daqp(backend, closed_loop_states):
     assert max(errors) < 0.01  # volts (OSQP eps 1e-4)
 
 
-def test_terminal_set_is_positively_invariant_and_contains_the_origin():
+def test_terminal_set_is_invariant_over_deviation_and_reference_and_inside_the_limits():
+    """The set lives on z = [x - x_s; r]; with r held, it must stay inside |theta| and |u|."""
     mpc = ConstrainedMPC(default_context("qube"), ConstrainedMPCSettings(horizon=10))
     S = mpc.terminal
-    assert S is not None and S.contains(np.zeros(4)) and S.iterations >= 2 and S.facets >= 4
-    A_cl = mpc.A - mpc.B @ mpc.K[None, :]
+    assert S is not None and S.contains(np.zeros(5)) and S.iterations >= 2 and S.facets >= 6
+    A_z = np.zeros((5, 5))
+    A_z[:4, :4], A_z[4, 4] = mpc.A - mpc.B @ mpc.K[None, :], 1.0
     rng = np.random.default_rng(3)
     inside = 0
-    for _ in range(4000):
-        x = rng.uniform(-1, 1, 4) * [1.5, 0.3, 3.0, 6.0]
-        if S.contains(x):
+    for _ in range(6000):
+        z = rng.uniform(-1, 1, 5) * [1.5, 0.3, 3.0, 6.0, 1.6]
+        if S.contains(z):
             inside += 1
-            assert S.contains(A_cl @ x, tolerance=1e-7)
-            assert abs(x[0]) <= mpc.theta_limit + 1e-9 and abs(mpc.K @ x) <= 10.0 + 1e-9
+            assert S.contains(A_z @ z, tolerance=1e-7)
+            theta, u = z[4] + z[0], mpc._hold * z[4] - mpc.K @ z[:4]
+            assert abs(theta) <= mpc.theta_limit + 1e-9 and abs(u) <= 10.0 + 1e-9
     assert inside > 20
+
+
+def test_terminal_set_tightens_with_the_reference():
+    """An arm offset that is safe about r = 0 leaves the limit about r near the limit."""
+    mpc = ConstrainedMPC(default_context("qube"), ConstrainedMPCSettings(horizon=10))
+    offset = 0.4 * mpc.theta_limit
+    assert mpc.terminal.contains([offset, 0, 0, 0, 0.0])
+    assert not mpc.terminal.contains([offset, 0, 0, 0, 0.9 * mpc.theta_limit])
 
 
 def test_lifted_mpc_gain_is_eq_10():

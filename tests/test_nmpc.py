@@ -71,3 +71,16 @@ def test_infeasible_start_falls_back_without_nan(method):
     u = controller.step(np.array([2.3, 0.1, 0.0, 0.0]), 0.0)  # beyond |theta| <= pi/2 already
     assert math.isfinite(u) and abs(u) <= 10.0
     assert controller.internals()["fallback_steps"] == 1.0
+
+
+@pytest.mark.parametrize("method", ["rti", "ipopt"])
+def test_after_a_failure_the_fallback_applies_the_next_input_of_the_last_plan(method):
+    controller = NonlinearMPC(default_context("qube"), method=method)
+    x = np.array([0.1, 0.05, 0.0, 0.0])
+    for k in range(5):
+        controller.step(x, 0.01 * k)
+    plan = controller._plan.copy()
+    outside = np.array([2.3, 0.1, 0.0, 0.0])  # infeasible: beyond |theta| <= pi/2
+    applied = [controller.step(outside, 0.05 + 0.01 * k) for k in range(3)]
+    assert applied == pytest.approx(plan[1:4], abs=1e-12)
+    assert controller.internals()["fallback_steps"] == 1.0

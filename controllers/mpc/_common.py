@@ -9,7 +9,7 @@ import numpy as np
 
 from furuta_bench.interfaces import ControllerContext
 
-__all__ = ["arm_limit", "clipped_references", "lqr_fallback"]
+__all__ = ["arm_limit", "reference_bound", "clipped_references", "lqr_fallback"]
 
 
 def arm_limit(setting: float, context: ControllerContext) -> float:
@@ -17,9 +17,15 @@ def arm_limit(setting: float, context: ControllerContext) -> float:
     return float(setting if not math.isnan(setting) else (context.theta_limit or math.pi / 2))
 
 
+def reference_bound(theta_limit: float) -> float:
+    """The largest |reference| the MPCs track: just inside the arm limit, so that the
+    steady state is strictly feasible (which the tracking terminal set needs)."""
+    return 0.98 * theta_limit
+
+
 def clipped_references(reference, times: np.ndarray, theta_limit: float) -> np.ndarray:
-    """The reference at ``times``, clipped just inside the limit (a minimal target selection)."""
-    bound = 0.98 * theta_limit
+    """The reference at ``times``, clipped to :func:`reference_bound` (a minimal target selection)."""
+    bound = reference_bound(theta_limit)
     return np.clip(np.asarray(reference(times), dtype=float), -bound, bound)
 
 

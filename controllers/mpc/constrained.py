@@ -9,7 +9,10 @@ the voltage that holds the arm there against the cable)::
          x_N - x_s in X_f
 
 ``P`` is the DARE solution and ``X_f`` the maximal positively invariant set of the LQR
-closed loop inside the constraints (:mod:`.terminal`). The QP is condensed (the inputs are
+closed loop inside the constraints (:mod:`.terminal`), taken over the deviation *and* the
+reference (held constant after the horizon): ``|r + dtheta| <= theta_limit`` and
+``|u_s - K dx| <= V_max``, so that it stays inside the limits for any tracked reference, not
+only for ``r = 0``. The QP is condensed (the inputs are
 the only variables) and solved by DAQP (default) or OSQP. A reference beyond the arm limit
 is clipped to it (a minimal target selection): the arm then holds at the limit.
 
@@ -30,6 +33,7 @@ import math
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
 
 from furuta_bench.dynamics import discretize_zoh
 from furuta_bench.errors import ConfigError
@@ -38,14 +42,14 @@ from furuta_bench.interfaces import ControllerContext
 from furuta_controllers._model import upright_model, wrap
 from furuta_controllers._settings import settings_from_options
 from furuta_controllers.lqr import LQRSettings, design_lqr
-from furuta_controllers.mpc._common import arm_limit, clipped_references, lqr_fallback
+from furuta_controllers.mpc._common import arm_limit, clipped_references, lqr_fallback, reference_bound
 from furuta_controllers.mpc.prediction import state_prediction
 from furuta_controllers.mpc.qp import make_qp
 from furuta_controllers.mpc.terminal import InvariantSet, maximal_invariant_set
 
 __all__ = ["ConstrainedMPCSettings", "ConstrainedMPC", "make_mpc", "make_mpc_osqp", "make_mpc_osqp_sparse", "make_mpc_disturbance"]
 
-_NO_BOUND = 1e20
+_NO_BOUND = np.inf  # DAQP and OSQP both take infinite bounds as absent
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,13 +76,21 @@ class ConstrainedMPCSettings:
 
 
 @functools.lru_cache(maxsize=32)
-def _terminal_set(A_cl_bytes: bytes, K_bytes: bytes, theta_limit: float, v_limit: float) -> InvariantSet:
+def _terminal_set(A_cl_bytes: bytes, K_bytes: bytes, hold: float, theta_limit: float, v_limit: float) -> InvariantSet:
+    """MPI set over ``z = [x - x_s; r]``: ``z+ = blkdiag(A - B K, 1) z``, constraints on
+    ``theta = r + dtheta``, ``u = hold r - K dx`` and ``|r| <= reference_bound``."""
     A_cl = np.frombuffer(A_cl_bytes).reshape(4, 4)
-    K = np.frombuffer(K_bytes).reshape(1, 4)
-    e = np.eye(1, 4)
-    G = np.vstack([e, -e, K, -K])
-    g = np.array([theta_limit, theta_limit, v_limit, v_limit])
-    return maximal_invariant_set(A_cl, G, g)
+    K = np.frombuffer(K_bytes).reshape(4)
+    A_z = scipy.linalg.block_diag(A_cl, np.ones((1, 1)))
+    theta = np.array([1.0, 0.0, 0.0, 0.0, 1.0])
+    u = np.append(-K, hold)
+    r = np.eye(1, 5, 4)[0]
+    G = np.vstack([theta, -theta, u, -u, r, -r])
+    r_max = reference_bound(theta_limit)
+    if abs(hold) * r_max >= v_limit:
+        raise ConfigError(f"mpc terminal set: holding the arm at {r_max:.3g} rad needs {abs(hold) * r_max:.3g} V, over the {v_limit} V limit")
+    g = np.array([theta_limit, theta_limit, v_limit, v_limit, r_max, r_max])
+    return maximal_invariant_set(A_z, G, g)
 
 
 class ConstrainedMPC:
@@ -123,9 +135,10 @@ class ConstrainedMPC:
         self.terminal: InvariantSet | None = None
         if s.terminal_set:
             A_cl = A - B @ self.K[None, :]
-            self.terminal = _terminal_set(A_cl.tobytes(), self.K.tobytes(), self.theta_limit, self._v_limit)
-            self._terminal_gamma = self.terminal.H @ Gamma[-4:]
-            self._terminal_phi = self.terminal.H @ Phi[-4:]
+            self.terminal = _terminal_set(A_cl.tobytes(), self.K.tobytes(), self._hold, self.theta_limit, self._v_limit)
+            self._terminal_state, self._terminal_reference = self.terminal.H[:, :4], self.terminal.H[:, 4]
+            self._terminal_gamma = self._terminal_state @ Gamma[-4:]
+            self._terminal_phi = self._terminal_state @ Phi[-4:]
             constraint_rows.append(self._terminal_gamma)
         A_ineq = np.vstack(constraint_rows)
         self._n_theta = N
@@ -167,9 +180,12 @@ class ConstrainedMPC:
         lower[N : 2 * N] = -self.theta_limit - free
         upper[N : 2 * N] = self.theta_limit - free
         if self.terminal is not None:
-            x_s = np.array([r[-1], 0.0, 0.0, 0.0])
-            upper[2 * N :] = self.terminal.h + self.terminal.H @ x_s - self._terminal_phi @ x
+            upper[2 * N :] = self.terminal_bound(r[-1]) - self._terminal_phi @ x
         return self._apply(self.qp.solve(f, lower, upper), x, r)
+
+    def terminal_bound(self, r_N: float) -> np.ndarray:
+        """``H_x x_N <= h + H_x x_s - H_r r_N``: the terminal rows' right side for reference ``r_N``."""
+        return self.terminal.h + self._terminal_state[:, 0] * r_N - self._terminal_reference * r_N
 
     def _apply(self, result, x: np.ndarray, r: np.ndarray) -> float:
         """First input of the plan, or the fallback chain when the QP was not solved."""
@@ -228,7 +244,7 @@ class _SparseOSQP:
         blocks = [A_eq, A_u, A_theta]
         if mpc.terminal is not None:
             select = scipy.sparse.hstack([scipy.sparse.csc_matrix((4, nx - 4)), scipy.sparse.eye(4), scipy.sparse.csc_matrix((4, N))])
-            blocks.append(scipy.sparse.csc_matrix(mpc.terminal.H) @ select)
+            blocks.append(scipy.sparse.csc_matrix(mpc._terminal_state) @ select)
         self._A = scipy.sparse.vstack(blocks, format="csc")
         self._Q, self._P, self._R, self._mpc = Q, mpc.P, R, mpc
         m = self._A.shape[0]
@@ -258,7 +274,7 @@ class _SparseOSQP:
         lower, upper = self._lower.copy(), self._upper.copy()
         lower[:4] = upper[:4] = -(self.A @ x0)
         if mpc.terminal is not None:
-            upper[nx + 2 * N :] = mpc.terminal.h + mpc.terminal.H @ np.array([r[-1], 0.0, 0.0, 0.0])
+            upper[nx + 2 * N :] = mpc.terminal_bound(r[-1])
         self._solver.update(q=np.concatenate([q_x, q_u]), l=lower, u=upper)
         result = self._solver.solve(raise_error=False)
         status = str(result.info.status).lower().replace(" ", "_")

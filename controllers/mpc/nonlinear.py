@@ -37,8 +37,6 @@ from furuta_controllers.mpc._common import arm_limit, clipped_references, lqr_fa
 
 __all__ = ["NonlinearMPCSettings", "NonlinearMPC", "discrete_model", "make_nmpc", "make_nmpc_ipopt"]
 
-_NO_BOUND = 1e20
-
 
 @dataclasses.dataclass(frozen=True)
 class NonlinearMPCSettings:
@@ -114,7 +112,8 @@ class NonlinearMPC:
     # --- shared --------------------------------------------------------------------------------
     def reset(self) -> None:
         self._X: np.ndarray | None = None  # (N+1, 4) guess
-        self._U = np.zeros(self.horizon)
+        self._U = np.zeros(self.horizon)  # the solver's guess (RTI: already shifted)
+        self._plan: np.ndarray | None = None  # the last solved input sequence, unshifted
         self._plan_index = 0
         self._failures = self._fallback = self._iterations = 0.0
         self._ipopt_guess = None
@@ -125,10 +124,13 @@ class NonlinearMPC:
     def _fallback_input(self, x: np.ndarray, r0: float) -> float:
         self._failures = self._fallback = 1.0
         N = self.horizon
-        if self._X is not None and self._plan_index + 1 < N:
+        if self._plan is not None and self._plan_index + 1 < N:
             self._plan_index += 1
-            return float(self._U[self._plan_index])
-        self._X = None
+            if self._X is not None:  # keep the RTI guess aligned with time
+                self._U = np.append(self._U[1:], self._U[-1])
+                self._X = np.vstack([self._X[1:], self._X[-1]])
+            return float(self._plan[self._plan_index])
+        self._X, self._plan = None, None
         return lqr_fallback(self.K, self._hold, x, r0, self._v_limit)
 
     def step(self, y, t: float) -> float:
@@ -188,9 +190,8 @@ class NonlinearMPC:
         # shift the plan: the guess for the next period
         self._U = np.append(U[1:], U[-1])
         self._X = np.vstack([X_new[1:], np.asarray(self.F(X_new[-1], U[-1])).ravel()])
-        self._plan_index = 0
+        self._plan, self._plan_index = U, 0
         self._failures = self._fallback = 0.0
-        self._planned_U = U
         return u0
 
     # --- IPOPT -----------------------------------------------------------------------------------
@@ -230,10 +231,10 @@ class NonlinearMPC:
         N = self.horizon
         if self._ipopt_guess is None:
             w0 = np.concatenate([np.tile(x, N + 1), np.zeros(N)])
-            lam = np.zeros(self._ng)
+            lam_g, lam_w = np.zeros(self._ng), np.zeros(len(w0))
         else:
-            w0, lam = self._ipopt_guess
-        solution = self._nlp(x0=w0, lam_g0=lam, p=np.concatenate([x, r]), lbx=self._lbw, ubx=self._ubw, lbg=0.0, ubg=0.0)
+            w0, lam_g, lam_w = self._ipopt_guess
+        solution = self._nlp(x0=w0, lam_g0=lam_g, lam_x0=lam_w, p=np.concatenate([x, r]), lbx=self._lbw, ubx=self._ubw, lbg=0.0, ubg=0.0)
         stats = self._nlp.stats()
         self._iterations = float(stats.get("iter_count", 0))
         if not stats.get("success", False):  # nlpsol does not raise: check the status by name
@@ -244,12 +245,23 @@ class NonlinearMPC:
         w = np.asarray(solution["x"]).ravel()
         X = w[: 4 * (N + 1)].reshape(N + 1, 4)
         U = w[4 * (N + 1) :]
-        shifted_X = np.vstack([X[1:], X[-1]])
-        shifted_U = np.append(U[1:], U[-1])
-        self._ipopt_guess = (np.concatenate([shifted_X.ravel(), shifted_U]), np.asarray(solution["lam_g"]).ravel())
-        self._X, self._U, self._plan_index = X, U, 0
+        # shift primal and dual guesses one period (states and gap rows by 4, inputs by 1)
+        lam_g = np.asarray(solution["lam_g"]).ravel()
+        lam_w = np.asarray(solution["lam_x"]).ravel()
+        lam_X, lam_U = lam_w[: 4 * (N + 1)], lam_w[4 * (N + 1) :]
+        self._ipopt_guess = (
+            np.concatenate([_shift(X.ravel(), 4), _shift(U, 1)]),
+            _shift(lam_g, 4),
+            np.concatenate([_shift(lam_X, 4), _shift(lam_U, 1)]),
+        )
+        self._X, self._U, self._plan, self._plan_index = X, U, U, 0
         self._failures = self._fallback = 0.0
         return float(U[0])
+
+
+def _shift(values: np.ndarray, block: int) -> np.ndarray:
+    """Drop the first ``block`` entries and repeat the last ``block``: a plan one period on."""
+    return np.concatenate([values[block:], values[-block:]])
 
 
 def make_nmpc(context: ControllerContext) -> NonlinearMPC:

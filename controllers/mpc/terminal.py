@@ -1,10 +1,13 @@
 """Terminal ingredients of the constrained MPC (seed 002 sec. VIII-C/D).
 
-The terminal set is the maximal positively invariant (MPI) set of the LQR closed loop
-``x+ = (A - B K) x`` inside the constraints ``G x <= g`` (state limits and the input limit
-on ``u = -K x``), computed by the standard iteration (Gilbert & Tan 1991): keep adding the
-constraints ``G (A - B K)^(k+1) x <= g`` until the new ones are implied by the old ones
-(one LP per new row, scipy's HiGHS). Redundant rows are then removed.
+The terminal set is the maximal positively invariant (MPI) set of a closed loop
+``z+ = A_cl z`` inside the constraints ``G z <= g``, computed by the standard iteration
+(Gilbert & Tan 1991): keep adding the constraints ``G A_cl^(k+1) z <= g`` until the new ones
+are implied by the old ones (one LP per new row, scipy's HiGHS). Redundant rows are then
+removed. For tracking, ``z`` is the LQR loop's deviation from the steady state augmented with
+the (constant) reference, so ``A_cl`` has one eigenvalue at 1; the set is still finitely
+determined when ``G`` bounds the reference strictly inside the steady-state constraints
+(Gilbert & Tan 1991, Thm. 4.1 with the tightened steady state).
 """
 
 from __future__ import annotations
@@ -47,8 +50,9 @@ def _max_over(c: np.ndarray, H: np.ndarray, h: np.ndarray) -> float:
 
 
 def maximal_invariant_set(A_cl: np.ndarray, G: np.ndarray, g: np.ndarray, *, max_iterations: int = 200, tolerance: float = 1e-9) -> InvariantSet:
-    """MPI set of ``x+ = A_cl x`` within ``G x <= g`` (A_cl must be Schur stable; g > 0)."""
-    if np.abs(np.linalg.eigvals(A_cl)).max() >= 1.0:
+    """MPI set of ``z+ = A_cl z`` within ``G z <= g`` (g > 0). ``A_cl`` may not have eigenvalues
+    outside the unit circle; modes on it (a constant reference) must be bounded by ``G``."""
+    if np.abs(np.linalg.eigvals(A_cl)).max() > 1.0 + 1e-9:
         raise ConfigError("terminal set: the closed loop A - B K is not stable")
     H, h = G.copy(), g.copy()
     power = np.eye(A_cl.shape[0])

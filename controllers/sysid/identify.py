@@ -71,7 +71,7 @@ class StructuredIdentifier:
         self.refine = refine
 
     def fit(self, u, y) -> StructuredIdentifier:
-        u, y = check_data(u, y, minimum=2 * self.block_rows + 20 * 2 * self.block_rows * 3)
+        u, y = check_data(u, y, minimum=2 * self.block_rows - 1 + 10 * 2 * self.block_rows * 3)
         A_d, B_d, C_d, D_d, sigma = po_moesp(u[:, None], y, 4, self.block_rows)
         self.subspace_ = {"A": A_d, "B": B_d, "C": C_d, "D": D_d}
         self.singular_values_ = sigma
