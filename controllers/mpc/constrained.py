@@ -49,7 +49,10 @@ from furuta_controllers.mpc.terminal import InvariantSet, maximal_invariant_set
 
 __all__ = ["ConstrainedMPCSettings", "ConstrainedMPC", "make_mpc", "make_mpc_osqp", "make_mpc_osqp_sparse", "make_mpc_disturbance"]
 
-_NO_BOUND = np.inf  # DAQP and OSQP both take infinite bounds as absent
+# A one-sided row's open side. Finite on purpose: with np.inf OSQP (1.x) failed 41 of 2000
+# condensed N = 80 solves on the benchmark states, with 1e20 only 5 (the same 4 fail without
+# the terminal set); DAQP treats both alike.
+_NO_BOUND = 1e20
 
 
 @dataclasses.dataclass(frozen=True)
