@@ -116,3 +116,30 @@ def test_tvmpc_voltage_law_integrates_udot():
     u0 = controller.step(np.array([0.05, 0.02, 0.0, 0.0]), 0.0)
     udot = controller.internals()["dV_dt"]
     assert u0 == pytest.approx(0.01 * udot) and math.isfinite(u0)
+
+
+def test_reference_rate_is_the_slope_where_smooth_and_zero_at_a_step():
+    import dataclasses
+
+    from furuta_bench.references import Sinusoids, Step
+    from furuta_bench.testing import default_context
+    from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
+
+    context = default_context("srv02")
+    stepped = TVMPC(dataclasses.replace(context, reference=Step(0.2, 0.05)), CASE_B)
+    assert [stepped._reference_rate(t) for t in (0.04, 0.05, 0.06)] == [0.0, 0.0, 0.0]
+    wave = Sinusoids(a1=0.6, w1=1.0, a2=0.4, w2=4.0)
+    smooth = TVMPC(dataclasses.replace(context, reference=wave), CASE_B)
+    slope = 0.6 * math.cos(0.3) + 1.6 * math.cos(1.2)
+    assert smooth._reference_rate(0.3) == pytest.approx(slope, rel=1e-4)
+
+
+def test_integrated_voltage_stays_inside_the_limit():
+    """Far from upright the law asks for more than 10 V; u (and the model's input) is held at it."""
+    from furuta_bench.testing import default_context
+    from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
+
+    controller = TVMPC(default_context("srv02"), CASE_B)
+    voltages = [controller.step(np.array([0.0, 0.6, 0.0, 4.0]), 0.01 * k) for k in range(50)]
+    assert max(abs(v) for v in voltages) == pytest.approx(10.0)
+    assert controller.internals()["omega_indefinite"] in (0.0, 1.0)

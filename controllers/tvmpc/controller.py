@@ -96,6 +96,7 @@ class TVMPC:
         self._condition = math.nan
         self._max_real = math.nan
         self._fitness = math.nan
+        self._indefinite = 0.0
         self._predicted_next: np.ndarray | None = None
         self._P: np.ndarray | None = None
 
@@ -146,16 +147,26 @@ class TVMPC:
         if self._constraint_rows is not None:
             eta = self._constrained_eta(Omega, psi @ x)
         else:
-            eta = -_solve_spd(Omega, psi @ x)
+            solution, self._indefinite = _solve_spd(Omega, psi @ x)
+            eta = -solution
         self._udot = float(self.L0 @ eta)
-        self._u = self._u + self._period * self._udot  # eq. (29)-(31)
+        # eq. (29)-(31), the integrated voltage held inside the limit: the plant cannot apply
+        # more, and the model's z = f(x, u) must see the voltage that was applied (anti-windup)
+        self._u = min(max(self._u + self._period * self._udot, -self._v_limit), self._v_limit)
         h = self._period
         self._predicted_next = x_m + h * z  # one-step (Euler) prediction for the fitness check
         return self._u
 
     def _reference_rate(self, t: float) -> float:
+        """dr/dt from one-sided differences, combined by minmod: the slope where the reference
+        is smooth, 0 at a jump (a step's 0.2 rad / 2e-5 s would be a 10^4 rad/s "rate") and the
+        smaller slope at a kink."""
         h = 1e-5
-        return (self._reference(t + h) - self._reference(t - h)) / (2.0 * h)
+        r = self._reference(t)
+        left, right = (r - self._reference(t - h)) / h, (self._reference(t + h) - r) / h
+        if left * right <= 0.0:
+            return 0.0
+        return left if abs(left) < abs(right) else right
 
     # --- constraints (eq. (28)) ---------------------------------------------------------------
     def _setup_constraints(self) -> None:
@@ -187,7 +198,9 @@ class TVMPC:
         )
         result = solver.solve(raise_error=False)
         if str(result.info.status).lower() != "solved" or result.x is None or not np.all(np.isfinite(result.x)):
-            return -np.linalg.solve(Omega, linear)  # fall back to the unconstrained law (then clipped)
+            eta, self._indefinite = _solve_spd(Omega, linear)  # the unconstrained law (u is clipped)
+            return -eta
+        self._indefinite = 0.0
         return np.asarray(result.x)
 
     def internals(self) -> dict[str, float]:
@@ -196,16 +209,19 @@ class TVMPC:
             "max_real_eigenvalue": self._max_real,
             "fitness": self._fitness,
             "dV_dt": self._udot,
+            "omega_indefinite": self._indefinite,
         }
 
 
-def _solve_spd(Omega: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``Omega^-1 b`` by Cholesky (Omega is the Hessian, symmetric positive definite); LU if the
-    Cholesky factorisation fails (Case A's Omega is numerically indefinite)."""
+def _solve_spd(Omega: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
+    """``(Omega^-1 b, indefinite)`` by Cholesky (Omega is the Hessian, symmetric positive
+    definite). If the factorisation fails (Case A's Omega is numerically indefinite, cond ~1e20)
+    the solve falls back to LU, which is no longer a minimiser: ``indefinite`` is then 1.0, and
+    ``internals()["omega_indefinite"]`` reports it for that period."""
     try:
-        return scipy.linalg.cho_solve(scipy.linalg.cho_factor(Omega, check_finite=False), b, check_finite=False)
+        return scipy.linalg.cho_solve(scipy.linalg.cho_factor(Omega, check_finite=False), b, check_finite=False), 0.0
     except np.linalg.LinAlgError:
-        return np.linalg.solve(Omega, b)
+        return np.linalg.solve(Omega, b), 1.0
 
 
 def _care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, r: float, guess: np.ndarray | None = None) -> np.ndarray:
