@@ -114,7 +114,8 @@ def seed000_cases(figures: str = "docs/figures") -> None:
         axes[1, 1].step(t[:-1], trajectory.u_applied, "k", where="post", label="V")
         axes[1, 1].plot(t[:-1], internals["dV_dt"], "tab:blue", alpha=0.7, label="dV/dt")
         axes[1, 1].set_ylabel("V, dV/dt")
-        axes[2, 0].plot(t[:-1], internals["fitness"], "k")
+        measured = np.isfinite(internals["fitness"])  # computed every 10th period only
+        axes[2, 0].plot(t[:-1][measured], internals["fitness"][measured], "k.-", markersize=3)
         axes[2, 0].set_ylabel("||A_m(x_pred) - A_m(x)||")
         axes[2, 0].set_xlabel("time (s)")
         axes[2, 1].plot(t[:-1], internals["max_real_eigenvalue"], "k")
