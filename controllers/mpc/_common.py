@@ -1,15 +1,38 @@
-"""Pieces the linear and nonlinear MPCs share: the arm limit, the clipped reference preview,
-and the LQR fallback law."""
+"""Pieces the linear and nonlinear MPCs share: their common settings, the arm limit, the
+clipped reference preview, and the LQR fallback law."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from furuta_bench.interfaces import ControllerContext
 
-__all__ = ["arm_limit", "reference_bound", "clipped_references", "lqr_fallback"]
+from furuta_controllers.lqr import LQRSettings
+
+__all__ = ["TrackingMPCSettings", "arm_limit", "reference_bound", "clipped_references", "lqr_fallback"]
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackingMPCSettings:
+    """Settings both tracking MPCs take: horizon, the LQR weights (stage cost; the DARE gives the
+    terminal cost) and the arm limit."""
+
+    horizon: float = 20.0
+    """N, steps (seed 002: 15-40)."""
+    q_theta: float = LQRSettings.q_theta
+    q_alpha: float = LQRSettings.q_alpha
+    q_dtheta: float = LQRSettings.q_dtheta
+    q_dalpha: float = LQRSettings.q_dalpha
+    r: float = LQRSettings.r
+    theta_limit: float = math.nan
+    """|theta| limit, rad; NaN: the scenario's limit, else pi/2 (seed 002)."""
+
+    def lqr_settings(self) -> LQRSettings:
+        """The weights as the LQR design takes them (the terminal cost and fallback gain)."""
+        return LQRSettings(self.q_theta, self.q_alpha, self.q_dtheta, self.q_dalpha, self.r)
 
 
 def arm_limit(setting: float, context: ControllerContext) -> float:

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 
 import numpy as np
 import scipy.linalg
@@ -41,8 +40,8 @@ from furuta_bench.interfaces import ControllerContext
 
 from furuta_controllers._model import upright_model, wrap
 from furuta_controllers._settings import settings_from_options
-from furuta_controllers.lqr import LQRSettings, design_lqr
-from furuta_controllers.mpc._common import arm_limit, clipped_references, lqr_fallback, reference_bound
+from furuta_controllers.lqr import design_lqr
+from furuta_controllers.mpc._common import TrackingMPCSettings, arm_limit, clipped_references, lqr_fallback, reference_bound
 from furuta_controllers.mpc.prediction import state_prediction
 from furuta_controllers.mpc.qp import make_qp
 from furuta_controllers.mpc.terminal import InvariantSet, maximal_invariant_set
@@ -56,16 +55,7 @@ _NO_BOUND = 1e20
 
 
 @dataclasses.dataclass(frozen=True)
-class ConstrainedMPCSettings:
-    horizon: float = 20.0
-    """N, steps (seed 002: 15-40)."""
-    q_theta: float = LQRSettings.q_theta
-    q_alpha: float = LQRSettings.q_alpha
-    q_dtheta: float = LQRSettings.q_dtheta
-    q_dalpha: float = LQRSettings.q_dalpha
-    r: float = LQRSettings.r
-    theta_limit: float = math.nan
-    """|theta| limit, rad; NaN: the scenario's limit, else pi/2 (seed 002)."""
+class ConstrainedMPCSettings(TrackingMPCSettings):
     terminal_set: float = 1.0
     """1: constrain x_N to the MPI set of the LQR loop; 0: terminal cost only."""
     disturbance_estimator: float = 0.0
@@ -117,7 +107,7 @@ class ConstrainedMPC:
         self.theta_limit = arm_limit(s.theta_limit, context)
         A, B = upright_model(context.prior, T) if model is None else discretize_zoh(model[0], model[1], T)
         self.A, self.B = A, B
-        lqr = design_lqr(A, B, LQRSettings(s.q_theta, s.q_alpha, s.q_dtheta, s.q_dalpha, s.r), T)
+        lqr = design_lqr(A, B, s.lqr_settings(), T)
         self.K, self.P = lqr.K[:4], lqr.P
         Q, R = lqr.Q, float(lqr.R[0, 0])
         # steady state holding theta = r: (I - A) x_s = B u_s with x_s = r e1  ->  u_s = hold * r

@@ -32,22 +32,14 @@ from furuta_bench.interfaces import ControllerContext
 
 from furuta_controllers._model import upright_model, wrap
 from furuta_controllers._settings import settings_from_options
-from furuta_controllers.lqr import LQRSettings, design_lqr
-from furuta_controllers.mpc._common import arm_limit, clipped_references, lqr_fallback
+from furuta_controllers.lqr import design_lqr
+from furuta_controllers.mpc._common import TrackingMPCSettings, arm_limit, clipped_references, lqr_fallback
 
 __all__ = ["NonlinearMPCSettings", "NonlinearMPC", "discrete_model", "make_nmpc", "make_nmpc_ipopt"]
 
 
 @dataclasses.dataclass(frozen=True)
-class NonlinearMPCSettings:
-    horizon: float = 20.0
-    q_theta: float = LQRSettings.q_theta
-    q_alpha: float = LQRSettings.q_alpha
-    q_dtheta: float = LQRSettings.q_dtheta
-    q_dalpha: float = LQRSettings.q_dalpha
-    r: float = LQRSettings.r
-    theta_limit: float = math.nan
-    """|theta| limit, rad; NaN: the scenario's limit, else pi/2."""
+class NonlinearMPCSettings(TrackingMPCSettings):
     time_budget: float = math.nan
     """IPOPT's wall-clock budget (max_cpu_time), s. NaN (default): no clock limit, only
     ``max_iterations``, so that runs stay bit-identical; a clock budget makes the result depend
@@ -99,7 +91,7 @@ class NonlinearMPC:
         self.last_status = None
         self.theta_limit = arm_limit(s.theta_limit, context)
         A, B = upright_model(context.prior, T)
-        lqr = design_lqr(A, B, LQRSettings(s.q_theta, s.q_alpha, s.q_dtheta, s.q_dalpha, s.r), T)
+        lqr = design_lqr(A, B, s.lqr_settings(), T)
         self.K, self.P, self.Q, self.R = lqr.K[:4], lqr.P, lqr.Q, float(lqr.R[0, 0])
         self._hold = float(np.linalg.lstsq(B, (np.eye(4) - A)[:, 0], rcond=None)[0][0])
         self.F, F_jac = discrete_model(context.prior, T)
