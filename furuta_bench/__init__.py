@@ -5,7 +5,7 @@ not depend on the contestants) nor ``rerun``.
 """
 
 from furuta_bench.errors import ConfigError
-from furuta_bench.params import PRESETS, QUBE_SERVO2, SRV02_ROTPEN, FurutaParams, params_for
+from furuta_bench.params import QUBE_SERVO2, SRV02_ROTPEN, FurutaParams, params_for
 
-__all__ = ["ConfigError", "FurutaParams", "PRESETS", "QUBE_SERVO2", "SRV02_ROTPEN", "params_for", "__version__"]
+__all__ = ["ConfigError", "FurutaParams", "QUBE_SERVO2", "SRV02_ROTPEN", "params_for", "__version__"]
 __version__ = "0.1.0"

@@ -14,7 +14,7 @@ import sys
 from collections.abc import Sequence
 
 from furuta_bench.errors import ConfigError
-from furuta_bench.params import PRESETS
+from furuta_bench.devices import all_devices, device_names
 
 __all__ = ["main", "parse_set_arguments", "build_parser"]
 
@@ -63,8 +63,8 @@ def _list(args: argparse.Namespace) -> int:
     from furuta_bench.scenarios import builtin_scenarios
 
     print("plants:")
-    for name, params in PRESETS.items():
-        print(f"  {name:8s} {params.device}")
+    for name, device in all_devices().items():
+        print(f"  {name:10s} {device.describe()}")
     print("controllers:")
     for name in controller_names():
         doc = (load_controller(name).__doc__ or "").strip().splitlines()
@@ -204,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Benchmark suite for rotary inverted (Furuta) pendulum controllers on MuJoCo plants.",
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    plants = sorted(PRESETS)
+    plants = device_names()
 
     listing = commands.add_parser("list", help="list plants, controllers and scenarios")
     listing.set_defaults(handler=_list)

@@ -41,7 +41,9 @@ __all__ = ["FurutaDynamics", "VARIANTS", "UPRIGHT", "HANGING", "discretize_zoh"]
 
 VARIANTS = ("exact", "workbook")
 UPRIGHT = np.zeros(4)
+UPRIGHT.flags.writeable = False
 HANGING = np.array([0.0, math.pi, 0.0, 0.0])
+HANGING.flags.writeable = False
 
 
 class FurutaDynamics:
@@ -80,10 +82,13 @@ class FurutaDynamics:
         m12 = -self._c * co
         return np.array([[m11, m12], [m12, self._m22]])
 
-    def accelerations(self, theta, alpha, dtheta, dalpha, voltage, *, sin=math.sin, cos=math.cos):
+    def accelerations(
+        self, theta, alpha, dtheta, dalpha, voltage, *, sin=math.sin, cos=math.cos, tau_arm=0.0, tau_pendulum=0.0
+    ):
         """``(ddtheta, ddalpha)``. Written with arithmetic and ``sin``/``cos`` only, so symbolic
         scalars work too: pass ``sin=casadi.sin, cos=casadi.cos`` to get CasADi expressions of
-        exactly these equations (the nonlinear MPC does)."""
+        exactly these equations (the nonlinear MPC does). ``tau_arm`` and ``tau_pendulum`` are
+        external torques on the two joints (N m), the disturbances of the scenarios."""
         s, co = sin(alpha), cos(alpha)
         k, c = self._k, self._c
         m11 = self._m11_const + k * s * s
@@ -95,8 +100,9 @@ class FurutaDynamics:
             - self._cable * theta
             - 2.0 * k * s * co * dtheta * dalpha
             - c * s * dalpha * dalpha
+            + tau_arm
         )
-        r2 = k * s * co * dtheta * dtheta + self._gravity * s - self._damp_pend * dalpha
+        r2 = k * s * co * dtheta * dtheta + self._gravity * s - self._damp_pend * dalpha + tau_pendulum
         det = m11 * m22 - m12 * m12
         return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
 

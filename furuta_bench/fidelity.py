@@ -21,6 +21,7 @@ import scipy.integrate
 import scipy.signal
 
 from furuta_bench.dynamics import UPRIGHT, VARIANTS, FurutaDynamics
+from furuta_bench.errors import ConfigError
 from furuta_bench.mjcf import ModelOptions, load_model
 from furuta_bench.params import FurutaParams, params_for
 from furuta_bench.plant import MujocoPlant
@@ -90,7 +91,9 @@ def _mujoco_trajectory(plant: MujocoPlant, episode: Episode) -> np.ndarray:
     states = np.empty((len(episode.voltages) + 1, 4))
     states[0] = plant.state()
     for k, voltage in enumerate(episode.voltages):
-        plant.advance(voltage, steps_per_hold)
+        diverged = plant.advance(np.array([voltage]), steps_per_hold)
+        if diverged is not None:
+            raise ConfigError(f"fidelity episode {episode.name}: the MuJoCo plant diverged ({diverged.detail})")
         states[k + 1] = plant.state()
     return states
 

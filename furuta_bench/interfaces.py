@@ -1,9 +1,15 @@
 """The contract between the judge (furuta_bench) and the contestants (furuta_controllers).
 
-A controller is built by a *factory* from a :class:`ControllerContext`: the prior model the
-scenario allows it to know (parameters, not the MuJoCo plant), its control period, the voltage
-limit and the reference it must track. The runner then calls ``step(y, t)`` once per control
-period with the measurement ``y`` and expects a voltage back.
+A controller is built by a *factory* from a :class:`ControllerContext`: which device it
+controls, the prior model the scenario allows it to know (the device's parameters, not the
+MuJoCo plant), its control period, the voltage limit and the reference it must track. The
+runner then calls ``step(y, t)`` once per control period with the measurement ``y`` and expects
+the command back: a real number of volts for a one-input device, a finite real
+``numpy.ndarray`` of shape ``(n_inputs,)`` for a device with several motors (the NXT robot).
+Anything else (a string, a bool, a list, a wrong shape, NaN) is a controller fault.
+
+A factory may carry ``settings_type`` (its settings dataclass, see :mod:`furuta_bench.options`)
+so ``furuta-bench list --controller NAME`` can describe its options.
 
 Controllers are found through the ``furuta_bench.controllers`` entry-point group, so a package
 of your own can register controllers without touching this one::
@@ -16,13 +22,21 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Mapping
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from furuta_bench.params import FurutaParams
+__all__ = ["Reference", "ControllerContext", "Controller", "ControllerFactory", "DIAGNOSTICS"]
 
-__all__ = ["Reference", "ControllerContext", "Controller", "ControllerFactory"]
+DIAGNOSTICS = {
+    "solver_failures": "count: solves that did not return a usable solution this tick (0 or 1, summed in the metrics)",
+    "fallback_steps": "count: ticks on which the controller used a fallback (shifted plan, LQR) instead of a fresh solve",
+    "x_hat.<channel>": "the controller's state estimate of a state channel (e.g. x_hat.theta), in the channel's unit",
+    "mode": "an integer naming the active mode of a switching controller (e.g. 0 swing-up, 1 balance)",
+}
+"""The ``internals()`` keys the judge reads and what they mean. Any other key is only recorded.
+
+The metrics sum ``solver_failures`` and ``fallback_steps`` over the episode; every MPC reports both."""
 
 
 @runtime_checkable
@@ -37,8 +51,10 @@ class ControllerContext:
     """What a controller may know when it is built.
 
     Attributes:
-        plant: ``qube`` or ``srv02``.
-        prior: the controller's model of the plant (the scenario decides how wrong it is).
+        device: the device's name (``qube``, ``srv02``, ``qube_disk``, ``nxt``...).
+        prior: the controller's model of the plant: the device's parameter record
+            (:class:`~furuta_bench.params.FurutaParams` for the Furuta plants); the scenario
+            decides how wrong it is.
         control_period: seconds between ``step`` calls.
         voltage_limit: the amplifier clamps commands to ``+-voltage_limit`` volts.
         reference: arm-angle reference ``theta_ref(t)``; callable on arrays for preview.
@@ -47,18 +63,26 @@ class ControllerContext:
             meaningful and the controller must estimate velocities itself.
         theta_limit: arm-angle constraint ``|theta| <= theta_limit`` (rad) the controller
             should respect, or None.
-        options: controller-specific settings (``--set ctrl.NAME=VALUE``); a factory must
-            reject names it does not know.
+        options: controller-specific settings (``--set ctrl.NAME=VALUE``, over the device's
+            default tuning for this controller); a factory must reject names it does not know.
+        n_inputs: how many motors the device has: ``step`` returns a float when 1, else an
+            array of this length.
     """
 
-    plant: str
-    prior: FurutaParams
+    device: str
+    prior: Any
     control_period: float
     voltage_limit: float
     reference: Reference
     measured_velocities: bool = True
     theta_limit: float | None = None
-    options: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    options: Mapping[str, object] = dataclasses.field(default_factory=dict)
+    n_inputs: int = 1
+
+    @property
+    def plant(self) -> str:
+        """The device's name (the first wave's name for :attr:`device`)."""
+        return self.device
 
 
 class Controller(Protocol):
@@ -66,12 +90,14 @@ class Controller(Protocol):
 
     def reset(self) -> None: ...
 
-    def step(self, y: np.ndarray, t: float) -> float:
-        """Measurement ``y = [theta, alpha, dtheta, dalpha]`` (float64, shape (4,)) at time ``t`` -> volts."""
+    def step(self, y: np.ndarray, t: float) -> float | np.ndarray:
+        """Measurement ``y`` in the device's sensor layout (Furuta: ``[theta, alpha, dtheta, dalpha]``,
+        float64) at time ``t`` -> volts (float), or an array of shape ``(n_inputs,)``."""
         ...
 
     # Optional: ``internals() -> Mapping[str, float]`` — scalars to log after every step
-    # (state estimate, estimated disturbance, active mode...). The runner records them.
+    # (state estimate, estimated disturbance, active mode...). The runner records them;
+    # DIAGNOSTICS lists the keys the judge reads.
 
 
 ControllerFactory = Callable[[ControllerContext], Controller]

@@ -8,7 +8,11 @@ each value, so a table is never ambiguous.
 Definitions:
 - settling time: the first time after which the signal stays inside ``target +- band`` to the
   end (None if it never settles). Bands: pendulum 2 deg around upright; arm 2 % of the
-  reference change (seed 001 uses the usual 2 % criterion), at least 1 deg.
+  reference change (our choice, the usual 2 % criterion: seed 001 states none), at least 1 deg.
+
+The channels come from the scenario's device: "theta" below is its tracked channel and "alpha"
+its balanced one (wrapped to [-pi, pi) when it is an angle). A device without a balanced
+channel (the inertia disk) has no pendulum metrics and no balance criterion.
 - overshoot: for a reference step, the peak beyond the final reference as % of the step.
 - rise time: 10 % -> 90 % of the step.
 - steady-state error: mean |theta - theta_ref| over the last second.
@@ -113,23 +117,49 @@ def _step_of(trajectory: Trajectory) -> tuple[float, float, float] | None:
     return None
 
 
-def success(trajectory: Trajectory, spec: SuccessSpec, theta_limit: float | None) -> tuple[bool, list[str]]:
-    """Whether the episode meets its scenario's criteria, and the reasons when it does not."""
+def _channels(trajectory: Trajectory, scenario: Scenario) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """(tracked, balanced-from-upright) columns of the true state, either None if the device has none."""
+    device = scenario.device
+    x = trajectory.x
+    tracked = x[:, device.tracked_index] if device.tracked is not None else None
+    balanced = None
+    if device.balanced is not None:
+        column = x[:, device.balanced_index]
+        balanced = wrap_to_pi(column) if device.state[device.balanced_index].angle else column
+    return tracked, balanced
+
+
+def success(trajectory: Trajectory, spec: SuccessSpec, theta_limit: float | None, scenario: Scenario | None = None) -> tuple[bool, list[str]]:
+    """Whether the episode meets its scenario's criteria, and the reasons when it does not.
+
+    A criterion that cannot be evaluated counts as not met: an upright deadline after the
+    episode's end, or a final window longer than the episode.
+    """
     reasons = []
     if trajectory.status != "completed":
         reasons.append(f"episode ended early: {trajectory.status}")
-    t, x = trajectory.t, trajectory.x
-    alpha = np.abs(wrap_to_pi(x[:, 1]))
-    late = t >= spec.upright_by - 1e-12
-    if late.any() and alpha[late].max() > spec.alpha_band:
-        reasons.append(f"|alpha| reached {alpha[late].max():.3f} rad > {spec.alpha_band} rad after t = {spec.upright_by} s")
-    if spec.theta_error_band is not None:
+    t = trajectory.t
+    if scenario is not None:
+        theta, alpha = _channels(trajectory, scenario)
+        duration = scenario.duration
+    else:  # the Furuta layout
+        theta, alpha = trajectory.x[:, 0], wrap_to_pi(trajectory.x[:, 1])
+        duration = float(t[-1])
+    if alpha is not None:
+        if spec.upright_by > duration + 1e-12:
+            reasons.append(f"upright_by = {spec.upright_by} s is after the episode's end ({duration} s): cannot be met")
+        late = t >= spec.upright_by - 1e-12
+        if late.any() and np.abs(alpha[late]).max() > spec.alpha_band:
+            reasons.append(f"|alpha| reached {np.abs(alpha[late]).max():.3f} rad > {spec.alpha_band} rad after t = {spec.upright_by} s")
+    if spec.theta_error_band is not None and theta is not None:
+        if spec.final_window > duration + 1e-12:
+            reasons.append(f"final_window = {spec.final_window} s is longer than the episode ({duration} s): cannot be evaluated")
         final = t >= t[-1] - spec.final_window - 1e-12
-        error = np.abs(x[final, 0] - trajectory.reference[final]).max()
+        error = np.abs(theta[final] - trajectory.reference[final]).max()
         if error > spec.theta_error_band:
             reasons.append(f"|theta - theta_ref| = {error:.3f} rad > {spec.theta_error_band} rad in the last {spec.final_window} s")
-    if theta_limit is not None:
-        excess = np.abs(x[:, 0]).max() - theta_limit
+    if theta_limit is not None and theta is not None:
+        excess = np.abs(theta).max() - theta_limit
         if excess > spec.theta_limit_tolerance:
             reasons.append(f"|theta| exceeded the limit {theta_limit:.3f} rad by {excess:.3f} rad")
     return not reasons, reasons
@@ -164,40 +194,50 @@ def episode_metrics(trajectory: Trajectory, scenario: Scenario) -> dict[str, obj
     finite = np.all(np.isfinite(trajectory.x), axis=1)
     finite[1:] &= np.cumprod(finite[:-1]).astype(bool)  # stop at the first non-finite sample
     trajectory = _finite_prefix(trajectory, int(finite.sum()))
-    t, x, u = trajectory.t, trajectory.x, trajectory.u_applied
+    t, u = trajectory.t, trajectory.u_applied
     T = scenario.control_period
-    alpha = wrap_to_pi(x[:, 1])
-    theta_error = x[:, 0] - trajectory.reference
+    theta, alpha = _channels(trajectory, scenario)
     v_limit = scenario.voltage_limit()
-    ok, reasons = success(trajectory, scenario.success, scenario.theta_limit)
+    ok, reasons = success(trajectory, scenario.success, scenario.theta_limit, scenario)
     metrics: dict[str, object] = {
         "scenario": scenario.id,
+        "device": scenario.plant,
+        "simulator": scenario.simulator,
         "controller": trajectory.metadata.get("controller"),
         "seed": trajectory.metadata.get("seed"),
-        "status": trajectory.status,
+        "status": trajectory.status.value,
         "success": ok,
         "failure_reasons": reasons,
         "duration_run": float(t[-1]),
-        "rms_theta_error": float(np.sqrt(np.mean(theta_error**2))),
-        "rms_alpha": float(np.sqrt(np.mean(alpha**2))),
-        "max_abs_alpha": float(np.abs(alpha).max()),
-        "max_abs_theta": float(np.abs(x[:, 0]).max()),
-        "steady_state_error": float(np.mean(np.abs(theta_error[t >= t[-1] - 1.0 - 1e-12]))),
         "control_effort_V2s": integral(t, u**2),
         "max_abs_voltage": float(np.abs(u).max()) if len(u) else 0.0,
         "saturated_fraction": float(np.mean(np.abs(u) >= v_limit - 1e-9)) if len(u) else 0.0,
-        "pendulum_band_rad": PENDULUM_BAND,
-        "settling_time_pendulum": settling_time(t, alpha, 0.0, PENDULUM_BAND),
     }
+    if theta is not None:
+        theta_error = theta - trajectory.reference
+        metrics.update(
+            rms_theta_error=float(np.sqrt(np.mean(theta_error**2))),
+            max_abs_theta=float(np.abs(theta).max()),
+            steady_state_error=float(np.mean(np.abs(theta_error[t >= t[-1] - 1.0 - 1e-12]))),
+        )
+    if alpha is not None:
+        metrics.update(
+            rms_alpha=float(np.sqrt(np.mean(alpha**2))),
+            max_abs_alpha=float(np.abs(alpha).max()),
+            pendulum_band_rad=PENDULUM_BAND,
+            settling_time_pendulum=settling_time(t, alpha, 0.0, PENDULUM_BAND),
+        )
     step = _step_of(trajectory)
-    if step is not None:
+    if theta is None:
+        pass
+    elif step is not None:
         start, initial, final = step
         band = max(ARM_BAND_FRACTION * abs(final - initial), ARM_BAND_MIN)
         metrics.update(
             arm_band_rad=band,
-            settling_time_arm=settling_time(t, x[:, 0], final, band, start=start),
-            rise_time_arm=rise_time(t, x[:, 0], initial, final, start=start),
-            overshoot_percent=overshoot_percent(x[t >= start - 1e-12, 0], initial, final),
+            settling_time_arm=settling_time(t, theta, final, band, start=start),
+            rise_time_arm=rise_time(t, theta, initial, final, start=start),
+            overshoot_percent=overshoot_percent(theta[t >= start - 1e-12], initial, final),
         )
     else:
         band = ARM_BAND_MIN
@@ -207,14 +247,12 @@ def episode_metrics(trajectory: Trajectory, scenario: Scenario) -> dict[str, obj
             rise_time_arm=None,
             overshoot_percent=None,
         )
-    if scenario.theta_limit is not None:
-        over = np.abs(x[:, 0]) - scenario.theta_limit
+    if scenario.theta_limit is not None and theta is not None:
+        over = np.abs(theta) - scenario.theta_limit
         metrics["constraint_violation_max"] = float(max(over.max(), 0.0))
         metrics["constraint_violation_steps"] = int(np.sum(over > 1e-9))
-    upright = np.abs(alpha) < scenario.success.alpha_band
-    if not upright[0]:  # a swing-up: when did it come up for good?
-        up_for_good = settling_time(t, alpha, 0.0, scenario.success.alpha_band)
-        metrics["swingup_time"] = up_for_good
+    if alpha is not None and not np.abs(alpha[0]) < scenario.success.alpha_band:  # a swing-up: when did it come up for good?
+        metrics["swingup_time"] = settling_time(t, alpha, 0.0, scenario.success.alpha_band)
     metrics.update(compute_time_stats(trajectory.compute_time, T))
     for key in ("solver_failures", "fallback_steps"):
         if key in trajectory.internals:

@@ -1,4 +1,4 @@
-"""Physical parameters of the two plants: one frozen dataclass, one preset per device.
+"""Physical parameters of the two Furuta plants: one frozen dataclass, one preset per device.
 
 Every number of the simulated plants lives here, in SI units, with its source. The MJCF files
 in ``models/`` encode the same numbers (a test reads them back from the compiled ``MjModel``),
@@ -19,7 +19,7 @@ from collections.abc import Mapping
 
 from furuta_bench.errors import ConfigError
 
-__all__ = ["FurutaParams", "QUBE_SERVO2", "SRV02_ROTPEN", "PRESETS", "params_for"]
+__all__ = ["FurutaParams", "QUBE_SERVO2", "SRV02_ROTPEN", "params_for"]
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -247,12 +247,8 @@ SRV02_ROTPEN = FurutaParams(
     Dp=0.0024,  # [S000] Table 2
 )
 
-PRESETS: dict[str, FurutaParams] = {"qube": QUBE_SERVO2, "srv02": SRV02_ROTPEN}
-
-
 def params_for(plant: str) -> FurutaParams:
-    """The preset parameters of a plant by its short name (``qube`` or ``srv02``)."""
-    try:
-        return PRESETS[plant]
-    except KeyError:
-        raise ConfigError(f"unknown plant {plant!r}; expected one of: {', '.join(PRESETS)}") from None
+    """The preset parameters of a device by its short name (``qube``, ``srv02``, ...)."""
+    from furuta_bench.devices import get_device
+
+    return get_device(plant).params

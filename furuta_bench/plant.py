@@ -1,8 +1,17 @@
-"""Plants: the MuJoCo rigid-body simulation and the analytic model, behind one small interface.
+"""Plants: the MuJoCo simulation and the analytic models, behind one small protocol.
 
-Both hold the motor voltage constant over each ``advance`` call (zero-order hold), clip it to
-``+-V_max`` as the amplifier does, and expose the state ``[theta, alpha, dtheta, dalpha]``.
-Tests and the fidelity report run them side by side.
+The runner drives a :class:`Plant` and knows nothing of MuJoCo (dm_control's split): it resets
+it, reads its state, and advances it ``n`` physics steps with the inputs held (zero-order
+hold) and given disturbance torques. ``advance`` returns an :class:`~furuta_bench.events.Event`
+when the simulation diverged, else None. There is one divergence rule for every plant
+(:func:`divergence`): a non-finite state, a state beyond :data:`EXPLODED`, or (MuJoCo) one of
+its instability warnings, which would otherwise be followed by a silent reset.
+
+- :class:`MujocoPlant`: a device's MJCF model with parameters written through ``MjSpec``.
+- :class:`AnalyticPlant`: a device's analytic model (exact, workbook, or a paper's) integrated
+  by fixed-step RK4 at the same physics step, so results are comparable with MuJoCo's RK4.
+- :class:`OdePlant`: the Furuta model by an adaptive high-order solver (DOP853), the
+  reference of the fidelity report and the integrator study.
 """
 
 from __future__ import annotations
@@ -16,33 +25,44 @@ import scipy.integrate
 
 from furuta_bench.dynamics import FurutaDynamics
 from furuta_bench.errors import ConfigError
+from furuta_bench.events import Event, Status
 from furuta_bench.mjcf import ModelOptions, load_model
 from furuta_bench.params import FurutaParams
 
-__all__ = ["Plant", "MujocoPlant", "OdePlant", "SimulationDiverged"]
+__all__ = ["Plant", "MujocoPlant", "AnalyticPlant", "OdePlant", "EXPLODED", "divergence", "make_plant"]
 
-
-class SimulationDiverged(RuntimeError):
-    """The state became non-finite or MuJoCo flagged instability (it would silently reset)."""
+EXPLODED = 1e8
+"""rad, rad/s (or m, m/s): a state entry beyond this has diverged."""
 
 
 class Plant(Protocol):
-    """What the harness needs from a plant."""
+    """What the runner needs from a plant."""
 
-    params: FurutaParams
+    params: object
     timestep: float
 
     def reset(self, x0) -> None: ...
 
-    def advance(self, voltage: float, n_steps: int) -> None: ...
-
     def state(self) -> np.ndarray: ...
 
+    def advance(self, inputs: np.ndarray, n_steps: int, torques: np.ndarray | None = None) -> Event | None:
+        """Hold ``inputs`` (array of volts, one per device input) and the disturbance ``torques``
+        (one per device disturbance channel; None: none) for ``n_steps`` physics steps.
+        Returns a ``DIVERGED`` Event if the simulation diverged, else None."""
+        ...
 
-def _check_state(x0) -> np.ndarray:
+
+def divergence(x: np.ndarray) -> str | None:
+    """Why state ``x`` counts as diverged (non-finite or beyond :data:`EXPLODED`), or None."""
+    if not np.all(np.abs(x) < EXPLODED):  # also False for NaN
+        return "non-finite or exploding state"
+    return None
+
+
+def _check_state(x0, n: int) -> np.ndarray:
     x = np.asarray(x0, dtype=float)
-    if x.shape != (4,) or not np.all(np.isfinite(x)):
-        raise ConfigError(f"initial state: expected 4 finite numbers [theta, alpha, dtheta, dalpha], got {x0!r}")
+    if x.shape != (n,) or not np.all(np.isfinite(x)):
+        raise ConfigError(f"initial state: expected {n} finite numbers, got {x0!r}")
     return x
 
 
@@ -59,52 +79,134 @@ def _instability_warnings(data: mujoco.MjData) -> int:
 
 
 class MujocoPlant:
-    """The MJCF plant, stepped with ``mj_step`` at the model's timestep."""
+    """A device's MJCF model, stepped with ``mj_step`` at the model's timestep."""
 
     def __init__(
         self,
         plant: str,
-        params: FurutaParams | None = None,
+        params=None,
         *,
         overrides: Mapping[str, object] | None = None,
         options: ModelOptions = ModelOptions(),
     ) -> None:
+        from furuta_bench.devices import get_device
+
+        self.device = get_device(plant)
         self.model, self.params = load_model(plant, params, overrides=overrides, options=options)
         self.data = mujoco.MjData(self.model)
         self.timestep = float(self.model.opt.timestep)
         self.plant = plant
+        self._codec = self.device.mujoco_state.bind(self.model)
+        self._actuators = np.array([self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, name) for name in self.device.inputs], dtype=int)
+        self._single_actuator = self.model.nu == 1 and len(self._actuators) == 1
+        self._torque_dofs = np.array(
+            [self.model.jnt_dofadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, d.joint)] for d in self.device.disturbances], dtype=int
+        )
+
+    def _id(self, kind: mujoco.mjtObj, name: str) -> int:
+        index = mujoco.mj_name2id(self.model, kind, name)
+        if index < 0:
+            raise ConfigError(f"{self.device.model_file}: no {kind.name.removeprefix('mjOBJ_').lower()} named {name!r}")
+        return index
 
     def reset(self, x0) -> None:
-        x = _check_state(x0)
+        x = _check_state(x0, self.device.n_state)
         mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[:] = x[:2]
-        self.data.qvel[:] = x[2:]
+        self._codec.write(self.data, x)
         mujoco.mj_forward(self.model, self.data)
 
-    def advance(self, voltage: float, n_steps: int) -> None:
-        """Hold ``voltage`` for ``n_steps`` physics steps.
+    def state(self) -> np.ndarray:
+        return self._codec.read(self.data)
 
-        Raises:
-            SimulationDiverged: MuJoCo's instability warning fired or the state is not finite.
-        """
+    def advance(self, inputs: np.ndarray, n_steps: int, torques: np.ndarray | None = None) -> Event | None:
         data = self.data
-        data.ctrl[0] = voltage
+        if self._single_actuator:
+            data.ctrl[0] = inputs[0]
+        else:
+            data.ctrl[self._actuators] = inputs
+        data.qfrc_applied[self._torque_dofs] = 0.0 if torques is None else torques
         t_start = data.time
         warnings_before = _instability_warnings(data)
         mujoco.mj_step(self.model, data, nstep=n_steps)
-        if _instability_warnings(data) != warnings_before or not (
-            np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
-        ):
-            raise SimulationDiverged(
-                f"MuJoCo simulation diverged between t = {t_start:.6f} s and {t_start + n_steps * self.timestep:.6f} s"
+        if _instability_warnings(data) != warnings_before:
+            return Event(t_start, Status.DIVERGED, "MuJoCo warned of a bad acceleration")
+        reason = divergence(self.state())
+        return Event(t_start, Status.DIVERGED, reason) if reason else None
+
+
+class AnalyticPlant:
+    """A device's analytic model, integrated by classical fixed-step RK4 at ``timestep``.
+
+    The same integrator and step as the MJCF models (RK4, 1 ms), so a closed loop on this plant
+    differs from MuJoCo only by the model (the exact Furuta model agrees with MuJoCo to about
+    1e-8 rad open loop). Inputs are clipped to the device's voltage limit, as MuJoCo's
+    ``ctrlrange`` does.
+    """
+
+    def __init__(self, plant: str, params=None, *, variant: str | None = None, timestep: float | None = None) -> None:
+        from furuta_bench.devices import get_device
+
+        device = get_device(plant)
+        if device.analytic is None:
+            raise ConfigError(f"simulator: device {plant} has no analytic model")
+        variant = variant or device.analytic_variants[0]
+        if variant not in device.analytic_variants:
+            raise ConfigError(
+                f"simulator: unknown analytic model {variant!r} for {plant}; expected one of: "
+                f"{', '.join(device.analytic_variants)}"
             )
+        self.device = device
+        self.plant = plant
+        self.variant = variant
+        self.params = params if params is not None else device.params
+        self.model = device.analytic(self.params, variant)
+        self.timestep = 1e-3 if timestep is None else float(timestep)
+        self._v_max = device.voltage_limit(self.params)
+        self._n_dof = device.n_state // 2
+        self._coordinates = [d.coordinate for d in device.disturbances]
+        self._x = np.zeros(device.n_state)
+        self._time = 0.0
+
+    def reset(self, x0) -> None:
+        self._x = _check_state(x0, self.device.n_state).copy()
+        self._time = 0.0
 
     def state(self) -> np.ndarray:
-        return np.concatenate([self.data.qpos, self.data.qvel])
+        return self._x.copy()
+
+    def advance(self, inputs: np.ndarray, n_steps: int, torques: np.ndarray | None = None) -> Event | None:
+        u = np.clip(np.asarray(inputs, dtype=float), -self._v_max, self._v_max)
+        forces = np.zeros(self._n_dof)
+        for coordinate, torque in zip(self._coordinates, () if torques is None else torques):
+            forces[coordinate] += torque
+        f, h, x = self.model.f, self.timestep, self._x
+        t_start = self._time
+        for _ in range(n_steps):
+            k1 = f(x, u, forces)
+            k2 = f(x + 0.5 * h * k1, u, forces)
+            k3 = f(x + 0.5 * h * k2, u, forces)
+            k4 = f(x + h * k3, u, forces)
+            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            if not np.all(np.isfinite(x)):
+                break
+        self._x = x
+        self._time = t_start + n_steps * h
+        reason = divergence(x)
+        return Event(t_start, Status.DIVERGED, reason) if reason else None
+
+
+def make_plant(plant: str, params, simulator: str, timestep: float | None) -> MujocoPlant | AnalyticPlant:
+    """The plant a scenario's ``simulator`` setting names: ``mujoco``, ``analytic`` or ``analytic:VARIANT``."""
+    kind, _, variant = simulator.partition(":")
+    if kind == "mujoco" and not variant:
+        return MujocoPlant(plant, params, options=ModelOptions(timestep=timestep))
+    if kind == "analytic":
+        return AnalyticPlant(plant, params, variant=variant or None, timestep=timestep)
+    raise ConfigError(f"simulator: expected mujoco, analytic or analytic:VARIANT, got {simulator!r}")
 
 
 class OdePlant:
-    """The analytic model integrated by scipy (DOP853, tight tolerances) over each hold."""
+    """The Furuta analytic model integrated by scipy (DOP853, tight tolerances) over each hold."""
 
     def __init__(
         self,
@@ -122,11 +224,17 @@ class OdePlant:
         self._x = np.zeros(4)
 
     def reset(self, x0) -> None:
-        self._x = _check_state(x0).copy()
+        self._x = _check_state(x0, 4).copy()
 
-    def advance(self, voltage: float, n_steps: int) -> None:
+    def state(self) -> np.ndarray:
+        return self._x.copy()
+
+    def advance(self, inputs: np.ndarray, n_steps: int, torques: np.ndarray | None = None) -> Event | None:
+        """Hold ``inputs[0]`` volts for ``n_steps`` steps' worth of time (no disturbance torques)."""
+        if torques is not None and np.any(torques):
+            raise ConfigError("OdePlant takes no disturbance torques")
         v_max = self.params.V_max
-        v = min(max(float(voltage), -v_max), v_max)
+        v = min(max(float(inputs[0]), -v_max), v_max)
         f = self.dynamics.f
         solution = scipy.integrate.solve_ivp(
             lambda _t, x: f(x, v),
@@ -136,9 +244,8 @@ class OdePlant:
             rtol=self._rtol,
             atol=self._atol,
         )
-        if not solution.success or not np.all(np.isfinite(solution.y[:, -1])):
-            raise SimulationDiverged(f"ODE integration failed: {solution.message}")
+        if not solution.success or divergence(solution.y[:, -1]):
+            return Event(0.0, Status.DIVERGED, f"ODE integration failed: {solution.message}")
         self._x = solution.y[:, -1]
+        return None
 
-    def state(self) -> np.ndarray:
-        return self._x.copy()

@@ -2,50 +2,67 @@
 
 Per control tick ``k`` (time ``t = k T``)::
 
-    measure -> timed controller.step -> guard (non-finite -> fault, 0 V, episode ends)
-    -> saturate to the voltage limit -> delay (whole periods) -> add voltage disturbance and
-    clamp (the amplifier) -> torque disturbances -> ``T / h`` physics substeps, voltage held
+    read the plant's state -> watchdogs -> measure -> timed controller.step -> guard (anything
+    but a finite command of the device's input shape -> fault, 0 V, episode ends) -> saturate
+    to the voltage limit -> delay (whole periods) -> add voltage disturbance and clamp (the
+    amplifier) -> the device's input model -> ``T / h`` plant substeps, inputs and torques held
 
-The physics step ``h`` must divide ``T`` exactly (ConfigError otherwise). The plant's
-watchdog trips the episode when ``|theta|`` exceeds the scenario's ``arm_trip``; a non-finite or
-exploding state ends it as ``diverged`` (MuJoCo's auto-reset is disabled, so it cannot hide).
-Nothing inside the loop touches files; every random stream comes from one ``SeedSequence``, so
-the same scenario, controller and seed give bit-identical arrays.
+The loop knows nothing of MuJoCo: it drives a :class:`~furuta_bench.plant.Plant` (MuJoCo or a
+device's analytic model: the scenario's ``simulator`` setting) and reads the state layout,
+inputs, disturbance channels and watchdogs from the scenario's
+:class:`~furuta_bench.devices.base.Device`. The physics step ``h`` must divide ``T`` exactly
+(ConfigError otherwise). Watchdogs are checked at tick boundaries; a plant that diverges ends
+the episode as ``diverged``. Nothing inside the loop touches files; every random stream comes
+from one ``SeedSequence``, so the same scenario, controller and seed give bit-identical arrays.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from collections.abc import Callable
 
-import mujoco
 import numpy as np
 
 from furuta_bench.errors import ConfigError
+from furuta_bench.events import Event, Status
 from furuta_bench.interfaces import Controller, ControllerContext
-from furuta_bench.mjcf import ModelOptions
-from furuta_bench.plant import MujocoPlant
+from furuta_bench.plant import make_plant
 from furuta_bench.scenarios import Scenario
-from furuta_bench.sensors import Sensor
 from furuta_bench.trajectory import Trajectory, environment_metadata
 
-__all__ = ["controller_context", "substeps_per_period", "episode_ticks", "disturbance_profiles", "run"]
+__all__ = [
+    "controller_context",
+    "controller_options",
+    "substeps_per_period",
+    "episode_ticks",
+    "disturbance_profiles",
+    "command_error",
+    "EpisodeLoop",
+    "run",
+]
 
-_HUGE = 1e8  # rad or rad/s: a state beyond this has diverged
+
+def controller_options(scenario: Scenario, options=None, controller: str | None = None) -> dict[str, object]:
+    """The options a controller is built with: the device's tuning for it, then the user's on top."""
+    tuned = dict(scenario.device.baseline_tuning.get(controller, {})) if controller else {}
+    tuned.update(dict(options or {}))
+    return tuned
 
 
-def controller_context(scenario: Scenario, options=None) -> ControllerContext:
+def controller_context(scenario: Scenario, options=None, controller: str | None = None) -> ControllerContext:
     """The context a controller gets for a scenario (prior model, period, limit, reference)."""
     return ControllerContext(
-        plant=scenario.plant,
+        device=scenario.plant,
         prior=scenario.prior_params(),
         control_period=scenario.control_period,
         voltage_limit=scenario.voltage_limit(),
         reference=scenario.reference(),
-        measured_velocities=scenario.sensor.velocity != "none",
+        measured_velocities=getattr(scenario.sensor, "velocity", "filtered") != "none",
         theta_limit=scenario.theta_limit,
-        options=dict(options or {}),
+        options=controller_options(scenario, options, controller),
+        n_inputs=scenario.device.n_inputs,
     )
 
 
@@ -70,18 +87,219 @@ def episode_ticks(duration: float, control_period: float) -> int:
 
 
 def disturbance_profiles(scenario: Scenario, n: int) -> dict[str, np.ndarray]:
-    """Per tick: added voltage (V) and the average arm / pendulum torque over the tick (N m).
+    """Per tick and disturbance kind: the added voltage (V) or the average torque over the tick (N m).
 
     A pulse that covers part of a tick contributes its overlap, so every pulse's impulse is
     applied exactly even when its edges fall between ticks.
     """
     T = scenario.control_period
     starts = np.arange(n) * T
-    profiles = {kind: np.zeros(n) for kind in ("voltage", "arm_torque", "pendulum_torque")}
+    profiles = {kind: np.zeros(n) for kind in scenario.device.disturbance_kinds()}
     for d in scenario.disturbances:
         overlap = np.clip(np.minimum(starts + T, d.time + d.duration) - np.maximum(starts, d.time), 0.0, None)
         profiles[d.kind] += d.magnitude * overlap / T
     return profiles
+
+
+def command_error(u, n_inputs: int) -> str | None:
+    """Why ``u`` is not a valid command, or None: a real number for a one-input device, a finite
+    real array of shape ``(n_inputs,)`` otherwise (the contract of :mod:`furuta_bench.interfaces`).
+
+    Booleans, strings and non-finite values are refused: ``"7.5"`` or ``True`` is not a voltage.
+    """
+    if n_inputs == 1:
+        if isinstance(u, (bool, np.bool_)) or not isinstance(u, numbers.Real):
+            return f"step() must return a real number of volts, got {type(u).__name__}: {u!r}"
+        if not math.isfinite(u):
+            return f"non-finite command {u!r}"
+        return None
+    if not isinstance(u, np.ndarray) or u.shape != (n_inputs,) or u.dtype.kind not in "fiu":
+        shape = getattr(u, "shape", None)
+        return f"step() must return a real array of shape ({n_inputs},), got {type(u).__name__} with shape {shape}: {u!r}"
+    if not np.all(np.isfinite(u)):
+        return f"non-finite command {u!r}"
+    return None
+
+
+class EpisodeLoop:
+    """One episode's loop, in three parts short enough to read at once: setup, tick, finish."""
+
+    def __init__(self, scenario: Scenario, make_controller: Callable[[ControllerContext], Controller], seed: int, *, controller_name: str, controller_options=None) -> None:
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError(f"seed: expected a whole number >= 0, got {seed!r}")
+        self.scenario, self.seed, self.controller_name = scenario, seed, controller_name
+        self.user_options = dict(controller_options or {})
+        device = self.device = scenario.device
+        self.plant = make_plant(scenario.plant, scenario.true_params(), scenario.simulator, scenario.physics_timestep)
+        self.T = T = scenario.control_period
+        self.n_sub = substeps_per_period(T, self.plant.timestep)
+        self.n = n = episode_ticks(scenario.duration, T)
+        sensor_stream, _spare = np.random.SeedSequence(seed).spawn(2)
+        self.sensor = device.make_sensor(scenario.sensor, T, np.random.default_rng(sensor_stream))
+        self.context = controller_context(scenario, self.user_options, controller_name)
+        self.controller = make_controller(self.context)
+        self.controller.reset()
+        self.internals_of = getattr(self.controller, "internals", None)
+
+        self.times = np.arange(n + 1) * T
+        self.reference = np.asarray(self.context.reference(self.times), dtype=float)
+        profiles = disturbance_profiles(scenario, n)
+        self.v_dist = profiles["voltage"]
+        self.torques = np.column_stack([profiles[d.kind] for d in device.disturbances]) if device.disturbances else np.zeros((n, 0))
+        self.v_limit = self.context.voltage_limit
+        self.watchdogs = [(device.index(w.channel), w) for w in scenario.watchdogs()]
+        self.n_inputs = device.n_inputs
+        self.pending: list = [0.0 if self.n_inputs == 1 else np.zeros(self.n_inputs)] * scenario.actuator.delay_periods
+        self.inputs = np.zeros(self.n_inputs)
+        self.input_model = device.input_model
+        self.true_params = self.plant.params
+
+        n_y = len(device.measurement_labels)
+        self.X = np.full((n + 1, device.n_state), np.nan)
+        self.Y = np.full((n, n_y), np.nan)
+        self.U_cmd = np.full((n, self.n_inputs), np.nan)
+        self.U = np.full((n, self.n_inputs), np.nan)
+        self.C = np.full(n, np.nan)
+        self.internals: dict[str, np.ndarray] = {}
+        self.events: list[Event] = []
+        self.status = Status.COMPLETED
+        self.ticks = n
+
+        self.plant.reset(scenario.initial_state)
+        self.sensor.reset(np.asarray(scenario.initial_state, dtype=float))
+
+    # --- one tick ------------------------------------------------------------------------------
+    def _stop(self, event: Event, ticks: int) -> None:
+        self.events.append(event)
+        self.status = event.kind
+        self.ticks = ticks
+
+    def _tripped(self, x: np.ndarray, t: float) -> Event | None:
+        for index, watchdog in self.watchdogs:
+            value = abs(float(x[index]))
+            if value > watchdog.limit:
+                unit = self.device.state[index].unit
+                return Event(t, watchdog.status, f"|{watchdog.channel}| = {value:.3f} {unit} > {watchdog.limit:.3f} {unit}")
+        return None
+
+    def _command(self, y: np.ndarray, t: float):
+        """The controller's output and its compute time; None for the output when it faulted."""
+        clock = time.perf_counter_ns
+        start = clock()
+        try:
+            u = self.controller.step(y, t)
+        except Exception as error:  # a crashing controller is a result, not a crashed benchmark
+            elapsed = (clock() - start) * 1e-9
+            return None, elapsed, f"step() raised {type(error).__name__}: {error}"
+        elapsed = (clock() - start) * 1e-9
+        problem = command_error(u, self.n_inputs)
+        return (None, elapsed, problem) if problem else (u, elapsed, None)
+
+    def _log_internals(self, k: int) -> str | None:
+        try:
+            for key, value in self.internals_of().items():
+                column = self.internals.get(key)
+                if column is None:
+                    column = self.internals[key] = np.full(self.n, np.nan)
+                column[k] = value
+        except Exception as error:
+            return f"internals() failed: {type(error).__name__}: {error}"
+        return None
+
+    def _actuate(self, u, k: int):
+        """Saturate, delay, add the voltage disturbance and clamp: the voltage(s) on the terminals."""
+        v_limit = self.v_limit
+        if self.n_inputs == 1:
+            u = min(max(float(u), -v_limit), v_limit)
+            if self.pending:
+                self.pending.append(u)
+                u = self.pending.pop(0)
+            return min(max(u + self.v_dist[k], -v_limit), v_limit)
+        u = np.clip(np.asarray(u, dtype=float), -v_limit, v_limit)
+        if self.pending:
+            self.pending.append(u)
+            u = self.pending.pop(0)
+        return np.clip(u + self.v_dist[k], -v_limit, v_limit)
+
+    def tick(self, k: int) -> bool:
+        """Run control tick ``k``; False when the episode has ended."""
+        t = k * self.T
+        x = self.X[k] = self.plant.state()
+        tripped = self._tripped(x, t)
+        if tripped is not None:
+            self._stop(tripped, k)
+            return False
+        y = self.Y[k] = self.sensor.measure(x)
+        u, self.C[k], fault = self._command(y, t)
+        self.U_cmd[k] = np.nan if u is None else u
+        if self.internals_of is not None:
+            internals_fault = self._log_internals(k)
+            if internals_fault and fault is None:
+                u, fault = None, internals_fault
+        if fault is None:
+            v = self._actuate(u, k)
+        else:  # the fault guard: 0 V at once (nothing queued is applied), and the episode ends
+            self._stop(Event(t, Status.CONTROLLER_FAULT, fault + ("; 0 V applied" if "non-finite" in fault else "")), k + 1)
+            v = 0.0 if self.n_inputs == 1 else np.zeros(self.n_inputs)
+        inputs = self.inputs
+        inputs[:] = v
+        if self.input_model is not None:
+            inputs[:] = self.input_model(inputs.copy(), self.true_params)
+        self.U[k] = inputs
+        diverged = self.plant.advance(inputs, self.n_sub, self.torques[k])
+        if fault is not None:
+            return False
+        if diverged is not None:
+            self._stop(Event((k + 1) * self.T, Status.DIVERGED, diverged.detail), k + 1)
+            return False
+        return True
+
+    # --- the end ---------------------------------------------------------------------------------
+    def finish(self) -> Trajectory:
+        """Record the last state, check it, and build the Trajectory."""
+        ticks = self.ticks
+        x_end = self.X[ticks] = self.plant.state()
+        if self.status == Status.COMPLETED:
+            tripped = self._tripped(x_end, ticks * self.T)
+            if tripped is not None:
+                self._stop(tripped, ticks)
+        scenario, device, context = self.scenario, self.device, self.context
+        metadata = {
+            "scenario_id": scenario.id,
+            "scenario": scenario.to_dict(),
+            "scenario_hash": scenario.spec_hash(),
+            "device": device.name,
+            "simulator": scenario.simulator,
+            "columns": {
+                "x": list(device.state_names),
+                "y": list(device.measurement_labels),
+                "u": list(device.inputs),
+            },
+            "controller": self.controller_name,
+            "controller_options": self.user_options,
+            "device_tuning": dict(device.baseline_tuning.get(self.controller_name, {})),
+            "seed": self.seed,
+            "physics_timestep": self.plant.timestep,
+            "substeps": self.n_sub,
+            "true_params": self.plant.params.as_dict(),
+            "prior_params": context.prior.as_dict(),
+            "environment": environment_metadata(),
+        }
+        single = self.n_inputs == 1
+        u_cmd, u = self.U_cmd[:ticks], self.U[:ticks]
+        return Trajectory(
+            t=self.times[: ticks + 1].copy(),
+            x=self.X[: ticks + 1].copy(),
+            y=self.Y[:ticks].copy(),
+            u_cmd=(u_cmd[:, 0] if single else u_cmd).copy(),
+            u_applied=(u[:, 0] if single else u).copy(),
+            reference=self.reference[: ticks + 1].copy(),
+            compute_time=self.C[:ticks].copy(),
+            internals={k: v[:ticks].copy() for k, v in self.internals.items()},
+            events=list(self.events),
+            status=self.status,
+            metadata=metadata,
+        )
 
 
 def run(
@@ -92,136 +310,9 @@ def run(
     controller_name: str = "controller",
     controller_options=None,
 ) -> Trajectory:
-    """Run one episode and return its Trajectory (faults are recorded, never raised)."""
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"seed: expected a whole number >= 0, got {seed!r}")
-    options = ModelOptions(timestep=scenario.physics_timestep)
-    plant = MujocoPlant(scenario.plant, scenario.true_params(), options=options)
-    model, data = plant.model, plant.data
-    T = scenario.control_period
-    n_sub = substeps_per_period(T, plant.timestep)
-    n = episode_ticks(scenario.duration, T)
-    sensor_stream, _spare = np.random.SeedSequence(seed).spawn(2)
-    sensor = Sensor(scenario.sensor, T, np.random.default_rng(sensor_stream))
-    context = controller_context(scenario, controller_options)
-    controller = make_controller(context)
-    controller.reset()
-    internals_of = getattr(controller, "internals", None)
-
-    times = np.arange(n + 1) * T
-    reference = np.asarray(context.reference(times), dtype=float)
-    disturbances = disturbance_profiles(scenario, n)
-    v_dist, tau_arm, tau_pend = disturbances["voltage"], disturbances["arm_torque"], disturbances["pendulum_torque"]
-    v_limit = context.voltage_limit
-    arm_trip = scenario.arm_trip
-    delay = scenario.actuator.delay_periods
-    pending = [0.0] * delay  # commands waiting to reach the amplifier
-
-    X = np.full((n + 1, 4), np.nan)
-    Y = np.full((n, 4), np.nan)
-    U_cmd = np.full(n, np.nan)
-    U = np.full(n, np.nan)
-    C = np.full(n, np.nan)
-    internals: dict[str, np.ndarray] = {}
-    events: list[dict] = []
-    status = "completed"
-
-    plant.reset(scenario.initial_state)
-    sensor.reset(scenario.initial_state)
-    qpos, qvel, ctrl, qfrc = data.qpos, data.qvel, data.ctrl, data.qfrc_applied
-    step = controller.step
-    clock = time.perf_counter_ns
-    bad_qacc = data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
-    ticks = n
-    for k in range(n):
-        theta, alpha, dtheta, dalpha = float(qpos[0]), float(qpos[1]), float(qvel[0]), float(qvel[1])
-        X[k] = (theta, alpha, dtheta, dalpha)
-        t = k * T
-        if bad_qacc.number or not (abs(theta) < _HUGE and abs(alpha) < _HUGE and abs(dtheta) < _HUGE and abs(dalpha) < _HUGE):
-            status = "diverged"
-            detail = "MuJoCo warned of a bad acceleration" if bad_qacc.number else "non-finite or exploding state"
-            events.append({"time": t, "kind": "diverged", "detail": detail})
-            ticks = k
+    """Run one episode and return its Trajectory (faults, trips and divergence are recorded, never raised)."""
+    loop = EpisodeLoop(scenario, make_controller, seed, controller_name=controller_name, controller_options=controller_options)
+    for k in range(loop.n):
+        if not loop.tick(k):
             break
-        if abs(theta) > arm_trip:
-            status = "arm_trip"
-            events.append({"time": t, "kind": "arm_trip", "detail": f"|theta| = {abs(theta):.3f} rad > {arm_trip:.3f} rad"})
-            ticks = k
-            break
-        y = sensor.measure(X[k])
-        Y[k] = y
-        start = clock()
-        try:
-            u = float(step(y, t))
-        except Exception as error:  # a crashing controller is a result, not a crashed benchmark
-            u = math.nan
-            events.append(
-                {"time": t, "kind": "controller_fault", "detail": f"step() raised {type(error).__name__}: {error}"}
-            )
-        C[k] = (clock() - start) * 1e-9
-        U_cmd[k] = u
-        if internals_of is not None:
-            try:
-                for key, value in internals_of().items():
-                    column = internals.get(key)
-                    if column is None:
-                        column = internals[key] = np.full(n, np.nan)
-                    column[k] = value
-            except Exception as error:
-                u = math.nan
-                events.append(
-                    {"time": t, "kind": "controller_fault", "detail": f"internals() failed: {type(error).__name__}: {error}"}
-                )
-        if math.isfinite(u):
-            u = min(max(u, -v_limit), v_limit)
-            if delay:
-                pending.append(u)
-                u = pending.pop(0)
-            v = min(max(u + v_dist[k], -v_limit), v_limit)
-        else:  # the fault guard: 0 V at once (nothing queued is applied), and the episode ends
-            status = "controller_fault"
-            if not events or events[-1]["kind"] != "controller_fault":
-                events.append({"time": t, "kind": "controller_fault", "detail": f"non-finite command {u!r}; 0 V applied"})
-            v = 0.0
-            ticks = k + 1
-        U[k] = v
-        ctrl[0] = v
-        qfrc[0] = tau_arm[k]
-        qfrc[1] = tau_pend[k]
-        mujoco.mj_step(model, data, nstep=n_sub)
-        if status != "completed":
-            break
-    X[ticks] = (float(qpos[0]), float(qpos[1]), float(qvel[0]), float(qvel[1]))
-    if status == "completed" and (bad_qacc.number or not np.all(np.abs(X[ticks]) < _HUGE)):
-        status = "diverged"
-        events.append({"time": ticks * T, "kind": "diverged", "detail": "non-finite or exploding state"})
-    elif status == "completed" and abs(X[ticks, 0]) > arm_trip:
-        status = "arm_trip"
-        events.append({"time": ticks * T, "kind": "arm_trip", "detail": f"|theta| = {abs(X[ticks, 0]):.3f} rad > {arm_trip:.3f} rad"})
-
-    metadata = {
-        "scenario_id": scenario.id,
-        "scenario": scenario.to_dict(),
-        "scenario_hash": scenario.spec_hash(),
-        "controller": controller_name,
-        "controller_options": dict(controller_options or {}),
-        "seed": seed,
-        "physics_timestep": plant.timestep,
-        "substeps": n_sub,
-        "true_params": plant.params.as_dict(),
-        "prior_params": context.prior.as_dict(),
-        "environment": environment_metadata(),
-    }
-    return Trajectory(
-        t=times[: ticks + 1].copy(),
-        x=X[: ticks + 1].copy(),
-        y=Y[:ticks].copy(),
-        u_cmd=U_cmd[:ticks].copy(),
-        u_applied=U[:ticks].copy(),
-        reference=reference[: ticks + 1].copy(),
-        compute_time=C[:ticks].copy(),
-        internals={k: v[:ticks].copy() for k, v in internals.items()},
-        events=events,
-        status=status,
-        metadata=metadata,
-    )
+    return loop.finish()

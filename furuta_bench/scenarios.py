@@ -21,33 +21,34 @@ import pathlib
 import tomllib
 from collections.abc import Mapping
 
+from furuta_bench.devices import Device, device_names, get_device
 from furuta_bench.errors import ConfigError
-from furuta_bench.params import FurutaParams, params_for
+from furuta_bench.frozen import FrozenMap
 from furuta_bench.references import make_reference
-from furuta_bench.sensors import SensorSpec
 
 __all__ = [
-    "DEVICE_DEFAULTS",
     "Disturbance",
     "ActuatorSpec",
     "SuccessSpec",
     "Scenario",
-    "DISTURBANCE_KINDS",
+    "SIMULATORS",
+    "LIMITS",
     "builtin_scenarios",
     "get_scenario",
     "load_scenario_file",
 ]
 
-DEVICE_DEFAULTS: dict[str, dict[str, float]] = {
-    # Encoders: QUBE 2048 counts/rev on both axes (Quanser PAL qube.py); SRV02 arm 4096
-    # (1024-line quadrature, K_ENC = 2 pi / 4096 in config_srv02.m); ROTPEN pendulum 4096
-    # (seed 000 Table 2). Arm trip: the QUBE's pendulum cable limits the arm to about
-    # +-2 rad (literature convention; sensor range 2.3 rad); the SRV02 arm trips at +-pi.
-    "qube": {"arm_counts": 2048, "pendulum_counts": 2048, "arm_trip": 2.0},
-    "srv02": {"arm_counts": 4096, "pendulum_counts": 4096, "arm_trip": math.pi},
-}
+SIMULATORS = ("mujoco", "analytic", "analytic:VARIANT")
+"""``simulator`` values: the MJCF model, or the device's analytic model (default or named variant)."""
 
-DISTURBANCE_KINDS = ("pendulum_torque", "arm_torque", "voltage")
+LIMITS = {
+    "duration": (1e-3, 3600.0),
+    "control_period": (1e-4, 1.0),
+    "physics_timestep": (1e-6, 0.01),
+    "ticks": (1, 1_000_000),
+    "delay_periods": (0, 1000),
+}
+"""Sane ranges of the scenario's numeric settings (inclusive); outside them a ConfigError says so."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,8 +61,12 @@ class Disturbance:
     magnitude: float
 
     def __post_init__(self) -> None:
-        if self.kind not in DISTURBANCE_KINDS:
-            raise ConfigError(f"disturbance.kind: expected one of {', '.join(DISTURBANCE_KINDS)}, got {self.kind!r}")
+        if not isinstance(self.kind, str):
+            raise ConfigError(f"disturbance.kind: expected a name, got {self.kind!r}")
+        for name in ("time", "duration", "magnitude"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ConfigError(f"disturbance.{name}: expected a finite number, got {value!r}")
         if not self.duration > 0.0 or not self.time >= 0.0:
             raise ConfigError(f"disturbance at t = {self.time!r}: needs time >= 0 and duration > 0")
 
@@ -84,8 +89,9 @@ class ActuatorSpec:
             raise ConfigError(f"actuator.voltage_limit: expected a number of volts, got {self.voltage_limit!r}")
         if self.voltage_limit is not None and not self.voltage_limit > 0.0:
             raise ConfigError(f"actuator.voltage_limit: must be > 0 V, got {self.voltage_limit!r}")
-        if isinstance(self.delay_periods, bool) or not isinstance(self.delay_periods, int) or self.delay_periods < 0:
-            raise ConfigError(f"actuator.delay_periods: expected a whole number >= 0, got {self.delay_periods!r}")
+        low, high = LIMITS["delay_periods"]
+        if isinstance(self.delay_periods, bool) or not isinstance(self.delay_periods, int) or not low <= self.delay_periods <= high:
+            raise ConfigError(f"actuator.delay_periods: expected a whole number in [{low}, {high}], got {self.delay_periods!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,78 +127,129 @@ class SuccessSpec:
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """One benchmark episode, fully described by data."""
+    """One benchmark episode, fully described by data (frozen and hashable: every mapping is a FrozenMap)."""
 
     id: str
     plant: str
+    """The device's name (``qube``, ``srv02``, ...)."""
     description: str
     duration: float
     control_period: float
-    initial_state: tuple[float, float, float, float]
+    initial_state: tuple[float, ...]
+    """In the device's state layout (``[theta, alpha, dtheta, dalpha]`` for the Furuta plants)."""
     true_overrides: Mapping[str, float]
     prior_overrides: Mapping[str, float]
     reference_spec: Mapping[str, object]
-    sensor: SensorSpec
+    sensor: object
+    """The device's sensor specification (for the Furuta plants a :class:`~furuta_bench.sensors.SensorSpec`)."""
     actuator: ActuatorSpec = ActuatorSpec()
     disturbances: tuple[Disturbance, ...] = ()
     success: SuccessSpec = SuccessSpec()
     theta_limit: float | None = None
-    """Arm-angle constraint |theta| <= theta_limit that the controller should respect (rad)."""
-    arm_trip: float = 2.0
-    """The plant's watchdog: |theta| beyond this ends the episode (0 V from then on), rad."""
+    """Constraint |tracked channel| <= theta_limit that the controller should respect (rad)."""
+    watchdog_limits: Mapping[str, float] = dataclasses.field(default_factory=FrozenMap)
+    """Device watchdog name -> limit; a watchdog not named here keeps the device's limit."""
     physics_timestep: float | None = None
     """None: the MJCF model's step (1 ms)."""
+    simulator: str = "mujoco"
+    """``mujoco`` or ``analytic`` / ``analytic:VARIANT`` (the device's analytic model, RK4 at the physics step)."""
 
     def __post_init__(self) -> None:
         where = f"scenario {self.id}"
-        if not self.duration > 0.0:
-            raise ConfigError(f"{where}: duration must be > 0 s, got {self.duration!r}")
-        if not self.control_period > 0.0:
-            raise ConfigError(f"{where}: control_period must be > 0 s, got {self.control_period!r}")
-        if len(self.initial_state) != 4 or not all(math.isfinite(v) for v in self.initial_state):
-            raise ConfigError(f"{where}: initial_state needs 4 finite numbers, got {self.initial_state!r}")
-        if not self.arm_trip > 0.0:
-            raise ConfigError(f"{where}: arm_trip must be > 0 rad, got {self.arm_trip!r}")
+        for name in ("true_overrides", "prior_overrides", "reference_spec", "watchdog_limits"):
+            object.__setattr__(self, name, FrozenMap(getattr(self, name)))
+        object.__setattr__(self, "initial_state", tuple(self.initial_state))
+        object.__setattr__(self, "disturbances", tuple(self.disturbances))
+        device = self.device
+        for name in ("duration", "control_period"):
+            low, high = LIMITS[name]
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
+                raise ConfigError(f"{where}: {name} must be a number in [{low:g}, {high:g}] s, got {value!r}")
+        if self.physics_timestep is not None:
+            low, high = LIMITS["physics_timestep"]
+            if not low <= self.physics_timestep <= high:
+                raise ConfigError(f"{where}: physics_timestep must be in [{low:g}, {high:g}] s, got {self.physics_timestep!r}")
+        if len(self.initial_state) != device.n_state or not all(math.isfinite(v) for v in self.initial_state):
+            raise ConfigError(f"{where}: initial_state needs {device.n_state} finite numbers ({', '.join(device.state_names)}), got {self.initial_state!r}")
+        for name, limit in self.watchdog_limits.items():
+            device.watchdog(name)
+            if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0.0:
+                raise ConfigError(f"{where}: {name} must be > 0, got {limit!r}")
         if self.theta_limit is not None and not self.theta_limit > 0.0:
             raise ConfigError(f"{where}: theta_limit must be > 0 rad, got {self.theta_limit!r}")
         ratio = self.duration / self.control_period
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
             raise ConfigError(f"{where}: duration {self.duration:g} s is not a whole number of control periods ({self.control_period:g} s)")
+        low, high = LIMITS["ticks"]
+        if not low <= round(ratio) <= high:
+            raise ConfigError(f"{where}: duration / control_period = {ratio:.0f} ticks; expected {low} to {high:,}")
+        if not isinstance(self.sensor, type(device.sensor_spec)):
+            raise ConfigError(f"{where}: sensor: expected a {type(device.sensor_spec).__name__} for {device.name}")
+        kinds = device.disturbance_kinds()
+        for d in self.disturbances:
+            if d.kind not in kinds:
+                raise ConfigError(f"{where}: disturbance.kind: expected one of {', '.join(kinds)}, got {d.kind!r}")
+        _check_simulator(self.simulator, device, where)
         self.true_params()  # validate both parameter sets now, not mid-run
         self.prior_params()
         self.reference()
 
     @property
+    def device(self) -> Device:
+        """The device record of this scenario's plant."""
+        return get_device(self.plant)
+
+    @property
     def version(self) -> int:
         return int(self.id.rsplit("-v", 1)[1]) if "-v" in self.id else 0
 
-    def true_params(self) -> FurutaParams:
+    def true_params(self):
         """Parameters of the simulated plant (preset + this scenario's true overrides)."""
-        return params_for(self.plant).replace(self.true_overrides)
+        return self.device.params.replace(self.true_overrides)
 
-    def prior_params(self) -> FurutaParams:
+    def prior_params(self):
         """Parameters the controller is told (preset + this scenario's prior overrides)."""
-        return params_for(self.plant).replace(self.prior_overrides)
+        return self.device.params.replace(self.prior_overrides)
 
     def voltage_limit(self) -> float:
-        """The limit the amplifier enforces: the actuator spec's, never above the plant's ``V_max``."""
-        v_max = self.true_params().V_max
+        """The limit the amplifier enforces: the actuator spec's, never above the plant's own."""
+        v_max = self.device.voltage_limit(self.true_params())
         return min(self.actuator.voltage_limit, v_max) if self.actuator.voltage_limit is not None else v_max
+
+    def watchdogs(self) -> tuple:
+        """The device's watchdogs with this scenario's limits."""
+        return tuple(
+            dataclasses.replace(w, limit=float(self.watchdog_limits[w.name])) if w.name in self.watchdog_limits else w
+            for w in self.device.watchdogs
+        )
+
+    @property
+    def arm_trip(self) -> float | None:
+        """The Furuta arm watchdog's limit (rad), or None for a device without one."""
+        return next((w.limit for w in self.watchdogs() if w.name == "arm_trip"), None)
 
     def reference(self):
         return make_reference(self.reference_spec, where=f"scenario {self.id}: reference")
 
-    def with_settings(self, settings: Mapping[str, float]) -> Scenario:
+    def reserved_keys(self) -> tuple[str, ...]:
+        """Top-level ``--set`` names that set the scenario, never a plant parameter."""
+        return ("duration", "control_period", "theta_limit", "physics_timestep", "simulator", *(w.name for w in self.device.watchdogs))
+
+    def with_settings(self, settings: Mapping[str, object]) -> Scenario:
         """Apply ``--set`` style settings.
 
         ``KEY`` changes the true plant only; ``prior.KEY`` the controller's prior; ``sensor.X``,
         ``actuator.X``, ``success.X`` those specs; ``duration``, ``control_period``,
-        ``theta_limit``, ``arm_trip`` the scenario itself. ``ctrl.X`` keys are not handled here
-        (they go to the controller factory).
+        ``theta_limit``, ``physics_timestep``, ``simulator`` and the device's watchdog names
+        (``arm_trip``) the scenario itself: these are reserved, never taken for plant
+        parameters. ``ctrl.X`` keys are not handled here (they go to the controller factory).
         """
         true_o, prior_o = dict(self.true_overrides), dict(self.prior_overrides)
         specs = {"sensor": {}, "actuator": {}, "success": {}}
         top: dict[str, object] = {}
+        watchdogs = dict(self.watchdog_limits)
+        reserved = self.reserved_keys()
         for key, value in settings.items():
             head, _, rest = key.partition(".")
             if key.startswith("ctrl."):
@@ -201,27 +258,38 @@ class Scenario:
                 prior_o[rest] = value
             elif head in specs and rest:
                 specs[head][rest] = _coerce(getattr(self, head), rest, value, head)
-            elif key in ("duration", "control_period", "theta_limit", "arm_trip"):
+            elif key == "simulator":
+                if not isinstance(value, str):
+                    raise ConfigError(f"simulator: expected one of {', '.join(SIMULATORS)}, got {value!r}")
+                top[key] = value
+            elif key in reserved and key not in ("duration", "control_period", "theta_limit", "physics_timestep"):
+                watchdogs[key] = _number(value, key)
+            elif key in reserved:
                 top[key] = _number(value, key)
+            elif "." in key:
+                raise ConfigError(f"--set {key}: unknown section {head!r}; expected prior., ctrl., sensor., actuator. or success.")
             else:
                 true_o[key] = value
-        changed = dataclasses.replace(
+        return dataclasses.replace(
             self,
             true_overrides=true_o,
             prior_overrides=prior_o,
             sensor=dataclasses.replace(self.sensor, **specs["sensor"]),
             actuator=dataclasses.replace(self.actuator, **specs["actuator"]),
             success=dataclasses.replace(self.success, **specs["success"]),
+            watchdog_limits=watchdogs,
             **top,
         )
-        return changed
 
     def to_dict(self) -> dict:
         """Plain data (JSON-ready) that fully describes the scenario."""
-        data = dataclasses.asdict(self)
-        data["true_overrides"] = dict(self.true_overrides)
-        data["prior_overrides"] = dict(self.prior_overrides)
-        data["reference_spec"] = dict(self.reference_spec)
+        data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        for name in ("true_overrides", "prior_overrides", "reference_spec", "watchdog_limits"):
+            data[name] = getattr(self, name).to_dict()
+        for name in ("sensor", "actuator", "success"):
+            data[name] = dataclasses.asdict(getattr(self, name))
+        data["disturbances"] = [dataclasses.asdict(d) for d in self.disturbances]
+        data["initial_state"] = list(self.initial_state)
         return data
 
     def spec_hash(self) -> str:
@@ -230,6 +298,22 @@ class Scenario:
         data["true_params"] = self.true_params().as_dict()
         data["prior_params"] = self.prior_params().as_dict()
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+
+def _check_simulator(simulator: str, device: Device, where: str) -> None:
+    kind, _, variant = simulator.partition(":") if isinstance(simulator, str) else ("", "", "")
+    if kind == "mujoco" and not variant:
+        return
+    if kind == "analytic":
+        if device.analytic is None:
+            raise ConfigError(f"{where}: simulator: {device.name} has no analytic model (use mujoco)")
+        if not variant or variant in device.analytic_variants:
+            return
+        raise ConfigError(
+            f"{where}: simulator: unknown analytic model {variant!r} for {device.name}; expected one of: "
+            + ", ".join(f"analytic:{v}" for v in device.analytic_variants)
+        )
+    raise ConfigError(f"{where}: simulator: expected one of {', '.join(SIMULATORS)}, got {simulator!r}")
 
 
 def _coerce(spec, name: str, value, where: str):
@@ -251,7 +335,7 @@ def _coerce(spec, name: str, value, where: str):
 # --- loading from TOML --------------------------------------------------------------------------
 _TOP_KEYS = {
     "description", "duration", "control_period", "initial_state", "true_params", "prior_params", "reference",
-    "sensor", "actuator", "disturbances", "success", "theta_limit", "arm_trip", "physics_timestep",
+    "sensor", "actuator", "disturbances", "success", "theta_limit", "physics_timestep", "simulator",
 }
 
 
@@ -295,17 +379,18 @@ def _spec(cls, table, where: str, defaults: Mapping[str, object] | None = None):
 
 
 def _parse_scenario(scenario_id: str, plant: str, table: Mapping[str, object], where: str) -> Scenario:
-    unknown = set(table) - _TOP_KEYS
+    device = get_device(plant)
+    watchdog_names = {w.name for w in device.watchdogs}
+    known = _TOP_KEYS | watchdog_names
+    unknown = set(table) - known
     if unknown:
-        raise ConfigError(f"{where}: unknown field(s) {', '.join(sorted(unknown))} (fields: {', '.join(sorted(_TOP_KEYS))})")
+        raise ConfigError(f"{where}: unknown field(s) {', '.join(sorted(unknown))} (fields: {', '.join(sorted(known))})")
     for required in ("duration", "control_period", "initial_state"):
         if required not in table:
             raise ConfigError(f"{where}.{required}: missing")
-    state = _angles_table(table["initial_state"], f"{where}.initial_state") if isinstance(table["initial_state"], Mapping) else None
-    if state is None or set(state) - {"theta", "alpha", "dtheta", "dalpha"}:
-        raise ConfigError(f"{where}.initial_state: expected a table with theta, alpha, dtheta, dalpha (or *_deg)")
-    device = DEVICE_DEFAULTS[plant]
-    sensor_defaults = {"arm_counts": int(device["arm_counts"]), "pendulum_counts": int(device["pendulum_counts"])}
+    if not isinstance(table["initial_state"], Mapping):
+        raise ConfigError(f"{where}.initial_state: expected a table with {', '.join(device.state_names)} (or *_deg)")
+    state = _angles_table(table["initial_state"], f"{where}.initial_state")
     disturbances = table.get("disturbances", [])
     if not isinstance(disturbances, list):
         raise ConfigError(f"{where}.disturbances: expected an array of tables ([[...disturbances]])")
@@ -313,6 +398,9 @@ def _parse_scenario(scenario_id: str, plant: str, table: Mapping[str, object], w
     for i, d in enumerate(disturbances):
         if not isinstance(d, Mapping) or not isinstance(d.get("kind"), str):
             raise ConfigError(f"{where}.disturbances[{i}]: expected a table with kind, time, duration, magnitude")
+        missing = [k for k in ("time", "duration", "magnitude") if k not in d and f"{k}_deg" not in d]
+        if missing:
+            raise ConfigError(f"{where}.disturbances[{i}].{missing[0]}: missing (a disturbance needs kind, time, duration, magnitude)")
         numbers = {k: v for k, v in d.items() if k != "kind"}
         parsed_disturbances.append(_spec(Disturbance, numbers, f"{where}.disturbances[{i}]", {"kind": d["kind"]}))
     reference = table.get("reference", {"kind": "constant", "value": 0.0})
@@ -321,6 +409,9 @@ def _parse_scenario(scenario_id: str, plant: str, table: Mapping[str, object], w
     for key in ("true_params", "prior_params"):
         if not isinstance(table.get(key, {}), Mapping):
             raise ConfigError(f"{where}.{key}: expected a table of parameter overrides")
+    simulator = table.get("simulator", "mujoco")
+    if not isinstance(simulator, str):
+        raise ConfigError(f"{where}.simulator: expected one of {', '.join(SIMULATORS)}, got {simulator!r}")
     try:
         return Scenario(
             id=scenario_id,
@@ -328,17 +419,18 @@ def _parse_scenario(scenario_id: str, plant: str, table: Mapping[str, object], w
             description=str(table.get("description", "")),
             duration=_number(table["duration"], f"{where}.duration"),
             control_period=_number(table["control_period"], f"{where}.control_period"),
-            initial_state=tuple(state.get(k, 0.0) for k in ("theta", "alpha", "dtheta", "dalpha")),
+            initial_state=device.initial_state(state),
             true_overrides=_angles_table(table.get("true_params", {}), f"{where}.true_params"),
             prior_overrides=_angles_table(table.get("prior_params", {}), f"{where}.prior_params"),
             reference_spec=dict(reference),
-            sensor=_spec(SensorSpec, table.get("sensor", {}), f"{where}.sensor", sensor_defaults),
+            sensor=_spec(type(device.sensor_spec), table.get("sensor", {}), f"{where}.sensor", dataclasses.asdict(device.sensor_spec)),
             actuator=_spec(ActuatorSpec, table.get("actuator", {}), f"{where}.actuator"),
             disturbances=tuple(parsed_disturbances),
             success=_spec(SuccessSpec, table.get("success", {}), f"{where}.success"),
             theta_limit=_number(table["theta_limit"], f"{where}.theta_limit") if "theta_limit" in table else None,
-            arm_trip=_number(table.get("arm_trip", device["arm_trip"]), f"{where}.arm_trip"),
+            watchdog_limits={name: _number(table[name], f"{where}.{name}") for name in sorted(watchdog_names) if name in table},
             physics_timestep=_number(table["physics_timestep"], f"{where}.physics_timestep") if "physics_timestep" in table else None,
+            simulator=simulator,
         )
     except ConfigError as error:
         message = str(error)
@@ -355,12 +447,14 @@ def load_scenario_file(path: str | pathlib.Path, plant: str | None = None) -> di
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as error:
-        raise ConfigError(f"{path}: cannot read ({error.strerror})") from None
+        raise ConfigError(f"{path}: cannot read ({error.strerror or error})") from None
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {error.start}: {error.reason}); scenario files are UTF-8 TOML") from None
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"{path}: not valid TOML ({error})") from None
     plant = data.pop("plant", plant)
-    if plant not in DEVICE_DEFAULTS:
-        raise ConfigError(f"{path}: plant: expected one of {', '.join(DEVICE_DEFAULTS)}, got {plant!r}")
+    if plant not in device_names():
+        raise ConfigError(f"{path}: plant: expected one of {', '.join(device_names())}, got {plant!r}")
     scenarios = {}
     for name, table in data.items():
         if not isinstance(table, Mapping):
@@ -374,8 +468,10 @@ def builtin_scenarios() -> dict[str, Scenario]:
     """Every built-in scenario, by id (``qube/balance-v1``, ...)."""
     library = importlib.resources.files("furuta_bench.scenario_library")
     scenarios: dict[str, Scenario] = {}
-    for plant in sorted(DEVICE_DEFAULTS):
-        scenarios.update(load_scenario_file(pathlib.Path(str(library.joinpath(f"{plant}.toml")))))
+    for plant in device_names():
+        path = pathlib.Path(str(library.joinpath(f"{plant}.toml")))
+        if path.is_file():
+            scenarios.update(load_scenario_file(path, plant))
     return scenarios
 
 

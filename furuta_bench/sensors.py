@@ -23,7 +23,7 @@ import numpy as np
 
 from furuta_bench.errors import ConfigError
 
-__all__ = ["VELOCITY_MODES", "SensorSpec", "Sensor"]
+__all__ = ["VELOCITY_MODES", "SensorSpec", "EncoderSensor", "Sensor"]
 
 VELOCITY_MODES = ("filtered", "ideal", "none")
 
@@ -76,45 +76,74 @@ def _quantise(angle: float, resolution: float) -> float:
     return round(angle / resolution) * resolution if resolution else angle
 
 
-class Sensor:
-    """The measurement chain of one episode; ``measure`` is called once per control period."""
+class EncoderSensor:
+    """Quantised, optionally noisy angles of the first ``n`` state entries, and their velocities.
+
+    The state is ``[q_1..q_n, dq_1..dq_n]``; the measurement has the same layout. Any device
+    whose sensors are encoders on its joints uses this (the Furuta plants, the inertia disk).
+    """
+
+    def __init__(
+        self,
+        resolutions: tuple[float, ...],
+        *,
+        velocity: str,
+        velocity_cutoff: float,
+        angle_noise_std: float,
+        period: float,
+        rng: np.random.Generator,
+    ) -> None:
+        if velocity not in VELOCITY_MODES:
+            raise ConfigError(f"sensor.velocity: expected one of {', '.join(VELOCITY_MODES)}, got {velocity!r}")
+        self._resolutions = tuple(float(r) for r in resolutions)
+        self._n = len(self._resolutions)
+        self._mode = velocity
+        self._rng = rng
+        self._noise = angle_noise_std
+        self._a = math.exp(-velocity_cutoff * period)
+        self._gain = (1.0 - self._a) / period
+        self._previous = [0.0] * self._n
+        self._velocity = [0.0] * self._n
+
+    def reset(self, x0) -> None:
+        """Start the filters at rest at the initial angles (as if the sensor had been on)."""
+        self._previous = self._angles(x0, noise=False)
+        self._velocity = [0.0] * self._n
+
+    def _angles(self, x, noise: bool = True) -> list[float]:
+        angles = [_quantise(float(x[i]), r) for i, r in enumerate(self._resolutions)]
+        if noise and self._noise:
+            draws = self._rng.normal(0.0, self._noise, self._n)
+            for i in range(self._n):
+                angles[i] += float(draws[i])
+        return angles
+
+    def measure(self, x) -> np.ndarray:
+        """Measurement for true state ``x``; advances the velocity filters by one period."""
+        angles = self._angles(x)
+        n = self._n
+        if self._mode == "ideal":
+            return np.array([*angles, *(float(v) for v in x[n : 2 * n])])
+        if self._mode == "none":
+            return np.array([*angles, *([math.nan] * n)])
+        a, gain, previous, velocity = self._a, self._gain, self._previous, self._velocity
+        for i in range(n):
+            velocity[i] = a * velocity[i] + gain * (angles[i] - previous[i])
+            previous[i] = angles[i]
+        return np.array([*angles, *velocity])
+
+
+class Sensor(EncoderSensor):
+    """The Furuta plants' measurement chain: arm and pendulum encoders of a :class:`SensorSpec`."""
 
     def __init__(self, spec: SensorSpec, period: float, rng: np.random.Generator) -> None:
         self.spec = spec
         self.period = period
-        self._rng = rng
-        self._res_arm = spec.arm_resolution
-        self._res_pend = spec.pendulum_resolution
-        self._noise = spec.angle_noise_std
-        self._a = math.exp(-spec.velocity_cutoff * period)
-        self._gain = (1.0 - self._a) / period
-        self._previous = [0.0, 0.0]
-        self._velocity = [0.0, 0.0]
-
-    def reset(self, x0) -> None:
-        """Start the filters at rest at the initial angles (as if the sensor had been on)."""
-        self._previous = list(self._angles(float(x0[0]), float(x0[1]), noise=False))
-        self._velocity = [0.0, 0.0]
-
-    def _angles(self, theta: float, alpha: float, noise: bool = True) -> tuple[float, float]:
-        theta = _quantise(theta, self._res_arm)
-        alpha = _quantise(alpha, self._res_pend)
-        if noise and self._noise:
-            n = self._rng.normal(0.0, self._noise, 2)
-            theta += float(n[0])
-            alpha += float(n[1])
-        return theta, alpha
-
-    def measure(self, x) -> np.ndarray:
-        """Measurement for true state ``x``; advances the velocity filters by one period."""
-        theta, alpha = self._angles(float(x[0]), float(x[1]))
-        mode = self.spec.velocity
-        if mode == "ideal":
-            return np.array([theta, alpha, float(x[2]), float(x[3])])
-        if mode == "none":
-            return np.array([theta, alpha, math.nan, math.nan])
-        a, gain, previous, velocity = self._a, self._gain, self._previous, self._velocity
-        velocity[0] = a * velocity[0] + gain * (theta - previous[0])
-        velocity[1] = a * velocity[1] + gain * (alpha - previous[1])
-        previous[0], previous[1] = theta, alpha
-        return np.array([theta, alpha, velocity[0], velocity[1]])
+        super().__init__(
+            (spec.arm_resolution, spec.pendulum_resolution),
+            velocity=spec.velocity,
+            velocity_cutoff=spec.velocity_cutoff,
+            angle_noise_std=spec.angle_noise_std,
+            period=period,
+            rng=rng,
+        )

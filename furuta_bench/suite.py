@@ -187,7 +187,7 @@ def run_suite(
     for scenario_id, controller in pairs:
         episode = Episode(get_scenario(scenario_id).with_settings(settings), controller, seed, options)
         # fail on unknown names and options before any work (building a controller is cheap)
-        load_controller(controller)(controller_context(episode.scenario, options))
+        load_controller(controller)(controller_context(episode.scenario, options, controller))
         episodes.append(episode)
     out_dir = ensure_output_dir(out_dir)
     results = []

@@ -3,83 +3,102 @@
 ``check_controller(factory)`` raises AssertionError with a specific message when a controller
 breaks the contract of :mod:`furuta_bench.interfaces`:
 
-- ``step`` returns a finite real number (float or numpy scalar) for plausible measurements;
+- ``step`` returns a finite real number (float or numpy scalar, not a bool or a string) for
+  plausible measurements, or for a multi-input device a finite real array of shape
+  ``(n_inputs,)`` (the runner's guard, :func:`furuta_bench.runner.command_error`, applies the
+  same rule);
 - ``reset`` restores determinism: the same measurements after ``reset`` give the same outputs;
 - two instances from the same context are independent (stepping one never changes the other);
-- building the controller does not change the context it was given.
+- building the controller does not change the context it was given (compared with a deep
+  copy, so writing into ``context.options`` is caught).
 """
 
 from __future__ import annotations
 
-import dataclasses
+import copy
 import math
-import numbers
 
 import numpy as np
 
+from furuta_bench.devices import get_device
 from furuta_bench.interfaces import ControllerContext, ControllerFactory
-from furuta_bench.params import params_for
 from furuta_bench.references import Step
 
 __all__ = ["default_context", "measurement_sequence", "check_controller"]
 
 
 def default_context(plant: str = "qube", control_period: float = 0.01) -> ControllerContext:
-    """A context like a tracking scenario's: preset prior, 10 V, a step reference at 0.05 s."""
-    params = params_for(plant)
+    """A context like a tracking scenario's: preset prior, its voltage limit, a step reference at 0.05 s."""
+    device = get_device(plant)
+    params = device.params
     return ControllerContext(
-        plant=plant,
+        device=plant,
         prior=params,
         control_period=control_period,
-        voltage_limit=params.V_max,
+        voltage_limit=device.voltage_limit(params),
         reference=Step(value=0.2, time=0.05),
         theta_limit=math.pi / 2,
+        n_inputs=device.n_inputs,
     )
 
 
-def measurement_sequence(n: int = 60, seed: int = 0, near_upright: bool = True) -> np.ndarray:
-    """Plausible measurements ``(n, 4)``: small angles and rates near upright (or hanging)."""
+_FURUTA_STEPS = (0.004, 0.003, 0.05, 0.08)  # rad and rad/s per sample of the random walk
+
+
+def measurement_sequence(n: int = 60, seed: int = 0, near_upright: bool = True, plant: str = "qube") -> np.ndarray:
+    """Plausible measurements ``(n, n_y)`` of a device: random walks of small angles and rates
+    about upright (or with the balanced channel hanging, ``near_upright=False``)."""
+    device = get_device(plant)
+    labels = device.measurement_labels
+    if labels == ("theta", "alpha", "dtheta", "dalpha"):
+        steps = np.array(_FURUTA_STEPS)
+    else:
+        rates = set(device.state_names[device.n_state // 2 :])
+        steps = np.array([0.05 if name in rates else 0.004 for name in labels])
     rng = np.random.default_rng(seed)
-    y = np.cumsum(rng.normal(0.0, [0.004, 0.003, 0.05, 0.08], size=(n, 4)), axis=0)
-    if not near_upright:
-        y[:, 1] += math.pi
+    y = np.cumsum(rng.normal(0.0, steps, size=(n, len(labels))), axis=0)
+    if not near_upright and device.balanced is not None and device.balanced in labels:
+        y[:, labels.index(device.balanced)] += math.pi
     return y
 
 
-def _outputs(controller, ys: np.ndarray, period: float) -> list[float]:
+def _outputs(controller, ys: np.ndarray, period: float, n_inputs: int = 1) -> list:
+    from furuta_bench.runner import command_error
+
     out = []
     for k, y in enumerate(ys):
         u = controller.step(y.copy(), k * period)
-        assert isinstance(u, numbers.Real) and not isinstance(u, bool), (
-            f"step() must return a real number of volts, got {type(u).__name__}: {u!r}"
-        )
-        u = float(u)
-        assert math.isfinite(u), f"step() returned a non-finite voltage {u!r} at tick {k}"
-        out.append(u)
+        problem = command_error(u, n_inputs)
+        assert problem is None, f"tick {k}: {problem}"
+        out.append(float(u) if n_inputs == 1 else tuple(float(v) for v in u))
     return out
 
 
 def check_controller(factory: ControllerFactory, context: ControllerContext | None = None) -> None:
     """Run every conformance check on the controllers ``factory`` builds (AssertionError on failure)."""
     context = context if context is not None else default_context()
-    before = dataclasses.replace(context)
+    before = copy.deepcopy(context)
     period = context.control_period
+    n_inputs = context.n_inputs
     for near_upright in (True, False):
-        ys = measurement_sequence(near_upright=near_upright)
+        ys = measurement_sequence(near_upright=near_upright, plant=context.device)
         a = factory(context)
         a.reset()
-        first = _outputs(a, ys, period)
+        first = _outputs(a, ys, period, n_inputs)
         a.reset()
-        again = _outputs(a, ys, period)
+        again = _outputs(a, ys, period, n_inputs)
         assert first == again, "reset() did not restore the controller: the same measurements gave other outputs"
 
         b = factory(context)
         b.reset()
         a.reset()
-        other = measurement_sequence(seed=1, near_upright=near_upright)
+        other = measurement_sequence(seed=1, near_upright=near_upright, plant=context.device)
         interleaved = []
         for k, (ya, yb) in enumerate(zip(ys, other)):
-            interleaved.append(float(a.step(ya.copy(), k * period)))
+            u = a.step(ya.copy(), k * period)
+            interleaved.append(float(u) if n_inputs == 1 else tuple(float(v) for v in u))
             b.step(yb.copy(), k * period)
         assert interleaved == first, "two controller instances share state: stepping one changed the other's outputs"
-    assert context == before, "building the controller modified its ControllerContext"
+    assert context == before and dict(context.options) == dict(before.options), (
+        "building the controller modified its ControllerContext"
+    )

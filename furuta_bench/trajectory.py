@@ -18,11 +18,12 @@ import sys
 import numpy as np
 
 from furuta_bench.errors import ConfigError
+from furuta_bench.events import Event, Status
 from furuta_bench.io import write_atomic, write_json_atomic
 
 __all__ = ["STATUSES", "Trajectory", "environment_metadata"]
 
-STATUSES = ("completed", "arm_trip", "diverged", "controller_fault")
+STATUSES = tuple(s.value for s in Status)
 _ARRAYS = ("t", "x", "y", "u_cmd", "u_applied", "reference", "compute_time")
 
 
@@ -30,18 +31,22 @@ _ARRAYS = ("t", "x", "y", "u_cmd", "u_applied", "reference", "compute_time")
 class Trajectory:
     """One episode. ``n`` control ticks were run; states are sampled at each tick start and at the end.
 
+    The column names of ``x``, ``y`` and ``u`` are the device's (``metadata["columns"]``; for the
+    Furuta plants ``x = [theta, alpha, dtheta, dalpha]``, one motor).
+
     Attributes:
         t: (n+1,) times of the state samples, s.
-        x: (n+1, 4) true state ``[theta, alpha, dtheta, dalpha]``.
-        y: (n, 4) measurements given to the controller.
-        u_cmd: (n,) controller outputs before any guard (NaN if the controller gave one), V.
-        u_applied: (n,) voltage on the motor terminals, V.
-        reference: (n+1,) arm-angle reference at ``t``, rad.
-        compute_time: (n,) wall time of each ``controller.step``, s.
+        x: (n+1, n_state) true state in the device's layout.
+        y: (n, n_measurements) measurements given to the controller.
+        u_cmd: (n,) for a one-input device, else (n, n_inputs): controller outputs (NaN where the
+            controller gave no valid command), V.
+        u_applied: same shape: voltage on the motor terminals, V.
+        reference: (n+1,) reference of the tracked channel at ``t``.
+        compute_time: (n,) wall time of each ``controller.step``, s (machine-dependent).
         internals: name -> (n,) values the controller exposed (state estimate, mode...).
-        events: what happened (``{"time", "kind", "detail"}``): faults, trips, switches.
-        status: ``completed`` or why the episode ended early.
-        metadata: scenario, controller, seed, versions, git revision.
+        events: what happened: faults, trips, divergence (:class:`~furuta_bench.events.Event`).
+        status: ``Status.COMPLETED`` or why the episode ended early.
+        metadata: scenario, device, columns, controller, seed, versions, git revision.
     """
 
     t: np.ndarray
@@ -52,9 +57,13 @@ class Trajectory:
     reference: np.ndarray
     compute_time: np.ndarray
     internals: dict[str, np.ndarray]
-    events: list[dict]
-    status: str
+    events: list[Event]
+    status: Status
     metadata: dict
+
+    def __post_init__(self) -> None:
+        self.status = Status(self.status)
+        self.events = [e if isinstance(e, Event) else Event.from_dict(e) for e in self.events]
 
     @property
     def n(self) -> int:
@@ -76,7 +85,8 @@ class Trajectory:
 
         write_atomic(directory / "trajectory.npz", write_npz)
         write_json_atomic(
-            directory / "trajectory.json", {"status": self.status, "events": self.events, "metadata": self.metadata}
+            directory / "trajectory.json",
+            {"status": self.status.value, "events": [e.to_dict() for e in self.events], "metadata": self.metadata},
         )
         return directory
 
@@ -87,7 +97,7 @@ class Trajectory:
             meta = json.loads((directory / "trajectory.json").read_text(encoding="utf-8"))
             with np.load(directory / "trajectory.npz", allow_pickle=False) as data:
                 arrays = {name: data[name] for name in data.files}
-        except (OSError, ValueError, KeyError) as error:
+        except (OSError, ValueError, KeyError, EOFError) as error:
             raise ConfigError(f"{directory}: not a saved trajectory ({error})") from None
         internals = {k.removeprefix("internal."): v for k, v in arrays.items() if k.startswith("internal.")}
         return cls(

@@ -1,10 +1,11 @@
-"""Shared fixtures: the two plants and their presets."""
+"""Shared fixtures: the Furuta plants (devices whose parameters are FurutaParams)."""
 
 import pytest
 
-from furuta_bench.params import PRESETS
+from furuta_bench.devices import all_devices
+from furuta_bench.params import FurutaParams
 
-PLANTS = sorted(PRESETS)
+PLANTS = sorted(name for name, device in all_devices().items() if isinstance(device.params, FurutaParams))
 
 
 @pytest.fixture(params=PLANTS)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from furuta_bench.fidelity import HOLD, Episode, default_episodes, run_fidelity
-from furuta_bench.plant import MujocoPlant, OdePlant, SimulationDiverged
+from furuta_bench.events import Status
+from furuta_bench.plant import MujocoPlant, OdePlant
 from furuta_bench.mjcf import ModelOptions
 
 
@@ -39,8 +40,8 @@ def test_ode_plant_steps_like_mujoco_under_a_voltage():
     ode.reset(x0)
     for k in range(200):
         voltage = 12.0 if (k // 50) % 2 == 0 else -3.0  # 12 V exceeds V_max: both clip
-        mj.advance(voltage, 5)
-        ode.advance(voltage, 5)
+        assert mj.advance([voltage], 5) is None
+        assert ode.advance([voltage], 5) is None
     np.testing.assert_allclose(mj.state(), ode.state(), atol=1e-6)
 
 
@@ -48,9 +49,10 @@ def test_divergence_is_detected_not_silently_reset():
     """Inductance at a 1 ms RK4 step is unstable: MuJoCo would reset to t = 0 and carry on."""
     plant = MujocoPlant("qube", options=ModelOptions(timestep=1e-3, motor_inductance=True))
     plant.reset([0.0, math.pi, 0.0, 0.0])
-    with pytest.raises(SimulationDiverged, match="diverged between t ="):
-        for _ in range(100):
-            plant.advance(2.0, 1)
+    events = [plant.advance([2.0], 1) for _ in range(100)]
+    diverged = [e for e in events if e is not None]
+    assert diverged and diverged[0].kind is Status.DIVERGED
+    assert plant.data.time > 0.0  # not silently reset to t = 0
 
 
 def test_bad_initial_state_is_rejected():

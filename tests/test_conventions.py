@@ -14,7 +14,7 @@ from furuta_bench.plant import MujocoPlant
 def test_positive_voltage_accelerates_arm_positively(plant_name, x0):
     plant = MujocoPlant(plant_name)
     plant.reset(x0)
-    plant.advance(3.0, 5)
+    plant.advance([3.0], 5)
     assert plant.state()[2] > 0.0
     for variant in VARIANTS:
         assert FurutaDynamics(plant.params, variant).f(x0, 3.0)[2] > 0.0
@@ -23,14 +23,14 @@ def test_positive_voltage_accelerates_arm_positively(plant_name, x0):
 def test_positive_arm_acceleration_makes_upright_pendulum_fall_positive(plant_name):
     plant = MujocoPlant(plant_name)
     plant.reset(UPRIGHT)
-    plant.advance(3.0, 20)
+    plant.advance([3.0], 20)
     assert plant.state()[1] > 1e-4  # the pendulum lags: alpha grows positive
 
 
 def test_small_positive_alpha_falls_further_positive(plant_name):
     plant = MujocoPlant(plant_name)
     plant.reset([0.0, 0.01, 0.0, 0.0])
-    plant.advance(0.0, 300)
+    plant.advance([0.0], 300)
     alpha, dalpha = plant.state()[1], plant.state()[3]
     assert alpha > 0.02 and dalpha > 0.0
 
@@ -40,7 +40,7 @@ def test_hanging_is_stable(plant_name):
     plant.reset([0.0, math.pi - 0.1, 0.0, 0.0])
     deviations = []
     for _ in range(300):  # 6 s
-        plant.advance(0.0, 20)
+        plant.advance([0.0], 20)
         deviations.append(abs(float(wrap_to_pi(plant.state()[1] - math.pi))))
     assert max(deviations) < 0.1 + 1e-6  # never leaves the initial amplitude
     assert max(deviations[-50:]) < max(deviations[:50])  # and damping shrinks it

@@ -5,12 +5,13 @@ import subprocess
 import sys
 
 import furuta_bench
-from furuta_bench.mjcf import MODEL_FILES, model_path
+from furuta_bench.devices import device_names
+from furuta_bench.mjcf import model_path
 
 
 def test_mjcf_files_ship_with_the_package():
     package_dir = pathlib.Path(furuta_bench.__file__).parent
-    for plant in MODEL_FILES:
+    for plant in device_names():
         path = model_path(plant)
         assert path.is_file()
         assert (path.parent / "common" / "scene.xml").is_file()

@@ -8,7 +8,8 @@ import pytest
 
 from furuta_bench.errors import ConfigError
 from furuta_bench.mjcf import load_model, model_path
-from furuta_bench.params import PRESETS, QUBE_SERVO2, params_for
+from furuta_bench.devices import get_device
+from furuta_bench.params import QUBE_SERVO2, SRV02_ROTPEN, params_for
 
 
 def encoded_parameters(model: mujoco.MjModel) -> dict[str, float]:
@@ -109,11 +110,11 @@ def test_bad_overrides_are_rejected_with_the_parameter_named(overrides, message)
 
 
 def test_unknown_plant_is_a_clear_error():
-    with pytest.raises(ConfigError, match="unknown plant 'furuta'; expected one of: qube, srv02"):
+    with pytest.raises(ConfigError, match="unknown plant 'furuta'; expected one of: .*qube.*srv02"):
         load_model("furuta")
 
 
 def test_presets_are_registered_and_frozen():
-    assert set(PRESETS) == {"qube", "srv02"}
+    assert get_device("qube").params is QUBE_SERVO2 and get_device("srv02").params is SRV02_ROTPEN
     with pytest.raises(AttributeError):
         QUBE_SERVO2.mp = 1.0  # type: ignore[misc]

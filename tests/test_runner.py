@@ -67,8 +67,8 @@ def test_nan_from_a_controller_is_caught_in_the_same_tick():
     scenario = get_scenario("qube/balance-v1")
     trajectory = run(scenario, lambda ctx: Scripted(ctx, lambda k, y: math.nan if k == 5 else 0.5), 0)
     assert trajectory.status == "controller_fault"
-    assert trajectory.events[0]["kind"] == "controller_fault"
-    assert trajectory.events[0]["time"] == pytest.approx(5 * scenario.control_period)
+    assert trajectory.events[0].kind == "controller_fault"
+    assert trajectory.events[0].time == pytest.approx(5 * scenario.control_period)
     assert trajectory.n == 6 and math.isnan(trajectory.u_cmd[5])
     assert trajectory.u_applied[5] == 0.0 and np.all(np.isfinite(trajectory.u_applied))
     assert not episode_metrics(trajectory, scenario)["success"]
@@ -82,7 +82,7 @@ def test_a_raising_controller_is_a_recorded_fault():
 
     trajectory = run(get_scenario("qube/balance-v1"), lambda ctx: Scripted(ctx, explode), 0)
     assert trajectory.status == "controller_fault"
-    assert "RuntimeError: solver blew up" in trajectory.events[0]["detail"]
+    assert "RuntimeError: solver blew up" in trajectory.events[0].detail
 
 
 def test_commands_are_saturated_and_delayed_by_whole_periods():
@@ -153,7 +153,7 @@ def test_a_diverging_simulation_ends_the_episode_as_diverged_not_silently_reset(
     scenario = dataclasses.replace(base, disturbances=(absurd,))
     trajectory = run(scenario, make_lqr, 0)
     assert trajectory.status == "diverged"
-    assert trajectory.events[-1]["kind"] == "diverged" and trajectory.t[-1] < 0.1
+    assert trajectory.events[-1].kind == "diverged" and trajectory.t[-1] < 0.1
     assert not episode_metrics(trajectory, scenario)["success"]
 
 

@@ -39,7 +39,7 @@ def plot_run(trajectory, path: str | os.PathLike, *, title: str = "") -> pathlib
     axes[2].set_xlabel("time (s)")
     for event in trajectory.events:
         for ax in axes:
-            ax.axvline(event["time"], color="tab:orange", linewidth=0.8)
+            ax.axvline(event.time, color="tab:orange", linewidth=0.8)
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
