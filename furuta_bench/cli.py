@@ -59,49 +59,87 @@ def _scenario_id(plant: str | None, scenario: str) -> str:
 
 
 def _list(args: argparse.Namespace) -> int:
-    from furuta_bench.registry import controller_names, load_controller
+    from furuta_bench.registry import controller_statuses
     from furuta_bench.scenarios import builtin_scenarios
 
+    if args.controller:
+        return _describe_controller(args.controller)
     print("plants:")
     for name, device in all_devices().items():
         print(f"  {name:10s} {device.describe()}")
-    print("controllers:")
-    for name in controller_names():
-        doc = (load_controller(name).__doc__ or "").strip().splitlines()
-        print(f"  {name:15s} {doc[0] if doc else ''}")
-    print("scenarios:")
+    print("controllers (options: furuta-bench list --controller NAME):")
+    for name, status in controller_statuses().items():
+        if status.error is not None:
+            print(f"  {name:22s} BROKEN: {status.error}")
+            continue
+        doc = (status.factory.__doc__ or "").strip().splitlines()
+        print(f"  {name:22s} {doc[0] if doc else ''}")
+    print("scenarios (--seed changes only those marked 'seeded': the others have no noise):")
     for scenario_id, scenario in builtin_scenarios().items():
-        print(f"  {scenario_id:22s} {scenario.description}")
+        seeded = " [seeded]" if getattr(scenario.sensor, "angle_noise_std", 0.0) or _has_noise(scenario.sensor) else ""
+        print(f"  {scenario_id:28s} {scenario.description}{seeded}")
+    return 0
+
+
+def _has_noise(sensor) -> bool:
+    """Whether a sensor spec draws random numbers (any field named *noise* or *std* above 0)."""
+    import dataclasses
+
+    return any(
+        ("noise" in f.name or f.name.endswith("_std")) and isinstance(getattr(sensor, f.name), (int, float)) and getattr(sensor, f.name) > 0
+        for f in dataclasses.fields(sensor)
+    )
+
+
+def _describe_controller(name: str) -> int:
+    from furuta_bench.controller_specs import resolve_controller
+    from furuta_bench.options import describe_settings, format_options
+
+    spec = resolve_controller(name)
+    doc = (spec.factory.__doc__ or "").strip()
+    print(f"{spec.name}: {doc.splitlines()[0] if doc else '(no description)'}")
+    settings_type = getattr(spec.factory, "settings_type", None)
+    if settings_type is None:
+        print("  options: not declared (the factory checks --set ctrl.X itself)")
+        return 0
+    infos = describe_settings(settings_type)
+    print(format_options(infos) if infos else "  no options")
     return 0
 
 
 def _run(args: argparse.Namespace) -> int:
     from furuta_bench.io import ensure_output_dir
-    from furuta_bench.registry import load_controller
     from furuta_bench.scenarios import get_scenario
-    from furuta_bench.suite import Episode, markdown_table, run_episode
+    from furuta_bench.suite import markdown_table, prepare_episode, run_episode
 
+    if len(args.controller) != 1:
+        raise ConfigError(
+            f"--controller given {len(args.controller)} times: run takes one controller "
+            "(several: furuta-bench suite --controller A --controller B --scenario S)"
+        )
     settings = parse_set_arguments(args.set)
     scenario = get_scenario(_scenario_id(args.plant, args.scenario))
     if args.plant is not None and scenario.plant != args.plant:
         raise ConfigError(f"scenario {scenario.id} is for plant {scenario.plant}, not {args.plant}")
     scenario = scenario.with_settings(settings)
     options = {k.removeprefix("ctrl."): v for k, v in settings.items() if k.startswith("ctrl.")}
-    load_controller(args.controller)
     if args.rerun:
         from furuta_bench.viz.recording import require_rerun
 
         require_rerun()
-    out = ensure_output_dir(args.out)
-    episode = Episode(scenario, args.controller, args.seed, options)
-    metrics = run_episode(episode, out, rerun=args.rerun, video=args.video, log=lambda m: print(m, file=sys.stderr))
+    episode, spec = prepare_episode(scenario, args.controller[0], args.seed, options=options, settings=settings)
+    out = ensure_output_dir(args.out)  # everything is validated: only now is the disk touched
+    print(f"running {scenario.id} x {spec.name} ({scenario.duration:g} s simulated) ...", file=sys.stderr, flush=True)
+    metrics = run_episode(
+        episode, out, rerun=args.rerun, video=args.video, factory=spec.factory, log=lambda m: print(m, file=sys.stderr, flush=True)
+    )
     print(markdown_table([metrics]))
     if metrics["failure_reasons"]:
         print("not a success: " + "; ".join(metrics["failure_reasons"]))
     print(f"\nresults in {metrics['output_dir']}/ (metrics.json, trajectory.npz/.json, plot.png)")
     outputs = metrics["outputs"]
     if "rerun" in outputs:
-        print(f"recording: {outputs['rerun']}  (open it with: {rerun_command()} {outputs['rerun']})")
+        print(f"recording: {outputs['rerun']}  (open it with: {rerun_command()} {outputs['rerun']}, or {rerun_command()} --web-viewer FILE on a headless machine)")
     if "video" in outputs:
         print(f"video: {outputs['video']}")
     for name, error in metrics["output_errors"].items():
@@ -110,25 +148,35 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _suite(args: argparse.Namespace) -> int:
-    from furuta_bench.suite import DEFAULT_SUITE, markdown_table, run_suite
+    from furuta_bench.suite import SuiteInterrupted, markdown_table, run_suite, select_pairs
 
     settings = parse_set_arguments(args.set)
-    pairs = DEFAULT_SUITE
-    if args.plant is not None:
-        pairs = tuple(p for p in pairs if p[0].startswith(args.plant + "/"))
+    scenarios = [_scenario_id(args.plant, s) for s in args.scenario]
+    pairs = select_pairs(plant=args.plant, controllers=args.controller, scenarios=scenarios)
     if not args.no_rerun:
         from furuta_bench.viz.recording import require_rerun
 
         require_rerun()
-    results = run_suite(pairs, args.out, settings=settings, seed=args.seed, rerun=not args.no_rerun, videos=args.videos)
-    print(markdown_table(results))
+    try:
+        results = run_suite(pairs, args.out, settings=settings, seed=args.seed, rerun=not args.no_rerun, videos=args.videos)
+    except SuiteInterrupted as stop:
+        print(
+            f"\ninterrupted after {len(stop.results)} of {len(pairs)} episodes; the tables in {stop.out_dir}/ cover what "
+            "finished. Run the same command again to resume.",
+            file=sys.stderr,
+        )
+        return 130
+    everything = _folder_table(args.out)
+    print(markdown_table(everything))
     successes = sum(1 for r in results if r["success"])
-    print(f"\n{successes}/{len(results)} episodes met their success criteria.")
+    print(f"\n{successes}/{len(results)} episodes of this run met their success criteria.")
+    if len(everything) > len(results):
+        print(f"The tables cover all {len(everything)} complete episodes in {args.out}/ (earlier runs included).")
     print(f"Table: {args.out / 'suite.md'}; all metrics: {args.out / 'suite.csv'} and {args.out / 'suite.json'}")
     print(f"Each episode's folder in {args.out}/ has metrics.json, trajectory.npz, plot.png" + ("" if args.no_rerun else " and run.rrd"))
     recordings = [r["outputs"]["rerun"] for r in results if "rerun" in r["outputs"]]
     if recordings:
-        print(f"Open a recording with: {rerun_command()} {recordings[0]}")
+        print(f"Open a recording with: {rerun_command()} {recordings[0]}  (headless: {rerun_command()} --web-viewer FILE)")
     videos = [r["outputs"]["video"] for r in results if "video" in r["outputs"]]
     for path in videos:
         print(f"Video: {path}")
@@ -136,6 +184,15 @@ def _suite(args: argparse.Namespace) -> int:
     for error in sorted(skipped):
         print(f"not written: {error}", file=sys.stderr)
     return 0
+
+
+def _folder_table(out_dir: pathlib.Path) -> list[dict]:
+    import json
+
+    try:
+        return json.loads((out_dir / "suite.json").read_text(encoding="utf-8"))["episodes"]
+    except (OSError, ValueError, KeyError):
+        return []
 
 
 def _fidelity(args: argparse.Namespace) -> int:
@@ -171,14 +228,14 @@ def _identify(args: argparse.Namespace) -> int:
     from furuta_bench.io import ensure_output_dir, write_atomic, write_json_atomic
 
     try:
-        from furuta_controllers.sysid.report import IdentificationSettings, identification_study, markdown_report, plot_validation
-    except ImportError as error:  # the pipeline lives with the contestants
+        from furuta_bench.studies.identification import IdentificationSettings, identification_study, markdown_report, plot_validation
+    except ImportError as error:  # the study calls the contestants' estimators
         raise ConfigError(f"system identification needs furuta_controllers: {error}") from None
     if not args.amplitude > 0.0 or not args.duration > 0.0:
         raise ConfigError("--amplitude and --duration must be > 0")
     out_dir = ensure_output_dir(args.out if args.out is not None else pathlib.Path("out") / f"identify-{args.plant}")
     settings = IdentificationSettings(amplitude=args.amplitude, duration=args.duration, seed=args.seed)
-    report = identification_study(args.plant, settings)
+    report = identification_study(args.plant, settings, progress=lambda m: print(m, file=sys.stderr, flush=True))
     text = markdown_report(report)
     print(text)
     plot_path = out_dir / "validation.png"
@@ -207,6 +264,7 @@ def build_parser() -> argparse.ArgumentParser:
     plants = device_names()
 
     listing = commands.add_parser("list", help="list plants, controllers and scenarios")
+    listing.add_argument("--controller", default=None, metavar="NAME", help="describe one controller's options (types, defaults, docs)")
     listing.set_defaults(handler=_list)
 
     set_help = (
@@ -216,10 +274,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run_cmd = commands.add_parser("run", help="run one controller on one scenario", description="Run one episode.")
     run_cmd.add_argument("--plant", choices=plants, default=None, help="plant (needed when --scenario is a short name)")
-    run_cmd.add_argument("--controller", required=True, help="a registered controller (see list)")
+    run_cmd.add_argument(
+        "--controller", required=True, action="append", help="a registered controller (see list), FILE.py:FACTORY or MODULE:FACTORY"
+    )
     run_cmd.add_argument("--scenario", required=True, help="scenario: NAME with --plant, PLANT/NAME, or FILE.toml:NAME")
     _add_set(run_cmd, set_help)
-    run_cmd.add_argument("--seed", type=int, default=0, help="random seed (sensor noise); same seed, same result")
+    run_cmd.add_argument(
+        "--seed", type=int, default=0, help="random seed of the sensor noise (only scenarios marked 'seeded' in list have noise); same seed, same result"
+    )
     run_cmd.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/runs"), help="output directory")
     run_cmd.add_argument("--video", action="store_true", help="also render an MP4 (needs EGL or OSMesa)")
     run_cmd.add_argument("--rerun", action="store_true", help="also write a rerun recording (.rrd)")
@@ -228,12 +290,17 @@ def build_parser() -> argparse.ArgumentParser:
     suite = commands.add_parser(
         "suite",
         help="run the default set of controller x scenario episodes",
-        description="Run the default suite with progress; prints a Markdown table, writes suite.md, suite.csv, "
-        "suite.json and each episode's outputs. Re-running with the same --out resumes.",
+        description="Run the default suite (or a filtered one) with progress; prints a Markdown table, writes suite.md, "
+        "suite.csv, suite.json (covering every complete episode in --out) and each episode's outputs. Re-running with "
+        "the same --out resumes; Ctrl-C stops cleanly.",
     )
     suite.add_argument("--plant", choices=plants, default=None, help="only this plant's scenarios")
-    _add_set(suite, set_help)
-    suite.add_argument("--seed", type=int, default=0)
+    suite.add_argument(
+        "--controller", action="append", default=[], help="only these controllers (repeatable); with --scenario: every given controller on every given scenario"
+    )
+    suite.add_argument("--scenario", action="append", default=[], help="only these scenarios (repeatable): NAME with --plant, or PLANT/NAME")
+    _add_set(suite, set_help + " (ctrl.X goes to the controllers that declare option X)")
+    suite.add_argument("--seed", type=int, default=0, help="random seed of the sensor noise (see run --seed)")
     suite.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/suite"), help="output directory")
     suite.add_argument("--videos", choices=("highlights", "all", "none"), default="highlights", help="which episodes get an MP4")
     suite.add_argument("--no-rerun", action="store_true", help="do not write rerun recordings")
@@ -271,11 +338,17 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from furuta_bench.mujoco_log import route_mujoco_log_to_logging
+
+    route_mujoco_log_to_logging()  # no MUJOCO_LOG.TXT in the current directory when a simulation blows up
     try:
         return args.handler(args)
     except ConfigError as error:
         print(f"furuta-bench: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("furuta-bench: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -35,6 +35,8 @@ __all__ = [
     "overshoot_percent",
     "integral",
     "compute_time_stats",
+    "TIMING_KEYS",
+    "WARMUP_TICKS",
     "success",
     "episode_metrics",
 ]
@@ -92,16 +94,49 @@ def integral(t: np.ndarray, values: np.ndarray) -> float:
     return float(np.sum(values) * (t[1] - t[0]))
 
 
-def compute_time_stats(compute_time: np.ndarray, period: float) -> dict[str, float | int]:
-    """Median, p99 and max of the controller's compute time (microseconds) and deadline misses."""
-    if len(compute_time) == 0:
-        return {"compute_median_us": math.nan, "compute_p99_us": math.nan, "compute_max_us": math.nan, "deadline_misses": 0}
-    us = np.asarray(compute_time) * 1e6
+TIMING_KEYS = (
+    "compute_median_us",
+    "compute_p99_us",
+    "compute_max_us",
+    "compute_first_tick_us",
+    "deadline_misses",
+    "deadline_misses_after_warmup",
+    "realtime_success",
+    "wall_time_s",
+    "real_time_factor",
+)
+"""Metrics that depend on the machine (wall time); tables keep them apart from the deterministic ones."""
+
+WARMUP_TICKS = 1
+"""The first tick may build caches or JIT code (swingup_lqr's first step takes ~16 ms): its
+compute time is reported on its own and not counted against the real-time verdict."""
+
+
+def compute_time_stats(compute_time: np.ndarray, period: float) -> dict[str, float | int | bool | None]:
+    """Median, p99 and max of the controller's compute time (microseconds), deadline misses, and
+    the real-time verdict: no ``step`` after the warm-up tick took longer than the control period.
+
+    Machine-dependent (see :data:`TIMING_KEYS`). A tick the controller skipped because it was still
+    busy (``deadline = "hold"``) has no compute time and is not counted twice.
+    """
+    measured = np.asarray(compute_time, dtype=float)
+    if measured.size == 0 or np.all(np.isnan(measured)):
+        return {
+            "compute_median_us": math.nan, "compute_p99_us": math.nan, "compute_max_us": math.nan,
+            "compute_first_tick_us": math.nan, "deadline_misses": 0, "deadline_misses_after_warmup": 0,
+            "realtime_success": None,
+        }
+    us = measured[~np.isnan(measured)] * 1e6
+    after = measured[WARMUP_TICKS:]
+    misses_after = int(np.sum(after[~np.isnan(after)] > period))
     return {
         "compute_median_us": float(np.median(us)),
         "compute_p99_us": float(np.percentile(us, 99)),
         "compute_max_us": float(us.max()),
-        "deadline_misses": int(np.sum(np.asarray(compute_time) > period)),
+        "compute_first_tick_us": float(measured[0] * 1e6) if not np.isnan(measured[0]) else math.nan,
+        "deadline_misses": int(np.sum(measured[~np.isnan(measured)] > period)),
+        "deadline_misses_after_warmup": misses_after,
+        "realtime_success": misses_after == 0,
     }
 
 

@@ -7,6 +7,17 @@ Per control tick ``k`` (time ``t = k T``)::
     to the voltage limit -> delay (whole periods) -> add voltage disturbance and clamp (the
     amplifier) -> the device's input model -> ``T / h`` plant substeps, inputs and torques held
 
+Wall time never reaches the plant by default (``deadline = "ideal"``: every command acts at its
+own tick, results are bit-identical on any machine); a late ``step`` only counts as a deadline
+miss in the real-time verdict. ``deadline = "hold"`` is the realistic, machine-dependent mode:
+a ``step`` that takes ``m`` whole periods too long leaves the previous voltage on the motor for
+those ``m`` ticks, its command acts from tick ``k + m``, and the controller is not called while
+it is busy.
+
+A controller that raises anything (``SystemExit`` and its own ``KeyboardInterrupt`` included),
+in its factory, ``reset`` or ``step``, ends its episode as a recorded fault; a person's Ctrl-C
+(:mod:`furuta_bench.interrupts`) and a ConfigError from the factory (bad options) propagate.
+
 The loop knows nothing of MuJoCo: it drives a :class:`~furuta_bench.plant.Plant` (MuJoCo or a
 device's analytic model: the scenario's ``simulator`` setting) and reads the state layout,
 inputs, disturbance channels and watchdogs from the scenario's
@@ -28,6 +39,7 @@ import numpy as np
 from furuta_bench.errors import ConfigError
 from furuta_bench.events import Event, Status
 from furuta_bench.interfaces import Controller, ControllerContext
+from furuta_bench.interrupts import is_real_interrupt
 from furuta_bench.plant import make_plant
 from furuta_bench.scenarios import Scenario
 from furuta_bench.trajectory import Trajectory, environment_metadata
@@ -111,13 +123,13 @@ def command_error(u, n_inputs: int) -> str | None:
         if isinstance(u, (bool, np.bool_)) or not isinstance(u, numbers.Real):
             return f"step() must return a real number of volts, got {type(u).__name__}: {u!r}"
         if not math.isfinite(u):
-            return f"non-finite command {u!r}"
+            return f"step() returned a non-finite voltage {u!r}"
         return None
     if not isinstance(u, np.ndarray) or u.shape != (n_inputs,) or u.dtype.kind not in "fiu":
         shape = getattr(u, "shape", None)
         return f"step() must return a real array of shape ({n_inputs},), got {type(u).__name__} with shape {shape}: {u!r}"
     if not np.all(np.isfinite(u)):
-        return f"non-finite command {u!r}"
+        return f"step() returned a non-finite command {u!r}"
     return None
 
 
@@ -137,9 +149,16 @@ class EpisodeLoop:
         sensor_stream, _spare = np.random.SeedSequence(seed).spawn(2)
         self.sensor = device.make_sensor(scenario.sensor, T, np.random.default_rng(sensor_stream))
         self.context = controller_context(scenario, self.user_options, controller_name)
-        self.controller = make_controller(self.context)
-        self.controller.reset()
+        self.events: list[Event] = []
+        self.status = Status.COMPLETED
+        self.ticks = n
+        self.ended = False
+        self.controller = self._build(make_controller)
         self.internals_of = getattr(self.controller, "internals", None)
+        self.hold = scenario.deadline == "hold"
+        self.busy_until = 0  # deadline = "hold": no step call before this tick
+        self.late: tuple[int, object] | None = None  # (tick, command) of a late step's output
+        self.previous_v = 0.0 if device.n_inputs == 1 else np.zeros(device.n_inputs)
 
         self.times = np.arange(n + 1) * T
         self.reference = np.asarray(self.context.reference(self.times), dtype=float)
@@ -161,18 +180,32 @@ class EpisodeLoop:
         self.U = np.full((n, self.n_inputs), np.nan)
         self.C = np.full(n, np.nan)
         self.internals: dict[str, np.ndarray] = {}
-        self.events: list[Event] = []
-        self.status = Status.COMPLETED
-        self.ticks = n
 
         self.plant.reset(scenario.initial_state)
         self.sensor.reset(np.asarray(scenario.initial_state, dtype=float))
+
+    def _build(self, make_controller) -> Controller | None:
+        """The controller from its factory, reset; None (and the episode ended) when either raised."""
+        stage = "the factory"
+        try:
+            controller = make_controller(self.context)
+            stage = "reset()"
+            controller.reset()
+            return controller
+        except ConfigError:
+            raise  # bad options are bad input, not a controller fault
+        except BaseException as error:
+            if isinstance(error, KeyboardInterrupt) and is_real_interrupt():
+                raise
+            self._stop(Event(0.0, Status.CONTROLLER_FAULT, f"{stage} raised {type(error).__name__}: {error}"), 0)
+            return None
 
     # --- one tick ------------------------------------------------------------------------------
     def _stop(self, event: Event, ticks: int) -> None:
         self.events.append(event)
         self.status = event.kind
         self.ticks = ticks
+        self.ended = True
 
     def _tripped(self, x: np.ndarray, t: float) -> Event | None:
         for index, watchdog in self.watchdogs:
@@ -188,7 +221,9 @@ class EpisodeLoop:
         start = clock()
         try:
             u = self.controller.step(y, t)
-        except Exception as error:  # a crashing controller is a result, not a crashed benchmark
+        except BaseException as error:  # a crashing controller is a result, not a crashed benchmark
+            if isinstance(error, KeyboardInterrupt) and is_real_interrupt():
+                raise
             elapsed = (clock() - start) * 1e-9
             return None, elapsed, f"step() raised {type(error).__name__}: {error}"
         elapsed = (clock() - start) * 1e-9
@@ -230,29 +265,46 @@ class EpisodeLoop:
             self._stop(tripped, k)
             return False
         y = self.Y[k] = self.sensor.measure(x)
+        if self.hold and k < self.busy_until:  # deadline = "hold": still computing
+            return self._apply_held(k)
         u, self.C[k], fault = self._command(y, t)
         self.U_cmd[k] = np.nan if u is None else u
         if self.internals_of is not None:
             internals_fault = self._log_internals(k)
             if internals_fault and fault is None:
                 u, fault = None, internals_fault
+        if fault is None and self.hold and self.C[k] > self.T:
+            missed = math.ceil(self.C[k] / self.T) - 1
+            self.late, self.busy_until = (k + missed, u), k + missed + 1
+            return self._apply_held(k)
         if fault is None:
             v = self._actuate(u, k)
         else:  # the fault guard: 0 V at once (nothing queued is applied), and the episode ends
             self._stop(Event(t, Status.CONTROLLER_FAULT, fault + ("; 0 V applied" if "non-finite" in fault else "")), k + 1)
             v = 0.0 if self.n_inputs == 1 else np.zeros(self.n_inputs)
+        return self._drive(k, v) and fault is None
+
+    def _apply_held(self, k: int) -> bool:
+        """deadline = "hold": the late command if its tick has come, else the previous voltage."""
+        if self.late is not None and self.late[0] == k:
+            v = self._actuate(self.late[1], k)
+            self.late = None
+        else:
+            v = self.previous_v
+        return self._drive(k, v)
+
+    def _drive(self, k: int, v) -> bool:
+        """Put ``v`` on the motor(s) through the input model and advance the plant one period."""
         inputs = self.inputs
         inputs[:] = v
+        self.previous_v = v
         if self.input_model is not None:
             inputs[:] = self.input_model(inputs.copy(), self.true_params)
         self.U[k] = inputs
         diverged = self.plant.advance(inputs, self.n_sub, self.torques[k])
-        if fault is not None:
-            return False
-        if diverged is not None:
+        if diverged is not None and not self.ended:
             self._stop(Event((k + 1) * self.T, Status.DIVERGED, diverged.detail), k + 1)
-            return False
-        return True
+        return not self.ended
 
     # --- the end ---------------------------------------------------------------------------------
     def finish(self) -> Trajectory:
@@ -275,6 +327,7 @@ class EpisodeLoop:
                 "y": list(device.measurement_labels),
                 "u": list(device.inputs),
             },
+            "deadline": scenario.deadline,
             "controller": self.controller_name,
             "controller_options": self.user_options,
             "device_tuning": dict(device.baseline_tuning.get(self.controller_name, {})),
@@ -313,6 +366,6 @@ def run(
     """Run one episode and return its Trajectory (faults, trips and divergence are recorded, never raised)."""
     loop = EpisodeLoop(scenario, make_controller, seed, controller_name=controller_name, controller_options=controller_options)
     for k in range(loop.n):
-        if not loop.tick(k):
+        if loop.ended or not loop.tick(k):
             break
     return loop.finish()

@@ -32,6 +32,7 @@ __all__ = [
     "SuccessSpec",
     "Scenario",
     "SIMULATORS",
+    "DEADLINE_MODES",
     "LIMITS",
     "builtin_scenarios",
     "get_scenario",
@@ -39,6 +40,7 @@ __all__ = [
 ]
 
 SIMULATORS = ("mujoco", "analytic", "analytic:VARIANT")
+DEADLINE_MODES = ("ideal", "hold")
 """``simulator`` values: the MJCF model, or the device's analytic model (default or named variant)."""
 
 LIMITS = {
@@ -153,6 +155,9 @@ class Scenario:
     """None: the MJCF model's step (1 ms)."""
     simulator: str = "mujoco"
     """``mujoco`` or ``analytic`` / ``analytic:VARIANT`` (the device's analytic model, RK4 at the physics step)."""
+    deadline: str = "ideal"
+    """``ideal``: compute time never reaches the plant (bit-identical on any machine); ``hold``: a late
+    ``step`` leaves the previous voltage on for the periods it overran (machine-dependent)."""
 
     def __post_init__(self) -> None:
         where = f"scenario {self.id}"
@@ -191,6 +196,8 @@ class Scenario:
             if d.kind not in kinds:
                 raise ConfigError(f"{where}: disturbance.kind: expected one of {', '.join(kinds)}, got {d.kind!r}")
         _check_simulator(self.simulator, device, where)
+        if self.deadline not in DEADLINE_MODES:
+            raise ConfigError(f"{where}: deadline: expected one of {', '.join(DEADLINE_MODES)}, got {self.deadline!r}")
         self.true_params()  # validate both parameter sets now, not mid-run
         self.prior_params()
         self.reference()
@@ -234,14 +241,14 @@ class Scenario:
 
     def reserved_keys(self) -> tuple[str, ...]:
         """Top-level ``--set`` names that set the scenario, never a plant parameter."""
-        return ("duration", "control_period", "theta_limit", "physics_timestep", "simulator", *(w.name for w in self.device.watchdogs))
+        return ("duration", "control_period", "theta_limit", "physics_timestep", "simulator", "deadline", *(w.name for w in self.device.watchdogs))
 
     def with_settings(self, settings: Mapping[str, object]) -> Scenario:
         """Apply ``--set`` style settings.
 
         ``KEY`` changes the true plant only; ``prior.KEY`` the controller's prior; ``sensor.X``,
         ``actuator.X``, ``success.X`` those specs; ``duration``, ``control_period``,
-        ``theta_limit``, ``physics_timestep``, ``simulator`` and the device's watchdog names
+        ``theta_limit``, ``physics_timestep``, ``simulator``, ``deadline`` and the device's watchdog names
         (``arm_trip``) the scenario itself: these are reserved, never taken for plant
         parameters. ``ctrl.X`` keys are not handled here (they go to the controller factory).
         """
@@ -258,11 +265,12 @@ class Scenario:
                 prior_o[rest] = value
             elif head in specs and rest:
                 specs[head][rest] = _coerce(getattr(self, head), rest, value, head)
-            elif key == "simulator":
+            elif key in ("simulator", "deadline"):
                 if not isinstance(value, str):
-                    raise ConfigError(f"simulator: expected one of {', '.join(SIMULATORS)}, got {value!r}")
+                    expected = SIMULATORS if key == "simulator" else DEADLINE_MODES
+                    raise ConfigError(f"{key}: expected one of {', '.join(expected)}, got {value!r}")
                 top[key] = value
-            elif key in reserved and key not in ("duration", "control_period", "theta_limit", "physics_timestep"):
+            elif key in reserved and key not in ("duration", "control_period", "theta_limit", "physics_timestep", "deadline"):
                 watchdogs[key] = _number(value, key)
             elif key in reserved:
                 top[key] = _number(value, key)
@@ -335,7 +343,7 @@ def _coerce(spec, name: str, value, where: str):
 # --- loading from TOML --------------------------------------------------------------------------
 _TOP_KEYS = {
     "description", "duration", "control_period", "initial_state", "true_params", "prior_params", "reference",
-    "sensor", "actuator", "disturbances", "success", "theta_limit", "physics_timestep", "simulator",
+    "sensor", "actuator", "disturbances", "success", "theta_limit", "physics_timestep", "simulator", "deadline",
 }
 
 
@@ -431,6 +439,7 @@ def _parse_scenario(scenario_id: str, plant: str, table: Mapping[str, object], w
             watchdog_limits={name: _number(table[name], f"{where}.{name}") for name in sorted(watchdog_names) if name in table},
             physics_timestep=_number(table["physics_timestep"], f"{where}.physics_timestep") if "physics_timestep" in table else None,
             simulator=simulator,
+            deadline=str(table.get("deadline", "ideal")),
         )
     except ConfigError as error:
         message = str(error)

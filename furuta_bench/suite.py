@@ -1,17 +1,19 @@
 """Episodes as units of work: run one, save its outputs, and run a whole suite with resume.
 
-Each episode's results go to their own directory, named after the scenario, controller and
-seed, and keyed by a hash of everything that determines the result (scenario data with the
-resolved parameters, controller name and options, seed, code and MuJoCo versions). An
-interrupted suite run again with the same output directory skips the episodes whose results
-are complete and current, so nothing is lost or run twice. Every file is written atomically.
+Each episode's results go to their own folder under the result-folder contract of
+:mod:`furuta_bench.results` (named by the scenario, controller, seed and a hash of everything
+that determines the result; written whole or not at all; verified on resume). A suite run
+again with the same output folder skips the episodes whose results are complete, so nothing is
+lost or run twice; its tables (``suite.md``, ``suite.csv``, ``suite.json``) cover every
+complete episode in the folder, so runs of different subsets add up instead of replacing each
+other. A controller that fails in any way is a recorded fault of its episode; a person's Ctrl-C
+stops the suite cleanly (the tables cover what finished) and the next run resumes.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
-import hashlib
 import io
 import json
 import pathlib
@@ -19,11 +21,23 @@ import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 
+from furuta_bench.controller_specs import ControllerSpec, resolve_controller
 from furuta_bench.errors import ConfigError
+from furuta_bench.frozen import FrozenMap
+from furuta_bench.interrupts import watch_sigint
 from furuta_bench.io import ensure_output_dir, write_atomic, write_json_atomic
-from furuta_bench.metrics import episode_metrics
-from furuta_bench.registry import load_controller
-from furuta_bench.runner import controller_context, run
+from furuta_bench.metrics import TIMING_KEYS, episode_metrics
+from furuta_bench.results import (
+    SCHEMA_VERSION,
+    clean_output_dir,
+    commit_staging,
+    file_record,
+    folder_name,
+    run_key,
+    staging_dir,
+    verified_metrics,
+)
+from furuta_bench.runner import controller_context, controller_options, run
 from furuta_bench.scenarios import Scenario, get_scenario
 from furuta_bench.trajectory import environment_metadata
 
@@ -31,9 +45,13 @@ __all__ = [
     "DEFAULT_SUITE",
     "Episode",
     "episode_key",
+    "prepare_episode",
     "run_episode",
+    "select_pairs",
     "run_suite",
+    "SuiteInterrupted",
     "TABLE_COLUMNS",
+    "TIMING_COLUMNS",
     "markdown_table",
     "csv_text",
 ]
@@ -62,31 +80,85 @@ DEFAULT_SUITE: tuple[tuple[str, str], ...] = (
 VIDEO_HIGHLIGHTS = frozenset({("qube/swingup-v1", "swingup_lqr"), ("srv02/swingup-v1", "swingup_lqr")})
 
 
+class SuiteInterrupted(KeyboardInterrupt):
+    """A person stopped the suite (Ctrl-C); ``results`` are the episodes that finished."""
+
+    def __init__(self, results: list[dict], out_dir: pathlib.Path) -> None:
+        super().__init__("suite interrupted")
+        self.results, self.out_dir = results, out_dir
+
+
 @dataclasses.dataclass(frozen=True)
 class Episode:
-    """One run to do: scenario (with settings applied), controller name and options, seed."""
+    """One run to do: scenario (with settings applied), controller and its options, seed.
+
+    ``settings`` are the ``--set`` values that made ``scenario`` (shown in tables; their effect is
+    already in the scenario's data and so in the key).
+    """
 
     scenario: Scenario
     controller: str
     seed: int = 0
-    controller_options: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    controller_options: Mapping[str, object] = dataclasses.field(default_factory=FrozenMap)
+    settings: Mapping[str, object] = dataclasses.field(default_factory=FrozenMap)
+    source_sha256: str | None = None
+    """sha256 of an own controller file (``file.py:factory``), so editing it is a different run."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "controller_options", FrozenMap(self.controller_options))
+        object.__setattr__(self, "settings", FrozenMap(self.settings))
+
+    @property
+    def key(self) -> str:
+        options = controller_options(self.scenario, self.controller_options, self.controller)
+        if self.source_sha256:
+            options["__source_sha256__"] = self.source_sha256
+        return run_key(self.scenario.spec_hash(), self.controller, options, self.seed)
 
     @property
     def directory_name(self) -> str:
-        return f"{self.scenario.id.replace('/', '__')}__{self.controller}__seed{self.seed}"
+        return folder_name(self.scenario.id, self.controller, self.seed, self.key)
 
 
 def episode_key(episode: Episode) -> str:
-    """sha256 of everything that determines the episode's result."""
-    env = environment_metadata()
-    data = {
-        "scenario": episode.scenario.spec_hash(),
-        "controller": episode.controller,
-        "options": dict(sorted(episode.controller_options.items())),
-        "seed": episode.seed,
-        "versions": [env["furuta_bench"], env["mujoco"], env["numpy"], env["scipy"], env.get("git")],
-    }
-    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+    """sha256 of everything that determines the episode's result (:func:`furuta_bench.results.run_key`)."""
+    return episode.key
+
+
+def _settings_text(settings: Mapping[str, object]) -> str:
+    return " ".join(f"{k}={v}" for k, v in sorted(settings.items())) or "-"
+
+
+def _declared_options(factory) -> set[str] | None:
+    """The option names a factory declares through its ``settings_type``, or None if it declares none."""
+    settings_type = getattr(factory, "settings_type", None)
+    if settings_type is None or not dataclasses.is_dataclass(settings_type):
+        return None
+    return {f.name for f in dataclasses.fields(settings_type)}
+
+
+def prepare_episode(
+    scenario: Scenario,
+    controller: ControllerSpec | str,
+    seed: int = 0,
+    *,
+    options: Mapping[str, object] | None = None,
+    settings: Mapping[str, object] | None = None,
+) -> tuple[Episode, ControllerSpec]:
+    """Validate an episode before anything touches the disk: the seed, and the controller's options
+    (its factory is built once with the real context: a bad option is a ConfigError now)."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"--seed: expected a whole number >= 0, got {seed!r}")
+    spec = controller if isinstance(controller, ControllerSpec) else resolve_controller(controller)
+    episode = Episode(scenario, spec.name, seed, dict(options or {}), dict(settings or {}), spec.source_sha256)
+    context = controller_context(scenario, episode.controller_options, spec.name)
+    try:
+        spec.factory(context)
+    except ConfigError:
+        raise
+    except Exception as error:  # a factory that crashes is the controller's fault, found when the episode runs
+        del error
+    return episode, spec
 
 
 def run_episode(
@@ -97,16 +169,15 @@ def run_episode(
     video: bool = False,
     plot: bool = True,
     log: Callable[[str], None] | None = None,
+    factory=None,
 ) -> dict:
     """Run one episode, save trajectory + metrics (+ plot, recording, video); returns the metrics.
 
-    Output problems (no GL for the video, no rerun-sdk) are reported in the metrics'
-    ``output_errors`` and never lose the results already written.
+    All outputs are written into a staging folder and swapped in whole (:mod:`furuta_bench.results`).
+    Output problems (no GL for the video, no rerun-sdk) are reported in ``output_errors`` and
+    never lose the results.
     """
-    factory = load_controller(episode.controller)
-    directory = ensure_output_dir(out_dir / episode.directory_name)
-    # metrics.json marks a complete episode: remove the old one before anything is overwritten
-    (directory / "metrics.json").unlink(missing_ok=True)
+    factory = factory if factory is not None else resolve_controller(episode.controller).factory
     started = time.perf_counter()
     trajectory = run(
         episode.scenario,
@@ -116,101 +187,179 @@ def run_episode(
         controller_options=episode.controller_options,
     )
     elapsed = time.perf_counter() - started
-    trajectory.save(directory)
+    target = ensure_output_dir(out_dir) / episode.directory_name
+    staging = staging_dir(target)
+    trajectory.save(staging)
     metrics = episode_metrics(trajectory, episode.scenario)
-    metrics["wall_time_s"] = elapsed
-    metrics["real_time_factor"] = float(trajectory.t[-1] / elapsed) if elapsed > 0 else None
-    metrics["key"] = episode_key(episode)
-    metrics["output_dir"] = str(directory)
-    metrics["outputs"] = {"trajectory": str(directory / "trajectory.npz")}
+    metrics.update(
+        schema_version=SCHEMA_VERSION,
+        settings=dict(episode.settings),
+        controller_options=dict(episode.controller_options),
+        wall_time_s=elapsed,
+        real_time_factor=float(trajectory.t[-1] / elapsed) if elapsed > 0 else None,
+        key=episode.key,
+        output_dir=str(target),
+    )
+    outputs = {"trajectory": "trajectory.npz"}
     errors: dict[str, str] = {}
-    if plot:
-        try:
-            from furuta_bench.viz.plots import plot_run
 
-            metrics["outputs"]["plot"] = str(plot_run(trajectory, directory / "plot.png"))
-        except Exception as error:  # an output problem never loses the results
-            errors["plot"] = f"{type(error).__name__}: {error}" if not isinstance(error, ConfigError) else str(error)
-    if rerun:
+    def attempt(name: str, make: Callable[[], pathlib.Path]) -> None:
         try:
+            outputs[name] = make().name
+        except Exception as error:  # an output problem never loses the results
+            errors[name] = str(error) if isinstance(error, ConfigError) else f"{type(error).__name__}: {error}"
+            if log and name == "video":
+                log(f"  video skipped: {errors[name]}")
+
+    if plot:
+        from furuta_bench.viz.plots import plot_run
+
+        attempt("plot", lambda: plot_run(trajectory, staging / "plot.png", scenario=episode.scenario))
+    if rerun:
+        def recording() -> pathlib.Path:
             from furuta_bench.mjcf import load_model
             from furuta_bench.viz.recording import write_run_recording
 
             model, _ = load_model(episode.scenario.plant, episode.scenario.true_params())
-            path = write_run_recording(directory / "run.rrd", trajectory, model, recording_id=episode.directory_name)
-            metrics["outputs"]["rerun"] = str(path)
-        except Exception as error:
-            errors["rerun"] = f"{type(error).__name__}: {error}" if not isinstance(error, ConfigError) else str(error)
+            return write_run_recording(staging / "run.rrd", trajectory, model, recording_id=episode.directory_name)
+
+        attempt("rerun", recording)
     if video:
-        try:
+        if log:
+            log(f"  rendering video.mp4 ({trajectory.t[-1]:.0f} s of simulation) ...")
+
+        def rendering() -> pathlib.Path:
             from furuta_bench.viz.video import render_video
 
-            metrics["outputs"]["video"] = str(render_video(directory, directory / "video.mp4"))
-        except Exception as error:
-            errors["video"] = f"{type(error).__name__}: {error}" if not isinstance(error, ConfigError) else str(error)
-            if log:
-                log(f"  video skipped: {error}")
+            return render_video(staging, staging / "video.mp4")
+
+        attempt("video", rendering)
+    files = ["trajectory.npz", "trajectory.json", *(outputs[k] for k in outputs if k != "trajectory")]
+    metrics["files"] = {name: file_record(staging / name) for name in files}
+    metrics["outputs"] = {name: str(target / file) for name, file in outputs.items()}
     metrics["output_errors"] = errors
-    write_json_atomic(directory / "metrics.json", metrics)
+    write_json_atomic(staging / "metrics.json", metrics)
+    commit_staging(staging, target)
     return metrics
 
 
-def _completed(directory: pathlib.Path, key: str, want: Sequence[str]) -> dict | None:
-    """The saved metrics if this episode's results are complete and current."""
-    try:
-        metrics = json.loads((directory / "metrics.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if metrics.get("key") != key or not (directory / "trajectory.npz").is_file():
-        return None
-    if any(name not in metrics.get("outputs", {}) and name not in metrics.get("output_errors", {}) for name in want):
-        return None
-    return metrics
+def select_pairs(
+    *,
+    plant: str | None = None,
+    controllers: Sequence[str] = (),
+    scenarios: Sequence[str] = (),
+) -> tuple[tuple[str, str], ...]:
+    """The (scenario, controller) pairs a suite runs.
+
+    No filters: :data:`DEFAULT_SUITE` (``plant`` keeps one plant's). Only ``controllers`` or only
+    ``scenarios``: the default suite's pairs with those. Both: every given controller on every
+    given scenario (so your own controller runs on the scenarios you pick).
+    """
+    if controllers and scenarios:
+        pairs = tuple((s, c) for s in scenarios for c in controllers)
+    else:
+        pairs = tuple(p for p in DEFAULT_SUITE if (not scenarios or p[0] in scenarios) and (not controllers or p[1] in controllers))
+    if plant is not None:
+        pairs = tuple(p for p in pairs if get_scenario(p[0]).plant == plant)
+    if not pairs:
+        raise ConfigError("suite: no episodes match the --plant/--controller/--scenario filters (give both --controller and --scenario to run any pair)")
+    return pairs
+
+
+def _options_for(spec: ControllerSpec, options: Mapping[str, object]) -> dict[str, object]:
+    declared = _declared_options(spec.factory)
+    return dict(options) if declared is None else {k: v for k, v in options.items() if k in declared}
 
 
 def run_suite(
     pairs: Sequence[tuple[str, str]],
     out_dir: pathlib.Path,
     *,
-    settings: Mapping[str, float] | None = None,
+    settings: Mapping[str, object] | None = None,
     seed: int = 0,
     rerun: bool = True,
     videos: str = "highlights",
     progress=sys.stderr,
 ) -> list[dict]:
-    """Run every (scenario, controller) pair; resume from ``out_dir``; write suite.json and suite.csv."""
+    """Run every (scenario, controller) pair; resume from ``out_dir``; write the folder's tables.
+
+    ``ctrl.X`` settings go to the controllers that declare option ``X`` (an option no selected
+    controller declares is a ConfigError). Everything is validated before the disk is touched.
+    """
     if videos not in ("all", "highlights", "none"):
         raise ConfigError(f"videos: expected all, highlights or none, got {videos!r}")
     settings = dict(settings or {})
     options = {k.removeprefix("ctrl."): v for k, v in settings.items() if k.startswith("ctrl.")}
-    episodes = []
+    specs: dict[str, ControllerSpec] = {}
+    episodes: list[tuple[Episode, ControllerSpec]] = []
+    used_options: set[str] = set()
     for scenario_id, controller in pairs:
-        episode = Episode(get_scenario(scenario_id).with_settings(settings), controller, seed, options)
-        # fail on unknown names and options before any work (building a controller is cheap)
-        load_controller(controller)(controller_context(episode.scenario, options, controller))
-        episodes.append(episode)
-    out_dir = ensure_output_dir(out_dir)
-    results = []
-    for i, episode in enumerate(episodes, start=1):
-        label = f"[{i}/{len(episodes)}] {episode.scenario.id} x {episode.controller}"
-        video = videos == "all" or (videos == "highlights" and (episode.scenario.id, episode.controller) in VIDEO_HIGHLIGHTS)
-        want = [name for name, on in (("rerun", rerun), ("video", video)) if on]
-        done = _completed(out_dir / episode.directory_name, episode_key(episode), want)
-        if done is not None:
-            results.append(done)
-            print(f"{label}: already done ({'success' if done['success'] else 'failed'})", file=progress, flush=True)
-            continue
-        print(f"{label} ...", end="", file=progress, flush=True)
-        metrics = run_episode(
-            episode, out_dir, rerun=rerun, video=video, log=lambda m: print(m, file=progress, flush=True)
+        spec = specs.get(controller) or specs.setdefault(controller, resolve_controller(controller))
+        mine = _options_for(spec, options)
+        used_options |= set(mine)
+        scenario = get_scenario(scenario_id).with_settings(settings)
+        episodes.append(prepare_episode(scenario, spec, seed, options=mine, settings=settings))
+    unused = sorted(set(options) - used_options)
+    if unused:
+        raise ConfigError(
+            f"--set {', '.join('ctrl.' + u for u in unused)}: no selected controller declares this option "
+            f"(controllers: {', '.join(specs)}; see furuta-bench list --controller NAME)"
         )
-        results.append(metrics)
-        verdict = "success" if metrics["success"] else f"failed ({metrics['status']})"
-        print(f" {verdict}, {metrics['wall_time_s']:.2f} s", file=progress, flush=True)
-    write_json_atomic(out_dir / "suite.json", {"environment": environment_metadata(), "episodes": results})
-    write_atomic(out_dir / "suite.csv", lambda temp: temp.write_text(csv_text(results), encoding="utf-8"))
-    write_atomic(out_dir / "suite.md", lambda temp: temp.write_text(markdown_table(results) + "\n", encoding="utf-8"))
+    out_dir = ensure_output_dir(out_dir)
+    clean_output_dir(out_dir)
+    results: list[dict] = []
+    try:
+        with watch_sigint():
+            for i, (episode, spec) in enumerate(episodes, start=1):
+                results.append(_suite_episode(i, len(episodes), episode, spec, out_dir, rerun, videos, progress))
+    except KeyboardInterrupt:
+        _write_tables(out_dir, results)
+        raise SuiteInterrupted(results, out_dir) from None
+    _write_tables(out_dir, results)
     return results
+
+
+def _suite_episode(i: int, total: int, episode: Episode, spec: ControllerSpec, out_dir, rerun, videos, progress) -> dict:
+    label = f"[{i}/{total}] {episode.scenario.id} x {episode.controller}"
+    video = videos == "all" or (videos == "highlights" and (episode.scenario.id, episode.controller) in VIDEO_HIGHLIGHTS)
+    want = [name for name, on in (("rerun", rerun), ("video", video)) if on]
+    done = verified_metrics(out_dir / episode.directory_name, episode.key)
+    if done is not None and all(name in done.get("outputs", {}) or name in done.get("output_errors", {}) for name in want):
+        print(f"{label}: already done ({'success' if done['success'] else 'failed'})", file=progress, flush=True)
+        return done
+    print(f"{label} ...", end="", file=progress, flush=True)
+    metrics = run_episode(
+        episode, out_dir, rerun=rerun, video=video, factory=spec.factory, log=lambda m: print(m, file=progress, flush=True)
+    )
+    verdict = "success" if metrics["success"] else f"failed ({metrics['status']})"
+    print(f" {verdict}, {metrics['wall_time_s']:.2f} s", file=progress, flush=True)
+    return metrics
+
+
+def folder_results(out_dir: pathlib.Path, first: Sequence[Mapping] = ()) -> list[dict]:
+    """Every complete episode in ``out_dir``: ``first`` (this run's, in its order), then the others by folder name."""
+    seen = {r.get("key") for r in first}
+    others = []
+    for directory in sorted(p for p in out_dir.iterdir() if p.is_dir() and not p.name.startswith(".")):
+        try:
+            key = json.loads((directory / "metrics.json").read_text(encoding="utf-8")).get("key")
+        except (OSError, ValueError, AttributeError):
+            continue
+        if key in seen:
+            continue
+        metrics = verified_metrics(directory, key)
+        if metrics is not None:
+            others.append(metrics)
+    return [dict(r) for r in first] + others
+
+
+def _write_tables(out_dir: pathlib.Path, results: Sequence[Mapping]) -> None:
+    everything = folder_results(out_dir, results)
+    write_json_atomic(
+        out_dir / "suite.json", {"schema_version": SCHEMA_VERSION, "environment": environment_metadata(), "episodes": everything}
+    )
+    write_atomic(out_dir / "suite.csv", lambda temp: temp.write_text(csv_text(everything), encoding="utf-8"))
+    write_atomic(out_dir / "suite.md", lambda temp: temp.write_text(markdown_table(everything) + "\n", encoding="utf-8"))
 
 
 TABLE_COLUMNS = (
@@ -226,9 +375,15 @@ TABLE_COLUMNS = (
     ("control_effort_V2s", "effort (V^2 s)", "{:.1f}"),
     ("max_abs_voltage", "max abs V", "{:.1f}"),
     ("saturated_fraction", "saturated (%)", "{:.1%}"),
-    ("compute_p99_us", "compute p99 (us)", "{:.1f}"),
-    ("deadline_misses", "deadline misses", "{}"),
 )
+"""Deterministic columns: the same on every machine."""
+TIMING_COLUMNS = (
+    ("compute_p99_us", "compute p99 (us) *", "{:.1f}"),
+    ("deadline_misses_after_warmup", "deadline misses *", "{}"),
+    ("realtime_success", "real time *", "{}"),
+)
+"""Machine-dependent columns (marked ``*`` in the tables), kept after the deterministic ones."""
+TIMING_FOOTNOTE = "\\* machine-dependent (wall time of `step` on the machine that ran it; the first tick is warm-up and not counted)."
 
 
 def _cell(value, fmt: str) -> str:
@@ -236,21 +391,29 @@ def _cell(value, fmt: str) -> str:
 
 
 def markdown_table(results: Sequence[Mapping]) -> str:
-    """The suite's results as a Markdown table (bands stated in the headers)."""
-    header = "| " + " | ".join(title for _, title, _ in TABLE_COLUMNS) + " |"
-    rule = "|" + "---|" * len(TABLE_COLUMNS)
+    """The results as a Markdown table (bands stated in the headers, timing columns marked)."""
+    columns = list(TABLE_COLUMNS)
+    if any(r.get("settings") for r in results):
+        columns.insert(2, ("settings", "settings", "{}"))
+    columns += TIMING_COLUMNS
+    header = "| " + " | ".join(title for _, title, _ in columns) + " |"
+    rule = "|" + "---|" * len(columns)
     rows = [
-        "| " + " | ".join(_cell(r.get(key), fmt) for key, _, fmt in TABLE_COLUMNS) + " |" for r in results
+        "| "
+        + " | ".join(_settings_text(r.get("settings") or {}) if key == "settings" else _cell(r.get(key), fmt) for key, _, fmt in columns)
+        + " |"
+        for r in results
     ]
-    return "\n".join([header, rule, *rows])
+    return "\n".join([header, rule, *rows, "", TIMING_FOOTNOTE])
 
 
 def csv_text(results: Sequence[Mapping]) -> str:
-    """All scalar metrics of every episode, one row each."""
-    keys = sorted({k for r in results for k, v in r.items() if not isinstance(v, (dict, list))})
+    """All scalar metrics of every episode, one row each (timing columns last, marked ``*``)."""
+    scalar = sorted({k for r in results for k, v in r.items() if not isinstance(v, (dict, list))})
+    keys = [k for k in scalar if k not in TIMING_KEYS] + [k for k in scalar if k in TIMING_KEYS]
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=keys, extrasaction="ignore", lineterminator="\n")
-    writer.writeheader()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow([f"{k} *" if k in TIMING_KEYS else k for k in keys])
     for r in results:
-        writer.writerow({k: r.get(k) for k in keys})
+        writer.writerow([r.get(k) for k in keys])
     return buffer.getvalue()

@@ -7,8 +7,8 @@ from furuta_bench.cli import main
 from furuta_bench.dynamics import HANGING, UPRIGHT, FurutaDynamics, discretize_zoh
 from furuta_bench.errors import ConfigError
 from furuta_bench.params import params_for
+from furuta_bench.studies.identification import STAGES, IdentificationSettings, identification_study
 from furuta_controllers.sysid.identify import StructuredIdentifier, vaf
-from furuta_controllers.sysid.report import IdentificationSettings, identification_study
 from furuta_controllers.sysid.structured import flip_to_upright
 
 
@@ -46,7 +46,14 @@ def test_flip_rule_turns_the_hanging_linearisation_into_the_upright_one(plant):
 
 
 def test_identification_on_the_mujoco_plant_with_encoders_stays_within_bounds():
-    report = identification_study("qube", IdentificationSettings(compare_prediction_error=False))
+    messages = []
+    report = identification_study("qube", IdentificationSettings(compare_prediction_error=False), progress=messages.append)
+    # one line per stage, in order, then the total (the prediction-error comparison is off here)
+    expected = [stage for stage in STAGES if stage != "prediction-error comparison"]
+    assert [m.split(": ")[1] for m in messages[:-1]] == expected, messages
+    assert all(m.startswith("identify qube: ") for m in messages)
+    assert messages[-1].startswith("identify qube: done in ")
+    assert report["validation"]["square_8_rad_s"]["vaf_percent_prediction_error_model"] is None
     truth = report["ground_truth"]
     assert truth["upright_poles"]["max_rel_error"] < 0.05  # measured 2.8 %
     assert truth["hanging_poles"]["max_rel_error"] < 0.05
@@ -80,6 +87,11 @@ def test_vaf_of_a_perfect_and_a_useless_prediction():
     y = np.column_stack([np.sin(np.linspace(0, 10, 500)), np.cos(np.linspace(0, 7, 500))])
     assert np.allclose(vaf(y, y), 100.0)
     assert np.all(vaf(y, np.zeros_like(y) + y.mean(axis=0)) < 1e-9)
+
+
+def test_the_study_refuses_a_plant_without_calibration_settings():
+    with pytest.raises(ConfigError, match="plant 'no_such_plant' has no dead-zone calibration friction; expected one of qube, srv02"):
+        identification_study("no_such_plant")
 
 
 def test_cli_identify_refuses_an_amplitude_that_trips_the_arm(tmp_path, capsys):

@@ -21,7 +21,8 @@ __all__ = ["DeadZoneCalibration"]
 class DeadZoneCalibration:
     """Settings in the constructor; ``fit(record)`` returns self with ``dead_zone_`` (V).
 
-    ``record(voltages) -> (u, y)`` runs one experiment (e.g. :func:`furuta_bench.experiments.record_open_loop`).
+    ``record(voltages) -> (u, y)`` runs one experiment; the estimator never runs the plant itself
+    (the studies layer passes one built on :func:`furuta_bench.studies.experiments.record_open_loop`).
     """
 
     step: float = 0.02

@@ -176,6 +176,8 @@ class Device:
         baseline_tuning: controller name -> default options for this device (a user's
             ``ctrl.X`` wins).
         measurement_names: names of the measurement vector's entries (default: the state's).
+        reference_controller: the registered controller that makes this device's golden
+            records (tests/golden) for scenarios the default suite does not run.
     """
 
     name: str
@@ -198,6 +200,7 @@ class Device:
     input_model: Callable[[np.ndarray, Any], np.ndarray] | None = None
     baseline_tuning: Mapping[str, Mapping[str, object]] = dataclasses.field(default_factory=FrozenMap)
     measurement_names: tuple[str, ...] | None = None
+    reference_controller: str = "zero"
 
     def __post_init__(self) -> None:
         names = [c.name for c in self.state]

@@ -134,4 +134,5 @@ def furuta_device(
         analytic_variants=VARIANTS,
         voltage_limit=lambda p: float(p.V_max),
         baseline_tuning=baseline_tuning or {},
+        reference_controller="lqr",
     )

@@ -4,6 +4,10 @@ The input is played back through the normal runner, so the recorded data carry t
 realistic sensor model (encoder counts, the scenario's noise) and the amplifier's limit.
 Experiments start at rest hanging down, the stable equilibrium; the outputs are the measured
 arm angle and the pendulum angle from hanging.
+
+Part of the studies layer: it drives the judge's runner, so contestant code
+(``furuta_controllers``) must not import it; estimators take the recorded arrays, or a
+``record(voltages) -> (u, y)`` callable built here (see ``identification``).
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import numpy as np
 import scipy.signal
 
 from furuta_bench.errors import ConfigError
+from furuta_bench.events import Status
 from furuta_bench.runner import run
 from furuta_bench.scenarios import Scenario, get_scenario
 
@@ -75,7 +80,7 @@ def record_open_loop(plant: str, voltages: np.ndarray, *, period: float = 0.01, 
         success=dataclasses.replace(base.success, alpha_band=10.0, theta_error_band=None),
     ).with_settings(dict(settings or {}))
     trajectory = run(scenario, lambda context: Playback(context, voltages), seed, controller_name="playback")
-    if trajectory.status != "completed":
-        raise ConfigError(f"identification experiment ended early ({trajectory.status}: {trajectory.events[-1]['detail']}); lower the amplitude")
+    if trajectory.status is not Status.COMPLETED:
+        raise ConfigError(f"identification experiment ended early ({trajectory.status}: {trajectory.events[-1].detail}); lower the amplitude")
     y = np.column_stack([trajectory.y[:, 0], trajectory.y[:, 1] - math.pi])
     return trajectory.u_applied.copy(), y, trajectory

@@ -1,25 +1,32 @@
 """The whole identification study of one plant: experiments, fit, validation, ground truth, closed loop.
 
-Used by ``furuta-bench identify``. Ground truth is known here (the simulated plant's analytic
-linearisation), so the report can give what no hardware paper can: entry and pole errors of
-the identified model.
+Used by ``furuta-bench identify`` (seed 002 Algorithm 1). It records the experiments through
+the judge's runner (``studies.experiments``) and hands only the recorded voltages and angles
+to the contestants' public estimators (``furuta_controllers.sysid``), which never see the
+plant. Ground truth is known here (the simulated plant's analytic linearisation), so the
+report can give what no hardware paper can: entry and pole errors of the identified model.
+
+The study takes tens of seconds (the prediction-error comparison most of it), so
+``identification_study`` reports each stage through an optional ``progress`` callback.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 
 import numpy as np
 
+from furuta_bench.conventions import wrap_to_pi
 from furuta_bench.dynamics import HANGING, UPRIGHT, FurutaDynamics, discretize_zoh
-from furuta_bench.experiments import chirp, coloured_prbs, prbs, record_open_loop, square_wave
+from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
 from furuta_bench.metrics import episode_metrics
 from furuta_bench.runner import run
 from furuta_bench.scenarios import builtin_scenarios, get_scenario
+from furuta_bench.studies.experiments import chirp, coloured_prbs, prbs, record_open_loop, square_wave
 
-from furuta_controllers._model import wrap
 from furuta_controllers.lqr import LQRSettings, design_lqr
 from furuta_controllers.mpc.constrained import ConstrainedMPC
 from furuta_controllers.sysid.deadzone import DeadZoneCalibration
@@ -27,7 +34,19 @@ from furuta_controllers.sysid.greybox import GreyBoxFit
 from furuta_controllers.sysid.identify import StructuredIdentifier, residual_correlations, vaf
 from furuta_controllers.sysid.structured import refine_prediction_error, simulate
 
-__all__ = ["IdentificationSettings", "ModelLQR", "identification_study", "plot_validation", "markdown_report"]
+__all__ = ["IdentificationSettings", "ModelLQR", "STAGES", "identification_study", "plot_validation", "markdown_report"]
+
+STAGES = ("experiment", "identification", "validation", "prediction-error comparison", "closed loops", "calibration")
+"""The stages ``identification_study`` announces through ``progress``, in order (the
+prediction-error comparison only when ``compare_prediction_error`` is set)."""
+
+CALIBRATION_ARM_FRICTION = {"qube": 1e-3, "srv02": 0.02}
+"""Dry friction on the arm (N m) of the plant the dead zone is calibrated on (the default plants
+have none): about a fifth of a volt of breakaway on either plant."""
+
+PREDICTION_ERROR_SAMPLES = 600
+"""The prediction-error model is fitted on the first 6 s only: its Python predictor loop inside
+a least-squares fit is the slow part of the study."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,7 +78,7 @@ class ModelLQR:
         pass
 
     def step(self, y, t: float) -> float:
-        x = np.array([float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])])
+        x = np.array([float(y[0]), float(wrap_to_pi(float(y[1]))), float(y[2]), float(y[3])])
         return float(self._g * self._reference(t) - self._k @ x)
 
 
@@ -82,13 +101,74 @@ def _pole_errors(identified: np.ndarray, true: np.ndarray) -> dict[str, object]:
     }
 
 
-def identification_study(plant: str, settings: IdentificationSettings = IdentificationSettings()) -> dict:
-    """Run everything and return a JSON-ready report (the identified matrices included)."""
+def _validate(model: StructuredIdentifier, recorded: dict[str, tuple[np.ndarray, np.ndarray]], period: float):
+    """Free-run VAF and residual whiteness of ``model`` on each recorded validation experiment
+    (seed 002 sec. IV-E); returns ``(table, curves)``, the curves for :func:`plot_validation`."""
+    table, curves = {}, {}
+    for name, (u_v, y_v) in recorded.items():
+        y_hat = model.predict(u_v, np.concatenate([y_v[0], [0.0, 0.0]]))
+        correlations = residual_correlations(y_v - y_hat, u_v)
+        curves[name] = (np.arange(len(u_v)) * period, y_v, y_hat, correlations)
+        band = correlations["band"]
+        table[name] = {
+            "vaf_percent": [float(v) for v in vaf(y_v, y_hat)],
+            "vaf_percent_prediction_error_model": None,
+            "residual_autocorrelation_outside_99_band": [float(np.mean(np.abs(c[1:]) > band)) for c in correlations["autocorrelation"]],
+            "input_cross_correlation_outside_99_band": [float(np.mean(np.abs(c) > band)) for c in correlations["cross_correlation"]],
+        }
+    return table, curves
+
+
+def _closed_loops(plant: str, identified: tuple[np.ndarray, np.ndarray], true: tuple[np.ndarray, np.ndarray], seed: int) -> dict:
+    """LQR and the constrained MPC designed from the identified and from the true upright model,
+    run on the plant's balance, step (and ramp, where the plant has one) scenarios."""
+    designs = {
+        "lqr": lambda A, B: (lambda context: ModelLQR(context, A, B)),
+        "mpc": lambda A, B: (lambda context: ConstrainedMPC(context, model=(A, B))),
+    }
+    ramp = f"{plant}/ramp-v1"
+    cases = [(f"{plant}/balance-v1", "lqr"), (f"{plant}/step-v1", "lqr"), (f"{plant}/step-v1", "mpc")]
+    if ramp in builtin_scenarios():
+        cases.append((ramp, "mpc"))
+    closed_loop = {}
+    for scenario_id, design in cases:
+        scenario = get_scenario(scenario_id)
+        for label, (A, B) in (("identified", identified), ("true", true)):
+            trajectory = run(scenario, designs[design](A, B), seed, controller_name=f"{design}_{label}")
+            m = episode_metrics(trajectory, scenario)
+            closed_loop[f"{scenario_id} {design} from {label} model"] = {
+                key: m[key] for key in ("success", "status", "rms_theta_error", "max_abs_alpha", "max_abs_theta", "settling_time_arm")
+            }
+    return closed_loop
+
+
+def identification_study(
+    plant: str,
+    settings: IdentificationSettings = IdentificationSettings(),
+    *,
+    progress: Callable[[str], None] | None = None,
+) -> dict:
+    """Run everything and return a JSON-ready report (the identified matrices included).
+
+    ``progress``, when given, is called with one short line as each of :data:`STAGES` starts
+    (the CLI prints them to stderr) and once at the end; it does not change the results.
+    """
     s = settings
+    if plant not in CALIBRATION_ARM_FRICTION:
+        known = ", ".join(sorted(CALIBRATION_ARM_FRICTION))
+        raise ConfigError(f"identification study: plant {plant!r} has no dead-zone calibration friction; expected one of {known}")
     started = time.perf_counter()
+
+    def announce(stage: str, detail: str) -> None:
+        if progress is not None:
+            progress(f"identify {plant}: {stage}: {detail} ({time.perf_counter() - started:.1f} s)")
+
+    base = get_scenario(f"{plant}/balance-v1")
     rng = np.random.default_rng(s.seed)
     n = int(round(s.duration / s.period))
+    announce("experiment", f"{s.duration:g} s PRBS +-{s.amplitude:g} V from hanging")
     u, y, _ = record_open_loop(plant, prbs(n, s.amplitude, rng), period=s.period, seed=s.seed)
+    announce("identification", f"PO-MOESP ({s.block_rows} block rows) and output-error refinement")
     model = StructuredIdentifier(s.period, block_rows=s.block_rows).fit(u, y)
     fit_time = time.perf_counter() - started
 
@@ -99,34 +179,21 @@ def identification_study(plant: str, settings: IdentificationSettings = Identifi
         "coloured_prbs": coloured_prbs(n_val, s.validation_amplitude, 20.0, s.period, rng),
         "chirp_0.5_to_5_Hz": chirp(n_val, s.validation_amplitude, 0.5, 5.0, s.period),
     }
-    curves = {}
-    # the prediction-error alternative with a noise model (seed 002 Fig. 12), from the same start
-    # (on the first 600 samples: its Python predictor loop is the slow part of the study)
-    if s.compare_prediction_error:
-        A_pe, B_pe, _, _ = refine_prediction_error(model.transformed_["A"], model.transformed_["B"], u[:600], y[:600], s.period)
-    else:
-        A_pe, B_pe = model.A_hanging_, model.B_hanging_
-    validation = {}
-    for name, inputs in validation_inputs.items():
-        u_v, y_v, _ = record_open_loop(plant, inputs, period=s.period, seed=s.seed)
-        start = np.concatenate([y_v[0], [0.0, 0.0]])
-        y_hat = model.predict(u_v, start)
-        y_pe = simulate(A_pe, B_pe, u_v, s.period, start)
-        correlations = residual_correlations(y_v - y_hat, u_v)
-        curves[name] = (np.arange(len(u_v)) * s.period, y_v, y_hat, correlations)
-        band = correlations["band"]
-        validation[name] = {
-            "vaf_percent": [float(v) for v in vaf(y_v, y_hat)],
-            "vaf_percent_prediction_error_model": [float(v) for v in vaf(y_v, y_pe)] if s.compare_prediction_error else None,
-            "residual_autocorrelation_outside_99_band": [
-                float(np.mean(np.abs(c[1:]) > band)) for c in correlations["autocorrelation"]
-            ],
-            "input_cross_correlation_outside_99_band": [
-                float(np.mean(np.abs(c) > band)) for c in correlations["cross_correlation"]
-            ],
-        }
+    announce("validation", f"{len(validation_inputs)} experiments of {s.validation_duration:g} s at {s.validation_amplitude:g} V")
+    recorded = {name: record_open_loop(plant, inputs, period=s.period, seed=s.seed)[:2] for name, inputs in validation_inputs.items()}
+    validation, curves = _validate(model, recorded, s.period)
 
-    true = FurutaDynamics(get_scenario(f"{plant}/balance-v1").true_params())
+    if s.compare_prediction_error:
+        # the prediction-error alternative with a noise model (seed 002 Fig. 12), from the same start
+        announce("prediction-error comparison", f"fit with a noise model on the first {PREDICTION_ERROR_SAMPLES} samples (the slow part)")
+        A_pe, B_pe, _, _ = refine_prediction_error(
+            model.transformed_["A"], model.transformed_["B"], u[:PREDICTION_ERROR_SAMPLES], y[:PREDICTION_ERROR_SAMPLES], s.period
+        )
+        for name, (u_v, y_v) in recorded.items():
+            y_pe = simulate(A_pe, B_pe, u_v, s.period, np.concatenate([y_v[0], [0.0, 0.0]]))
+            validation[name]["vaf_percent_prediction_error_model"] = [float(v) for v in vaf(y_v, y_pe)]
+
+    true = FurutaDynamics(base.true_params())
     A_h, B_h = true.linearize(HANGING)
     A_u, B_u = true.linearize(UPRIGHT)
     ground_truth = {
@@ -138,34 +205,22 @@ def identification_study(plant: str, settings: IdentificationSettings = Identifi
         "upright_poles": _pole_errors(model.A_upright_, A_u),
     }
 
-    closed_loop = {}
-    designs = {
-        "lqr": lambda A, B: (lambda context: ModelLQR(context, A, B)),
-        "mpc": lambda A, B: (lambda context: ConstrainedMPC(context, model=(A, B))),
-    }
-    ramp = f"{plant}/ramp-v1"
-    cases = [(f"{plant}/balance-v1", "lqr"), (f"{plant}/step-v1", "lqr"), (f"{plant}/step-v1", "mpc")]
-    if ramp in builtin_scenarios():
-        cases.append((ramp, "mpc"))
-    for scenario_id, design in cases:
-        scenario = get_scenario(scenario_id)
-        for label, (A, B) in (("identified", (model.A_upright_, model.B_upright_)), ("true", (A_u, B_u))):
-            trajectory = run(scenario, designs[design](A, B), s.seed, controller_name=f"{design}_{label}")
-            m = episode_metrics(trajectory, scenario)
-            closed_loop[f"{scenario_id} {design} from {label} model"] = {
-                key: m[key] for key in ("success", "status", "rms_theta_error", "max_abs_alpha", "max_abs_theta", "settling_time_arm")
-            }
+    announce("closed loops", "LQR and MPC from the identified and the true model")
+    closed_loop = _closed_loops(plant, (model.A_upright_, model.B_upright_), (A_u, B_u), s.seed)
 
     # dead-zone calibration on the plant with dry friction (the default plant has none), and a
     # grey-box fit of the hard-to-measure physical parameters from the PRBS data
-    friction = {"qube": 1e-3, "srv02": 0.02}[plant]
-    with_friction = get_scenario(f"{plant}/balance-v1").true_params().replace({"arm_friction": friction})
-    calibration = DeadZoneCalibration(counts_per_rev=get_scenario(f"{plant}/balance-v1").sensor.arm_counts).fit(
+    friction = CALIBRATION_ARM_FRICTION[plant]
+    announce("calibration", f"dead zone with {friction:g} N m arm friction, grey-box fit of the physical parameters")
+    with_friction = base.true_params().replace({"arm_friction": friction})
+    calibration = DeadZoneCalibration(counts_per_rev=base.sensor.arm_counts).fit(
         lambda v: record_open_loop(plant, v, period=s.period, seed=s.seed, settings={"arm_friction": friction})[:2]
     )
-    prior = get_scenario(f"{plant}/balance-v1").prior_params()
-    grey = GreyBoxFit(prior, s.period).fit(u, y)
-    true_params = get_scenario(f"{plant}/balance-v1").true_params()
+    grey = GreyBoxFit(base.prior_params(), s.period).fit(u, y)
+    true_params = base.true_params()
+    total_time = time.perf_counter() - started
+    if progress is not None:
+        progress(f"identify {plant}: done in {total_time:.1f} s")
     return {
         "plant": plant,
         "settings": dataclasses.asdict(s),
@@ -195,7 +250,7 @@ def identification_study(plant: str, settings: IdentificationSettings = Identifi
             "km_tied_to_kt": grey.tie_km_to_kt,
         },
         "fit_time_s": fit_time,
-        "total_time_s": time.perf_counter() - started,
+        "total_time_s": total_time,
         "_curves": curves,  # for plot_validation; not written to JSON
     }
 

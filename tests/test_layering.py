@@ -1,0 +1,294 @@
+"""The layering of the three parts, checked statically on the source and once at run time.
+
+    studies (furuta_bench/studies/, and the CLI on top)   drive the runner, call the estimators
+      |                         |
+    judge (furuta_bench/)     contestants (controllers/, imported as furuta_controllers)
+                                  use only the judge's public model and contract
+
+(a) the judge never imports the contestants or the studies; (b) the contestants never import
+the studies, the runner, the suite, the CLI or the plant (they never see it); (c) ``import
+furuta_bench`` loads no contestant module, and importing every contestant module loads none of
+the modules of (b), even indirectly. Every ``import``, ``from ... import``, relative
+import and ``importlib.import_module("...")`` / ``__import__("...")`` with a literal name
+counts, wherever it stands (module level or inside a function: a lazy import is still a
+dependency); a dynamic import of any other computed name fails, as the check cannot follow it
+(a package importing its own submodules, ``f"{__name__}.{name}"``, is allowed: they are
+scanned too; so are the loaders of modules the user names, listed in ``USER_NAMED_IMPORTS``). Failures name each offending ``file:line``.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SOURCE_FOLDERS = {"furuta_bench": ROOT / "furuta_bench", "furuta_controllers": ROOT / "controllers"}
+
+JUDGE_MAY_NOT_IMPORT = ("furuta_controllers", "furuta_bench.studies")
+JUDGE_EXEMPT = ("furuta_bench/studies/", "furuta_bench/cli.py")  # the layer above, and the command on top
+CONTESTANTS_MAY_NOT_IMPORT = (
+    "furuta_bench.studies",
+    "furuta_bench.runner",
+    "furuta_bench.suite",
+    "furuta_bench.cli",
+    "furuta_bench.plant",
+    "furuta_bench.mjcf",
+)
+DYNAMIC_IMPORTERS = {"import_module", "__import__"}
+USER_NAMED_IMPORTS = {
+    # (file, function): imports of a module the user names at run time, like the entry points of
+    # furuta_bench.registry: no dependency of the code itself, so no layering to check
+    ("furuta_bench/controller_specs.py", "_from_module"): "--controller MODULE:FACTORY",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Import:
+    """One import statement or call: the module (absolute dotted name), the names taken from it
+    by ``from module import a, b`` (each may be a submodule), and where it stands."""
+
+    file: str
+    line: int
+    module: str
+    names: tuple[str, ...] = ()
+
+    def modules(self) -> list[str]:
+        """The module and every ``module.name`` it may load (``from furuta_bench import studies``)."""
+        return [self.module, *(f"{self.module}.{name}" for name in self.names)]
+
+
+def module_name(path: pathlib.Path, package: str, folder: pathlib.Path) -> str:
+    """Dotted import name of a source file (``controllers/sysid/greybox.py`` ->
+    ``furuta_controllers.sysid.greybox``; a package's ``__init__.py`` -> the package)."""
+    parts = list(path.relative_to(folder).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join([package, *parts])
+
+
+def _absolute(name: str, level: int, package: str) -> str:
+    """Resolve a relative import (``level`` leading dots) against the importing package."""
+    if level == 0:
+        return name
+    base = package.split(".")
+    base = base[: len(base) - (level - 1)]
+    return ".".join([*base, name] if name else base)
+
+
+def _literal(node: ast.AST | None) -> str | None:
+    return node.value if isinstance(node, ast.Constant) and isinstance(node.value, str) else None
+
+
+def _own_submodule(node: ast.AST | None) -> bool:
+    """``f"{__name__}.{...}"``: a package importing its own submodules (plugin discovery, e.g.
+    ``furuta_bench.devices``); those files are in the scanned tree, so nothing is hidden."""
+    if not isinstance(node, ast.JoinedStr) or len(node.values) < 2:
+        return False
+    head, dot = node.values[0], node.values[1]
+    return (
+        isinstance(head, ast.FormattedValue)
+        and isinstance(head.value, ast.Name)
+        and head.value.id in {"__name__", "__package__"}
+        and isinstance(dot, ast.Constant)
+        and str(dot.value).startswith(".")
+    )
+
+
+def _dynamic_import_call(node: ast.Call) -> bool:
+    """``importlib.import_module(...)``, ``import_module(...)`` or ``__import__(...)``."""
+    function = node.func
+    if isinstance(function, ast.Attribute):
+        return function.attr == "import_module"
+    return isinstance(function, ast.Name) and function.id in DYNAMIC_IMPORTERS
+
+
+def scan_source(source: str, file: str, module: str, is_package: bool = False) -> tuple[list[Import], list[str]]:
+    """Every import in ``source`` (anywhere in the tree), and the dynamic imports whose name is
+    not a literal (which no static check can follow), as ``file:line`` descriptions."""
+    package = module if is_package else module.rpartition(".")[0]
+    found: list[Import] = []
+    unresolved: list[str] = []
+    tree = ast.parse(source, filename=file)
+    enclosing: dict[ast.AST, str] = {}  # node -> innermost function around it (ast.walk goes outside in)
+    for function in ast.walk(tree):
+        if isinstance(function, ast.FunctionDef | ast.AsyncFunctionDef):
+            enclosing.update((child, function.name) for child in ast.walk(function))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [Import(file, node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = _absolute(node.module or "", node.level, package)
+            found.append(Import(file, node.lineno, base, tuple(alias.name for alias in node.names if alias.name != "*")))
+        elif isinstance(node, ast.Call) and _dynamic_import_call(node):
+            name = _literal(node.args[0]) if node.args else None
+            anchor = next((_literal(k.value) for k in node.keywords if k.arg == "package"), None)
+            if anchor is None and len(node.args) > 1:
+                anchor = _literal(node.args[1])
+            if name is None and _own_submodule(node.args[0] if node.args else None):
+                continue
+            if name is None and (file, enclosing.get(node)) in USER_NAMED_IMPORTS:
+                continue
+            if name is None:
+                unresolved.append(f"{file}:{node.lineno}: dynamic import of a non-literal name (in {enclosing.get(node, 'module level')})")
+            elif name.startswith("."):
+                level = len(name) - len(name.lstrip("."))
+                found.append(Import(file, node.lineno, _absolute(name.lstrip("."), level, anchor or package)))
+            else:
+                found.append(Import(file, node.lineno, name))
+    return found, unresolved
+
+
+def source_files(package: str) -> list[pathlib.Path]:
+    return sorted(p for p in SOURCE_FOLDERS[package].rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def scan_package(package: str) -> tuple[list[Import], list[str]]:
+    imports: list[Import] = []
+    unresolved: list[str] = []
+    for path in source_files(package):
+        name = module_name(path, package, SOURCE_FOLDERS[package])
+        found, dynamic = scan_source(path.read_text(encoding="utf-8"), path.relative_to(ROOT).as_posix(), name, path.name == "__init__.py")
+        imports += found
+        unresolved += dynamic
+    return imports, unresolved
+
+
+def matches(module: str, prefixes: tuple[str, ...]) -> bool:
+    return any(module == prefix or module.startswith(prefix + ".") for prefix in prefixes)
+
+
+def first_match(i: Import, prefixes: tuple[str, ...]) -> str | None:
+    """The first module ``i`` loads that falls under one of ``prefixes``, if any."""
+    return next((module for module in i.modules() if matches(module, prefixes)), None)
+
+
+def violations(imports: list[Import], forbidden: tuple[str, ...], exempt: tuple[str, ...] = ()) -> list[str]:
+    """``file:line: imports module`` for each import of a forbidden module, in file order."""
+    found = {(i.file, i.line, first_match(i, forbidden)) for i in imports if not i.file.startswith(exempt)}
+    return [f"{file}:{line}: imports {module}" for file, line, module in sorted(found) if module is not None]
+
+
+def _report(problems: list[str]) -> str:
+    text = "\n".join(problems)
+    print(text)  # shown with -s or -rA as well as in the assertion
+    return text
+
+
+# -- the scanner itself: each form it must see --------------------------------------------
+
+
+def test_the_scanner_sees_lazy_relative_and_string_imports():
+    source = '''
+import importlib
+from importlib import import_module
+import furuta_bench.runner as r
+from furuta_bench import studies, errors
+
+def later():
+    from furuta_controllers.lqr import LQR
+    from ..runner import run
+    from . import plant
+    importlib.import_module("furuta_bench.suite")
+    import_module(".mjcf", package="furuta_bench")
+    __import__("furuta_controllers.mpc")
+    importlib.import_module(name_from_somewhere)
+    importlib.import_module(f"{__name__}.{info.name}")
+'''
+    found, unresolved = scan_source(source, "x/y.py", "furuta_bench.viz.y")
+    seen = {(module, i.line) for i in found for module in i.modules()}
+    for expected in [
+        ("furuta_bench.runner", 4),
+        ("furuta_bench.studies", 5),
+        ("furuta_controllers.lqr", 8),
+        ("furuta_bench.runner", 9),
+        ("furuta_bench.viz.plant", 10),
+        ("furuta_bench.suite", 11),
+        ("furuta_bench.mjcf", 12),
+        ("furuta_controllers.mpc", 13),
+    ]:
+        assert expected in seen, (expected, sorted(seen))
+    assert unresolved == ["x/y.py:14: dynamic import of a non-literal name (in later)"]
+    # a user-named import is allowed only in the function listed for it
+    user_loader = "def _from_module(module_name):\n    return importlib.import_module(module_name)\n"
+    assert scan_source(user_loader, "furuta_bench/controller_specs.py", "furuta_bench.controller_specs")[1] == []
+    assert scan_source(user_loader, "furuta_bench/suite.py", "furuta_bench.suite")[1] == [
+        "furuta_bench/suite.py:2: dynamic import of a non-literal name (in _from_module)"
+    ]
+    assert violations(found, ("furuta_controllers",)) == ["x/y.py:8: imports furuta_controllers.lqr", "x/y.py:13: imports furuta_controllers.mpc"]
+    assert violations(found, ("furuta_bench.studies",)) == ["x/y.py:5: imports furuta_bench.studies"]
+    assert not matches("furuta_bench.runners", ("furuta_bench.runner",))  # a prefix of a name is not the module
+
+
+def test_the_scan_covers_both_packages_and_sees_the_cli_use_the_studies():
+    judge, _ = scan_package("furuta_bench")
+    contestants, _ = scan_package("furuta_controllers")
+    assert len(source_files("furuta_bench")) > 15 and len(source_files("furuta_controllers")) > 15
+    # the CLI runs the identification study from inside a function: a lazy import the scan must see
+    cli = [i for i in judge if i.file == "furuta_bench/cli.py" and first_match(i, JUDGE_MAY_NOT_IMPORT)]
+    assert cli, "the scan missed the CLI's lazy import of the identification study"
+    assert any(i.file.startswith("furuta_bench/studies/") and first_match(i, ("furuta_controllers.sysid",)) for i in judge)
+    assert any(first_match(i, ("furuta_bench.interfaces",)) for i in contestants)
+
+
+# -- the rules ----------------------------------------------------------------------------
+
+
+def test_the_judge_imports_neither_the_contestants_nor_the_studies():
+    imports, _ = scan_package("furuta_bench")
+    problems = violations(imports, JUDGE_MAY_NOT_IMPORT, exempt=JUDGE_EXEMPT)
+    assert not problems, "the judge must not import the contestants or the studies:\n" + _report(problems)
+
+
+def test_the_contestants_never_import_the_studies_the_runner_or_the_plant():
+    imports, _ = scan_package("furuta_controllers")
+    problems = violations(imports, CONTESTANTS_MAY_NOT_IMPORT)
+    assert not problems, "contestant code must not import the studies, runner, suite, CLI or plant:\n" + _report(problems)
+
+
+def test_the_studies_use_only_public_contestant_modules():
+    imports, _ = scan_package("furuta_bench")
+    private = sorted(
+        {
+            f"{i.file}:{i.line}: imports {module}"
+            for i in imports
+            if i.file.startswith("furuta_bench/studies/")
+            for module in i.modules()
+            if matches(module, ("furuta_controllers",)) and any(part.startswith("_") for part in module.split(".")[1:])  # a private module or name
+        }
+    )
+    assert not private, "the studies call the contestants' public estimators only:\n" + _report(private)
+
+
+def test_no_dynamic_import_hides_a_dependency():
+    problems = scan_package("furuta_bench")[1] + scan_package("furuta_controllers")[1]
+    assert not problems, "give importlib.import_module a literal name, so the layering check can follow it:\n" + _report(problems)
+
+
+def test_import_furuta_bench_loads_no_contestant_module():
+    def contestant_modules_after(statement: str) -> list[str]:
+        listing = "print(sorted(m for m in sys.modules if m.split('.')[0] == 'furuta_controllers' or m.startswith('furuta_bench.studies')))"
+        result = subprocess.run([sys.executable, "-c", f"import sys; {statement}; {listing}"], capture_output=True, text=True, check=True, cwd=ROOT)
+        return ast.literal_eval(result.stdout.strip())
+
+    assert contestant_modules_after("import furuta_bench") == []
+    # the listing would have seen one
+    assert "furuta_controllers.sysid.identify" in contestant_modules_after("import furuta_bench, furuta_controllers.sysid.identify")
+
+
+def test_importing_every_contestant_module_loads_no_plant_runner_or_study():
+    """The transitive form of (b): a judge module the contestants may use must not itself pull in
+    the plant or the runner behind their back."""
+    code = (
+        "import importlib, pkgutil, sys, furuta_controllers\n"
+        "for m in pkgutil.walk_packages(furuta_controllers.__path__, 'furuta_controllers.'):\n"
+        "    importlib.import_module(m.name)\n"
+        "print('\\n'.join(sorted(m for m in sys.modules if m.startswith('furuta'))))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    loaded = result.stdout.split()
+    assert "furuta_controllers.sysid.identify" in loaded and "furuta_controllers.lqr" in loaded, loaded
+    problems = [module for module in loaded if matches(module, CONTESTANTS_MAY_NOT_IMPORT)]
+    assert not problems, "importing the contestants loads " + _report(problems)
