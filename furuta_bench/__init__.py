@@ -1,11 +1,109 @@
-"""furuta-bench: MuJoCo plants, analytic models and a benchmark harness for Furuta pendulums.
+"""furuta-bench: MuJoCo plants, analytic models and a benchmark harness for balance systems.
 
-``import furuta_bench`` stays light: it never imports ``furuta_controllers`` (the judge does
-not depend on the contestants) nor ``rerun``.
+The Python API in a few names (imported on first use, so ``import furuta_bench`` stays light:
+it never imports ``furuta_controllers``, the judge does not depend on the contestants, nor
+``rerun`` or MuJoCo's renderer)::
+
+    import furuta_bench as fb
+
+    scenario = fb.get_scenario("qube/step-v1").with_settings({"mp": 0.0264})
+    trajectory = fb.run(scenario, fb.load_controller("lqr"), seed=0, controller_name="lqr")
+    metrics = fb.episode_metrics(trajectory, scenario)
+    fb.plot_run(trajectory, "step.png", scenario=scenario)
+    trajectory.save("out/my-step")
+
+- :func:`run` (``furuta_bench.runner``): one episode -> :class:`Trajectory`.
+- :func:`get_scenario`, :func:`builtin_scenarios`, :func:`load_scenario_file`, :class:`Scenario`.
+- :func:`episode_metrics`, :func:`success` (``furuta_bench.metrics``).
+- :func:`plot_run` (PNG, needs the ``viz`` extra), :class:`Trajectory` (``save``/``load``).
+- :func:`load_controller` (registered names), :func:`resolve_controller` (also ``file.py:factory``).
+- :func:`get_device`, :func:`all_devices`, :class:`Device`; :class:`Status`, :class:`Event`.
+- :func:`check_controller`: the conformance check of your own controller.
 """
 
-from furuta_bench.errors import ConfigError
-from furuta_bench.params import QUBE_SERVO2, SRV02_ROTPEN, FurutaParams, params_for
+from furuta_bench._source_guard import check_installed
 
-__all__ = ["ConfigError", "FurutaParams", "QUBE_SERVO2", "SRV02_ROTPEN", "params_for", "__version__"]
-__version__ = "0.1.0"
+check_installed()
+
+from furuta_bench.errors import ConfigError  # noqa: E402
+from furuta_bench.params import QUBE_SERVO2, SRV02_ROTPEN, FurutaParams, params_for  # noqa: E402
+
+__version__ = "0.2.0"
+
+import importlib  # noqa: E402
+
+
+def _runner():
+    return importlib.import_module("furuta_bench.runner")
+
+
+def _scenarios():
+    return importlib.import_module("furuta_bench.scenarios")
+
+
+def _metrics():
+    return importlib.import_module("furuta_bench.metrics")
+
+
+def _plots():
+    return importlib.import_module("furuta_bench.viz.plots")
+
+
+def _trajectory():
+    return importlib.import_module("furuta_bench.trajectory")
+
+
+def _registry():
+    return importlib.import_module("furuta_bench.registry")
+
+
+def _controller_specs():
+    return importlib.import_module("furuta_bench.controller_specs")
+
+
+def _devices():
+    return importlib.import_module("furuta_bench.devices")
+
+
+def _events():
+    return importlib.import_module("furuta_bench.events")
+
+
+def _testing():
+    return importlib.import_module("furuta_bench.testing")
+
+
+_LAZY = {
+    "run": _runner,
+    "get_scenario": _scenarios,
+    "builtin_scenarios": _scenarios,
+    "load_scenario_file": _scenarios,
+    "Scenario": _scenarios,
+    "episode_metrics": _metrics,
+    "success": _metrics,
+    "plot_run": _plots,
+    "Trajectory": _trajectory,
+    "load_controller": _registry,
+    "resolve_controller": _controller_specs,
+    "get_device": _devices,
+    "all_devices": _devices,
+    "Device": _devices,
+    "Status": _events,
+    "Event": _events,
+    "check_controller": _testing,
+}
+
+__all__ = ["ConfigError", "FurutaParams", "QUBE_SERVO2", "SRV02_ROTPEN", "params_for", "__version__", *_LAZY]
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'furuta_bench' has no attribute {name!r}")
+    value = getattr(module(), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -321,6 +321,17 @@ def build_parser() -> argparse.ArgumentParser:
     identify.add_argument("--out", type=pathlib.Path, default=None, help="output directory (default: out/identify-PLANT)")
     identify.set_defaults(handler=_identify)
 
+    from furuta_bench.studies import ilc_trials  # imports no contestant code until it runs
+
+    ilc = commands.add_parser(
+        "ilc",
+        help="iterative learning control trials on the QUBE inertia disk (seed 003 part III)",
+        description="Repeated trials of one reference on the MuJoCo plant; norm-optimal ILC between trials; "
+        "writes ilc.json, ilc.png and ilc.rrd.",
+    )
+    ilc_trials.build_parser(ilc)
+    ilc.set_defaults(handler=ilc_trials.command)
+
     fidelity = commands.add_parser(
         "fidelity",
         help="compare the analytic models with the MuJoCo simulation",

@@ -20,6 +20,7 @@ channel (the inertia disk) has no pendulum metrics and no balance criterion.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -31,6 +32,8 @@ from furuta_bench.trajectory import Trajectory
 __all__ = [
     "PENDULUM_BAND",
     "settling_time",
+    "LevelSettling",
+    "level_settling",
     "rise_time",
     "overshoot_percent",
     "integral",
@@ -140,6 +143,51 @@ def compute_time_stats(compute_time: np.ndarray, period: float) -> dict[str, flo
     }
 
 
+@dataclasses.dataclass(frozen=True)
+class LevelSettling:
+    """One level of the reference: when it began, its change, the band, and how it went."""
+
+    start: float
+    """Time of the change, s."""
+    level: float
+    """The new level, rad."""
+    change: float
+    """New level minus the previous one, rad."""
+    band: float
+    """``fraction * |change|``, rad."""
+    settling_time: float | None
+    """From the change until the angle stays inside the band up to the next change, s (None: never)."""
+    settled: bool
+
+
+def level_settling(t: np.ndarray, angle: np.ndarray, reference: np.ndarray, initial: float, fraction: float = 0.02) -> list[LevelSettling]:
+    """Settling of ``angle`` (samples at times ``t``) at each level of the sampled ``reference``.
+
+    ``initial`` is the level before the first sample (the initial angle for a scenario that
+    starts at rest: a reference equal to it at t = 0 is no change).
+    """
+    t, angle, reference = (np.asarray(v, dtype=float) for v in (t, angle, reference))
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    changes = [0] if reference[0] != initial else []
+    changes += [int(i) for i in np.nonzero(np.diff(reference) != 0.0)[0] + 1]
+    changes = [i for i in changes if i < len(t) - 1]  # a change at the last sample acts after the episode
+    results = []
+    for n, begin in enumerate(changes):
+        end = changes[n + 1] if n + 1 < len(changes) else len(t)
+        level = float(reference[begin])
+        previous = float(reference[begin - 1]) if begin > 0 else float(initial)
+        band = fraction * abs(level - previous)
+        outside = np.nonzero(np.abs(angle[begin:end] - level) > band)[0]
+        if len(outside) == 0:
+            settling = 0.0
+        elif outside[-1] == end - begin - 1:
+            settling = None
+        else:
+            settling = float(t[begin + outside[-1]] - t[begin]) + dt
+        results.append(LevelSettling(float(t[begin]), level, level - previous, band, settling, settling is not None))
+    return results
+
+
 def _step_of(trajectory: Trajectory) -> tuple[float, float, float] | None:
     """(start time, initial, final) of the first reference change, if the reference is a single step."""
     ref = trajectory.reference
@@ -193,6 +241,16 @@ def success(trajectory: Trajectory, spec: SuccessSpec, theta_limit: float | None
         error = np.abs(theta[final] - trajectory.reference[final]).max()
         if error > spec.theta_error_band:
             reasons.append(f"|theta - theta_ref| = {error:.3f} rad > {spec.theta_error_band} rad in the last {spec.final_window} s")
+    if spec.level_band_fraction is not None and theta is not None:
+        initial = float(theta[0])
+        levels = level_settling(t, theta, trajectory.reference, initial, spec.level_band_fraction)
+        unsettled = [f"{lv.start:g} s" for lv in levels if not lv.settled]
+        if not levels:
+            reasons.append("level_band_fraction: the reference has no level change to evaluate")
+        elif unsettled:
+            reasons.append(
+                f"not within {spec.level_band_fraction:.0%} of the level change before the next one at the change(s) at {', '.join(unsettled)}"
+            )
     if theta_limit is not None and theta is not None:
         excess = np.abs(theta).max() - theta_limit
         if excess > spec.theta_limit_tolerance:
@@ -282,6 +340,12 @@ def episode_metrics(trajectory: Trajectory, scenario: Scenario) -> dict[str, obj
             rise_time_arm=None,
             overshoot_percent=None,
         )
+    if scenario.success.level_band_fraction is not None and theta is not None:
+        levels = level_settling(t, theta, trajectory.reference, float(theta[0]), scenario.success.level_band_fraction)
+        times = [lv.settling_time for lv in levels]
+        metrics["levels_settled"] = sum(lv.settled for lv in levels)
+        metrics["levels"] = len(levels)
+        metrics["level_settling_max"] = None if not levels or None in times else float(max(times))
     if scenario.theta_limit is not None and theta is not None:
         over = np.abs(theta) - scenario.theta_limit
         metrics["constraint_violation_max"] = float(max(over.max(), 0.0))

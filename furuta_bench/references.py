@@ -22,6 +22,7 @@ __all__ = [
     "Ramp",
     "CubicPolynomial",
     "Sinusoids",
+    "RaisedCosine",
     "REFERENCE_KINDS",
     "make_reference",
 ]
@@ -135,6 +136,25 @@ class Sinusoids:
         return value if value.ndim else float(value)
 
 
+@dataclasses.dataclass(frozen=True)
+class RaisedCosine:
+    """``amplitude (1 - cos(2 pi (t - start) / period))`` after ``start``, 0 before (seed 003's ILC
+    trial ``r = 1 - cos(2 pi t / T)``: from rest, one period out and back)."""
+
+    amplitude: float
+    period: float
+    start: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.period > 0.0:
+            raise ConfigError(f"raised_cosine reference: period must be > 0 s, got {self.period!r}")
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        value = np.where(t < self.start, 0.0, self.amplitude * (1.0 - np.cos(2.0 * math.pi * (t - self.start) / self.period)))
+        return value if value.ndim else float(value)
+
+
 REFERENCE_KINDS = {
     "constant": Constant,
     "step": Step,
@@ -142,6 +162,7 @@ REFERENCE_KINDS = {
     "ramp": Ramp,
     "cubic": CubicPolynomial,
     "sinusoids": Sinusoids,
+    "raised_cosine": RaisedCosine,
 }
 
 

@@ -110,6 +110,12 @@ class SuccessSpec:
         final_window: s.
         theta_limit_tolerance: the arm may exceed the scenario's ``theta_limit`` by at most
             this, rad (checked only when the scenario has a ``theta_limit``).
+        level_band_fraction: for a piecewise-constant reference: after every level change the
+            tracked channel must come within this fraction of the change and stay there before
+            the next change (seed 003's 2 % criterion; None: not checked).
+
+    A criterion that cannot be evaluated (a deadline after the episode's end, a window longer
+    than the episode, no level change) counts as not met.
     """
 
     alpha_band: float = 0.35
@@ -117,11 +123,12 @@ class SuccessSpec:
     theta_error_band: float | None = None
     final_window: float = 1.0
     theta_limit_tolerance: float = 0.02
+    level_band_fraction: float | None = None
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
-            if value is None and field.name == "theta_error_band":
+            if value is None and field.name in ("theta_error_band", "level_band_fraction"):
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ConfigError(f"success.{field.name}: expected a number >= 0, got {value!r}")

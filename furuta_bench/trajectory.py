@@ -74,8 +74,12 @@ class Trajectory:
         return float(self.metadata["scenario"]["control_period"])
 
     def save(self, directory: str | pathlib.Path) -> pathlib.Path:
-        """Write ``trajectory.npz`` and ``trajectory.json`` into ``directory`` (atomically)."""
+        """Write ``trajectory.npz`` and ``trajectory.json`` into ``directory`` (atomically; made if missing)."""
         directory = pathlib.Path(directory)
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise ConfigError(f"{directory}: cannot create the folder ({error.strerror or error})") from None
         arrays = {name: getattr(self, name) for name in _ARRAYS}
         arrays.update({f"internal.{k}": v for k, v in self.internals.items()})
 

@@ -91,6 +91,7 @@ def plot_run(trajectory, path: str | os.PathLike, *, title: str = "", scenario=N
         figure.savefig(temp, format="png", dpi=100)
 
     try:
+        pathlib.Path(path).parent.mkdir(parents=True, exist_ok=True)
         return write_atomic(path, write)
     finally:
         plt.close(figure)

@@ -1,0 +1,95 @@
+"""The Quanser QUBE-Servo 2 with its inertia disk module (seed 003 part B; issue 11).
+
+State ``[disk, ddisk]`` (the disk angle, counter-clockwise seen from above, and its rate), one
+input (``motor``, volts). The sensor is the QUBE's motor encoder, 2048 counts/rev (the same
+encoder as the pendulum QUBE's arm, Quanser PAL ``qube.py``), with the filtered-difference
+velocity of :mod:`furuta_bench.sensors`. No watchdog: the disk may turn freely. Parameters:
+:data:`furuta_bench.devices.qube_disk_params.QUBE_DISK`; MJCF ``models/qube_disk.xml``;
+analytic models :mod:`furuta_bench.devices.qube_disk_dynamics`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from furuta_bench.devices.base import Channel, Device, DisturbanceChannel, JointCodec
+from furuta_bench.devices.qube_disk_dynamics import VARIANTS, analytic_model
+from furuta_bench.devices.qube_disk_mjcf import apply_params
+from furuta_bench.devices.qube_disk_params import QUBE_DISK
+from furuta_bench.errors import ConfigError
+from furuta_bench.sensors import VELOCITY_MODES, EncoderSensor
+
+__all__ = ["DiskSensorSpec", "make_disk_sensor", "DEVICE"]
+
+
+@dataclasses.dataclass(frozen=True)
+class DiskSensorSpec:
+    """The disk's measurement model (scenario ``sensor`` table, ``--set sensor.X``).
+
+    Attributes:
+        counts: encoder counts per revolution (0: no quantisation, the ideal angle sensor).
+        velocity: ``filtered``, ``ideal`` or ``none`` (:mod:`furuta_bench.sensors`).
+        velocity_cutoff: wc of the velocity filter, rad/s (Quanser's labs: 50).
+        angle_noise_std: standard deviation of Gaussian noise added to the angle, rad.
+    """
+
+    counts: int = 2048
+    velocity: str = "filtered"
+    velocity_cutoff: float = 50.0
+    angle_noise_std: float = 0.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.counts, bool) or not isinstance(self.counts, int) or self.counts < 0:
+            raise ConfigError(f"sensor.counts: expected a whole number of counts >= 0, got {self.counts!r}")
+        for name in ("velocity_cutoff", "angle_noise_std"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ConfigError(f"sensor.{name}: expected a finite number, got {value!r}")
+        if self.velocity not in VELOCITY_MODES:
+            raise ConfigError(f"sensor.velocity: expected one of {', '.join(VELOCITY_MODES)}, got {self.velocity!r}")
+        if not self.velocity_cutoff > 0.0:
+            raise ConfigError(f"sensor.velocity_cutoff: must be > 0 rad/s, got {self.velocity_cutoff!r}")
+        if not self.angle_noise_std >= 0.0:
+            raise ConfigError(f"sensor.angle_noise_std: must be >= 0, got {self.angle_noise_std!r}")
+
+    @property
+    def resolution(self) -> float:
+        """rad per count (0 when not quantised)."""
+        return 2.0 * math.pi / self.counts if self.counts else 0.0
+
+
+def make_disk_sensor(spec: DiskSensorSpec, period: float, rng: np.random.Generator) -> EncoderSensor:
+    """``y = [disk angle (encoder), disk rate (filtered difference, ideal, or NaN)]``."""
+    return EncoderSensor(
+        (spec.resolution,),
+        velocity=spec.velocity,
+        velocity_cutoff=spec.velocity_cutoff,
+        angle_noise_std=spec.angle_noise_std,
+        period=period,
+        rng=rng,
+    )
+
+
+DEVICE = Device(
+    name="qube_disk",
+    title=QUBE_DISK.device,
+    model_file="qube_disk.xml",
+    params=QUBE_DISK,
+    apply_params=apply_params,
+    mujoco_state=JointCodec(("disk",)),
+    state=(Channel("disk", "rad"), Channel("ddisk", "rad/s")),
+    inputs=("motor",),
+    tracked="disk",
+    balanced=None,
+    disturbances=(DisturbanceChannel("disk_torque", joint="disk", coordinate=0),),
+    sensor_spec=DiskSensorSpec(),
+    make_sensor=make_disk_sensor,
+    watchdogs=(),
+    analytic=analytic_model,
+    analytic_variants=VARIANTS,
+    voltage_limit=lambda p: float(p.V_max),
+    reference_controller="disk_lqr",
+)
