@@ -256,18 +256,40 @@ class EpisodeLoop:
             u = self.pending.pop(0)
         return np.clip(u + self.v_dist[k], -v_limit, v_limit)
 
-    def tick(self, k: int) -> bool:
-        """Run control tick ``k``; False when the episode has ended."""
-        t = k * self.T
+    def observe(self, k: int) -> np.ndarray | None:
+        """Tick ``k``'s first half: read the state, check the watchdogs, measure. None when the
+        episode has ended (a watchdog tripped). Drivers other than :meth:`tick` (the Gymnasium
+        environment) call this, then :meth:`apply`."""
         x = self.X[k] = self.plant.state()
-        tripped = self._tripped(x, t)
+        tripped = self._tripped(x, k * self.T)
         if tripped is not None:
             self._stop(tripped, k)
-            return False
+            return None
         y = self.Y[k] = self.sensor.measure(x)
+        return y
+
+    def apply(self, k: int, u, fault: str | None = None) -> bool:
+        """Tick ``k``'s second half for command ``u``: the guard (an invalid command or a ``fault``
+        ends the episode with 0 V), saturation, delay, disturbances, the plant's substeps.
+        False when the episode has ended."""
+        if fault is None:
+            fault = command_error(u, self.n_inputs)
+        self.U_cmd[k] = np.nan if fault is not None else u
+        if fault is None:
+            v = self._actuate(u, k)
+        else:  # the fault guard: 0 V at once (nothing queued is applied), and the episode ends
+            self._stop(Event(k * self.T, Status.CONTROLLER_FAULT, fault + ("; 0 V applied" if "non-finite" in fault else "")), k + 1)
+            v = 0.0 if self.n_inputs == 1 else np.zeros(self.n_inputs)
+        return self._drive(k, v) and fault is None
+
+    def tick(self, k: int) -> bool:
+        """Run control tick ``k`` with the controller; False when the episode has ended."""
+        y = self.observe(k)
+        if y is None:
+            return False
         if self.hold and k < self.busy_until:  # deadline = "hold": still computing
             return self._apply_held(k)
-        u, self.C[k], fault = self._command(y, t)
+        u, self.C[k], fault = self._command(y, k * self.T)
         self.U_cmd[k] = np.nan if u is None else u
         if self.internals_of is not None:
             internals_fault = self._log_internals(k)
@@ -277,12 +299,7 @@ class EpisodeLoop:
             missed = math.ceil(self.C[k] / self.T) - 1
             self.late, self.busy_until = (k + missed, u), k + missed + 1
             return self._apply_held(k)
-        if fault is None:
-            v = self._actuate(u, k)
-        else:  # the fault guard: 0 V at once (nothing queued is applied), and the episode ends
-            self._stop(Event(t, Status.CONTROLLER_FAULT, fault + ("; 0 V applied" if "non-finite" in fault else "")), k + 1)
-            v = 0.0 if self.n_inputs == 1 else np.zeros(self.n_inputs)
-        return self._drive(k, v) and fault is None
+        return self.apply(k, u, fault)
 
     def _apply_held(self, k: int) -> bool:
         """deadline = "hold": the late command if its tick has come, else the previous voltage."""
@@ -327,6 +344,7 @@ class EpisodeLoop:
                 "y": list(device.measurement_labels),
                 "u": list(device.inputs),
             },
+            "angle_columns": [i for i, channel in enumerate(device.state) if channel.angle],
             "deadline": scenario.deadline,
             "controller": self.controller_name,
             "controller_options": self.user_options,

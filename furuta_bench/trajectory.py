@@ -17,6 +17,7 @@ import sys
 
 import numpy as np
 
+from furuta_bench.conventions import wrap_to_pi
 from furuta_bench.errors import ConfigError
 from furuta_bench.events import Event, Status
 from furuta_bench.io import write_atomic, write_json_atomic
@@ -74,7 +75,14 @@ class Trajectory:
         return float(self.metadata["scenario"]["control_period"])
 
     def save(self, directory: str | pathlib.Path) -> pathlib.Path:
-        """Write ``trajectory.npz`` and ``trajectory.json`` into ``directory`` (atomically; made if missing)."""
+        """Write ``trajectory.npz`` and ``trajectory.json`` into ``directory`` (atomically; made if missing).
+
+        Besides the arrays, the ``.npz`` holds ``x_wrapped`` (the state with every angle channel
+        wrapped to [-pi, pi): the pendulum from upright) and the column names ``x_columns``,
+        ``y_columns``, ``u_columns`` (string arrays, loadable without pickle).
+        """
+        from furuta_bench.results import SCHEMA_VERSION
+
         directory = pathlib.Path(directory)
         try:
             directory.mkdir(parents=True, exist_ok=True)
@@ -82,6 +90,15 @@ class Trajectory:
             raise ConfigError(f"{directory}: cannot create the folder ({error.strerror or error})") from None
         arrays = {name: getattr(self, name) for name in _ARRAYS}
         arrays.update({f"internal.{k}": v for k, v in self.internals.items()})
+        columns = self.metadata.get("columns", {})
+        for name in ("x", "y", "u"):
+            if name in columns:
+                arrays[f"{name}_columns"] = np.array(columns[name], dtype=str)
+        angles = self.metadata.get("angle_columns")
+        if angles:
+            wrapped = self.x.copy()
+            wrapped[:, angles] = wrap_to_pi(wrapped[:, angles])
+            arrays["x_wrapped"] = wrapped
 
         def write_npz(temp: pathlib.Path) -> None:
             with open(temp, "wb") as handle:
@@ -90,7 +107,12 @@ class Trajectory:
         write_atomic(directory / "trajectory.npz", write_npz)
         write_json_atomic(
             directory / "trajectory.json",
-            {"status": self.status.value, "events": [e.to_dict() for e in self.events], "metadata": self.metadata},
+            {
+                "schema_version": SCHEMA_VERSION,
+                "status": self.status.value,
+                "events": [e.to_dict() for e in self.events],
+                "metadata": self.metadata,
+            },
         )
         return directory
 
