@@ -205,7 +205,17 @@ def _fidelity(args: argparse.Namespace) -> int:
         from furuta_bench.viz.recording import require_rerun
 
         require_rerun()  # fail before the work, not after
-    report = run_fidelity(args.plant, overrides=overrides)
+    from furuta_bench.devices import get_device
+    from furuta_bench.params import FurutaParams
+
+    if isinstance(get_device(args.plant).params, FurutaParams):
+        report = run_fidelity(args.plant, overrides=overrides)
+    else:  # any other device: its analytic variants against MuJoCo through the Plant protocol
+        from furuta_bench.device_fidelity import run_device_fidelity
+
+        if get_device(args.plant).analytic is None:
+            raise ConfigError(f"fidelity: device {args.plant} has no analytic model to compare")
+        report = run_device_fidelity(args.plant, overrides=overrides)
     print(report.markdown())
     json_path = write_json_atomic(out_dir / "fidelity.json", report.to_dict())
     print(f"\nwrote {json_path}")
