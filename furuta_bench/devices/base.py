@@ -178,6 +178,7 @@ class Device:
         measurement_names: names of the measurement vector's entries (default: the state's).
         reference_controller: the registered controller that makes this device's golden
             records (tests/golden) for scenarios the default suite does not run.
+        camera: the MJCF camera of the video.
     """
 
     name: str
@@ -201,6 +202,8 @@ class Device:
     baseline_tuning: Mapping[str, Mapping[str, object]] = dataclasses.field(default_factory=FrozenMap)
     measurement_names: tuple[str, ...] | None = None
     reference_controller: str = "zero"
+    camera: str = "front"
+    """The MJCF camera videos are rendered from."""
 
     def __post_init__(self) -> None:
         names = [c.name for c in self.state]

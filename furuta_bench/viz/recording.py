@@ -33,7 +33,12 @@ __all__ = [
 ]
 
 RERUN_INSTALL_HINT = 'rerun recordings need rerun-sdk: pip install "furuta-bench[viz]"  (or pass --no-rerun)'
-_BODIES = ("arm", "hub", "pendulum")
+def _moving_bodies(model) -> tuple[str, ...]:
+    """Every named body but the world: each gets its own moving frame in the recording."""
+    import mujoco
+
+    names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in range(1, model.nbody))
+    return tuple(name for name in names if name)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,38 +110,51 @@ def write_timeseries_recording(
 
 
 def run_series(trajectory) -> tuple[list[Series], list[tuple[str, str]]]:
-    """Time series and panels of a closed-loop run."""
+    """Time series and panels of a closed-loop run, with the device's channel names."""
     from furuta_bench.conventions import wrap_to_pi
+    from furuta_bench.devices import get_device
 
+    device = get_device(trajectory.metadata.get("device", trajectory.metadata["scenario"]["plant"]))
     t, x = trajectory.t, trajectory.x
     tu = t[:-1]
     black, blue, red, green, grey = (30, 30, 30), (31, 119, 180), (214, 39, 40), (44, 160, 44), (150, 150, 150)
-    series = [
-        Series("/signals/theta/true", t, x[:, 0], "theta", black),
-        Series("/signals/theta/reference", t, trajectory.reference, "theta_ref", red),
-        Series("/signals/theta/measured", tu, trajectory.y[:, 0], "theta measured", grey),
-        Series("/signals/alpha/true", t, wrap_to_pi(x[:, 1]), "alpha (wrapped)", black),
-        Series("/signals/alpha/measured", tu, wrap_to_pi(trajectory.y[:, 1]), "alpha measured", grey),
-        Series("/signals/rates/dtheta", t, x[:, 2], "dtheta", blue),
-        Series("/signals/rates/dalpha", t, x[:, 3], "dalpha", black),
-        Series("/signals/voltage/commanded", tu, trajectory.u_cmd, "commanded", blue),
-        Series("/signals/voltage/applied", tu, trajectory.u_applied, "applied", black),
-        Series("/signals/compute_us", tu, trajectory.compute_time * 1e6, "controller compute (us)", green),
-    ]
+    n_pos = device.n_state // 2
+    labels = device.measurement_labels
+    series: list[Series] = []
+    views: list[tuple[str, str]] = []
+    for i, channel in enumerate(device.state[:n_pos]):
+        wrap = channel.angle and channel.name == device.balanced
+        values = wrap_to_pi(x[:, i]) if wrap else x[:, i]
+        origin = f"/signals/{channel.name}"
+        series.append(Series(f"{origin}/true", t, values, channel.name + (" (wrapped)" if wrap else ""), black))
+        if channel.name in labels:
+            measured = trajectory.y[:, labels.index(channel.name)]
+            series.append(Series(f"{origin}/measured", tu, wrap_to_pi(measured) if wrap else measured, f"{channel.name} measured", grey))
+        if channel.name == device.tracked:
+            series.append(Series(f"{origin}/reference", t, trajectory.reference, f"{channel.name}_ref", red))
+        views.append((f"{channel.name} ({channel.unit})" + (" from upright" if wrap else ""), origin))
+    for i, channel in enumerate(device.state[n_pos:], start=n_pos):
+        series.append(Series(f"/signals/rates/{channel.name}", t, x[:, i], channel.name, blue if i % 2 else black))
+    views.append(("rates", "/signals/rates"))
+    commanded = trajectory.u_cmd.reshape(len(tu), -1)
+    applied = trajectory.u_applied.reshape(len(tu), -1)
+    for j, name in enumerate(device.inputs):
+        suffix = f" {name}" if device.n_inputs > 1 else ""
+        series.append(Series(f"/signals/voltage/commanded_{name}", tu, commanded[:, j], "commanded" + suffix, blue))
+        series.append(Series(f"/signals/voltage/applied_{name}", tu, applied[:, j], "applied" + suffix, black))
+    series.append(Series("/signals/compute_us", tu, trajectory.compute_time * 1e6, "controller compute (us)", green))
+    positions = set(device.state_names[:n_pos])
     for name, values in trajectory.internals.items():
         if name.startswith("x_hat."):
             state = name.removeprefix("x_hat.")
-            group = {"theta": "theta", "alpha": "alpha"}.get(state, "rates")
+            group = state if state in positions else "rates"
             series.append(Series(f"/signals/{group}/estimate_{state}", tu, values, f"{state} estimate", green))
         else:
             series.append(Series(f"/signals/internals/{name}", tu, values, name, blue))
-    views = [
-        ("arm angle (rad)", "/signals/theta"),
-        ("pendulum angle from upright (rad)", "/signals/alpha"),
-        ("rates (rad/s)", "/signals/rates"),
+    views += [
         ("voltage (V)", "/signals/voltage"),
         ("controller internals", "/signals/internals"),
-        ("controller compute time (us)", "/signals/compute_us"),
+        ("controller compute time (us) *machine-dependent", "/signals/compute_us"),
     ]
     return series, views
 
@@ -157,7 +175,7 @@ def _geometry(rr, recording, model) -> None:
         rgba = model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g]
         color = [int(255 * c) for c in rgba]
         w, qx, qy, qz = model.geom_quat[g]
-        entity = f"world/{body_name if body_name in _BODIES else 'base'}/{name}"
+        entity = f"world/{body_name if body_name in _moving_bodies(model) else 'base'}/{name}"
         recording.log(
             entity, rr.Transform3D(translation=model.geom_pos[g], quaternion=rr.Quaternion(xyzw=[qx, qy, qz, w])), static=True
         )
@@ -179,10 +197,14 @@ def _body_poses(trajectory, model, max_rate: float = 100.0) -> tuple[np.ndarray,
     data = mujoco.MjData(model)
     stride = max(1, int(round(1.0 / (max_rate * max(trajectory.control_period, 1e-9)))))
     index = np.arange(0, len(trajectory.t), stride)
-    ids = {b: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in _BODIES}
-    poses = {b: (np.zeros((len(index), 3)), np.zeros((len(index), 4))) for b in _BODIES}
+    from furuta_bench.devices import get_device
+
+    codec = get_device(trajectory.metadata.get("device", trajectory.metadata["scenario"]["plant"])).mujoco_state.bind(model)
+    bodies = _moving_bodies(model)
+    ids = {b: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies}
+    poses = {b: (np.zeros((len(index), 3)), np.zeros((len(index), 4))) for b in bodies}
     for row, k in enumerate(index):
-        data.qpos[:] = trajectory.x[k, :2]
+        codec.write(data, trajectory.x[k])
         mujoco.mj_kinematics(model, data)
         for body, body_id in ids.items():
             poses[body][0][row] = data.xpos[body_id]

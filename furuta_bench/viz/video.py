@@ -56,11 +56,21 @@ def render_video(
     return pathlib.Path(out_path)
 
 
-def _frames(trajectory, model, *, camera: str, fps: int, width: int, height: int):
-    """Yield RGB frames (height, width, 3) at ``fps`` from the trajectory's state samples."""
+def _frames(trajectory, model, *, camera: str | None, fps: int, width: int, height: int):
+    """Yield RGB frames (height, width, 3) at ``fps`` from the trajectory's state samples.
+
+    The state goes into MuJoCo through the device's codec; ``camera`` None means the device's camera.
+    """
     import mujoco
     import numpy as np
 
+    from furuta_bench.devices import get_device
+
+    device = get_device(trajectory.metadata.get("device", trajectory.metadata["scenario"]["plant"]))
+    codec = device.mujoco_state.bind(model)
+    camera = camera or device.camera
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
+        camera = -1  # the free camera when the model has no such camera
     data = mujoco.MjData(model)
     duration = float(trajectory.t[-1])
     n_frames = int(duration * fps) + 1
@@ -68,7 +78,7 @@ def _frames(trajectory, model, *, camera: str, fps: int, width: int, height: int
     with mujoco.Renderer(model, height=height, width=width) as renderer:
         for i in range(n_frames):
             k = min(int(round(i / fps / period)), len(trajectory.t) - 1)
-            data.qpos[:] = trajectory.x[k, :2]
+            codec.write(data, trajectory.x[k])
             data.time = float(trajectory.t[k])
             mujoco.mj_kinematics(model, data)
             mujoco.mj_camlight(model, data)  # camera poses (mj_kinematics does not move them)
@@ -100,7 +110,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m furuta_bench.viz.video")
     parser.add_argument("trajectory_dir", type=pathlib.Path)
     parser.add_argument("out_path", type=pathlib.Path)
-    parser.add_argument("--camera", default="front")
+    parser.add_argument("--camera", default=None, help="MJCF camera (default: the device's)")
     parser.add_argument("--fps", type=int, default=30)
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
@@ -108,15 +118,15 @@ def main(argv=None) -> int:
     if args.width % 2 or args.height % 2:
         raise SystemExit("width and height must be even (H.264 with yuv420p)")
 
+    from furuta_bench.devices import get_device
     from furuta_bench.io import write_atomic
     from furuta_bench.mjcf import load_model
-    from furuta_bench.params import FurutaParams
     from furuta_bench.trajectory import Trajectory
 
     trajectory = Trajectory.load(args.trajectory_dir)
     plant = trajectory.metadata["scenario"]["plant"]
-    fields = dict(trajectory.metadata["true_params"])
-    model, _ = load_model(plant, FurutaParams(**fields))
+    params = get_device(plant).params.replace(dict(trajectory.metadata["true_params"]))
+    model, _ = load_model(plant, params)
     frames = _frames(trajectory, model, camera=args.camera, fps=args.fps, width=args.width, height=args.height)
     write_atomic(args.out_path, lambda temp: _encode(frames, temp, fps=args.fps, width=args.width, height=args.height))
     return 0
