@@ -54,8 +54,9 @@ class Plant(Protocol):
 
 def divergence(x: np.ndarray) -> str | None:
     """Why state ``x`` counts as diverged (non-finite or beyond :data:`EXPLODED`), or None."""
-    if not np.all(np.abs(x) < EXPLODED):  # also False for NaN
-        return "non-finite or exploding state"
+    for value in x.tolist():  # (a Python loop: faster than numpy for a handful of entries)
+        if not -EXPLODED < value < EXPLODED:  # also true for NaN
+            return "non-finite or exploding state"
     return None
 
 
@@ -66,16 +67,19 @@ def _check_state(x0, n: int) -> np.ndarray:
     return x
 
 
-_INSTABILITY_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADCTRL,
+_INSTABILITY_WARNINGS = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADCTRL),
+    ]
 )
 
 
 def _instability_warnings(data: mujoco.MjData) -> int:
-    return sum(int(data.warning[w].number) for w in _INSTABILITY_WARNINGS)
+    """How often MuJoCo warned of an unstable simulation (``data.warning.number`` is a live view)."""
+    return int(data.warning.number[_INSTABILITY_WARNINGS].sum())
 
 
 class MujocoPlant:
@@ -97,6 +101,7 @@ class MujocoPlant:
         self.timestep = float(self.model.opt.timestep)
         self.plant = plant
         self._codec = self.device.mujoco_state.bind(self.model)
+        self._cached: tuple[float, np.ndarray] | None = None
         self._actuators = np.array([self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, name) for name in self.device.inputs], dtype=int)
         self._single_actuator = self.model.nu == 1 and len(self._actuators) == 1
         self._torque_dofs = np.array(
@@ -114,8 +119,14 @@ class MujocoPlant:
         mujoco.mj_resetData(self.model, self.data)
         self._codec.write(self.data, x)
         mujoco.mj_forward(self.model, self.data)
+        self._cached = None
 
     def state(self) -> np.ndarray:
+        """The state vector, a new array. The first call after ``advance`` returns the state that
+        ``advance`` read for its divergence check (the runner reads each state once)."""
+        cached, self._cached = self._cached, None
+        if cached is not None and cached[0] == self.data.time:
+            return cached[1]
         return self._codec.read(self.data)
 
     def advance(self, inputs: np.ndarray, n_steps: int, torques: np.ndarray | None = None) -> Event | None:
@@ -129,8 +140,11 @@ class MujocoPlant:
         warnings_before = _instability_warnings(data)
         mujoco.mj_step(self.model, data, nstep=n_steps)
         if _instability_warnings(data) != warnings_before:
+            self._cached = None
             return Event(t_start, Status.DIVERGED, "MuJoCo warned of a bad acceleration")
-        reason = divergence(self.state())
+        x = self._codec.read(data)
+        self._cached = (data.time, x)
+        reason = divergence(x)
         return Event(t_start, Status.DIVERGED, reason) if reason else None
 
 
