@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from furuta_bench.conventions import wrap_to_pi
 from furuta_bench.dynamics import UPRIGHT, FurutaDynamics
 from furuta_bench.params import FurutaParams
 
-__all__ = ["upright_model", "wrap"]
-
-_TWO_PI = 2.0 * math.pi
+__all__ = ["upright_model", "wrap", "measured_state"]
 
 
 def upright_model(prior: FurutaParams, period: float, variant: str = "exact") -> tuple[np.ndarray, np.ndarray]:
@@ -20,5 +17,11 @@ def upright_model(prior: FurutaParams, period: float, variant: str = "exact") ->
 
 
 def wrap(angle: float) -> float:
-    """Scalar wrap to [-pi, pi) (the controllers' hot path; same rule as conventions.wrap_to_pi)."""
-    return (angle + math.pi) % _TWO_PI - math.pi
+    """A scalar angle wrapped to [-pi, pi) by the project's one helper, :func:`furuta_bench.conventions.wrap_to_pi`."""
+    return wrap_to_pi(float(angle))
+
+
+def measured_state(y) -> np.ndarray:
+    """The Furuta measurement ``[theta, alpha, dtheta, dalpha]`` as a state about upright: float64,
+    with the pendulum angle wrapped to [-pi, pi) (the controllers' one conversion)."""
+    return np.array([float(y[0]), wrap_to_pi(float(y[1])), float(y[2]), float(y[3])])

@@ -19,10 +19,10 @@ import scipy.linalg
 from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
 
-from furuta_controllers._model import upright_model, wrap
-from furuta_controllers._settings import settings_from_options
+from furuta_controllers._model import measured_state, upright_model
+from furuta_controllers._settings import option, settings_from_options
 
-__all__ = ["LQRSettings", "LQRDesign", "design_lqr", "LQR", "make_lqr", "make_lqr_integral"]
+__all__ = ["LQRSettings", "LQRIntegralSettings", "LQRDesign", "design_lqr", "LQR", "make_lqr", "make_lqr_integral"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,13 +33,19 @@ class LQRSettings:
     velocities without saturating the 10 V amplifier.
     """
 
-    q_theta: float = 5.0
-    q_alpha: float = 20.0
-    q_dtheta: float = 0.1
-    q_dalpha: float = 0.1
-    r: float = 1.0
-    q_integral: float = 0.0
-    """Weight of the integral of the arm-angle error; 0 = no integral state."""
+    q_theta: float = option(5.0, "weight of the arm angle theta, 1/rad^2", low=0.0)
+    q_alpha: float = option(20.0, "weight of the pendulum angle alpha, 1/rad^2", low=0.0)
+    q_dtheta: float = option(0.1, "weight of the arm rate, s^2/rad^2", low=0.0)
+    q_dalpha: float = option(0.1, "weight of the pendulum rate, s^2/rad^2", low=0.0)
+    r: float = option(1.0, "weight of the voltage, 1/V^2", low=0.0, low_exclusive=True)
+    q_integral: float = option(0.0, "weight of the integral of the arm-angle error; 0: no integral state", low=0.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class LQRIntegralSettings(LQRSettings):
+    """:class:`LQRSettings` with the integral state on (``lqr_integral``)."""
+
+    q_integral: float = option(2.0, "weight of the integral of the arm-angle error; 0: no integral state", low=0.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,7 +105,7 @@ class LQR:
     def step(self, y, t: float) -> float:
         k = self._k
         r = self._reference(t)
-        theta, alpha, dtheta, dalpha = float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])
+        theta, alpha, dtheta, dalpha = measured_state(y).tolist()
         u = self._g * r - (k[0] * theta + k[1] * alpha + k[2] * dtheta + k[3] * dalpha)
         if self._integral:
             u -= k[4] * self._z
@@ -117,4 +123,8 @@ def make_lqr(context: ControllerContext) -> LQR:
 
 def make_lqr_integral(context: ControllerContext) -> LQR:
     """LQR with an integral state on the arm-angle error."""
-    return LQR(context, settings_from_options(LQRSettings(q_integral=2.0), context.options, "lqr_integral"))
+    return LQR(context, settings_from_options(LQRIntegralSettings(), context.options, "lqr_integral"))
+
+
+make_lqr.settings_type = LQRSettings
+make_lqr_integral.settings_type = LQRIntegralSettings

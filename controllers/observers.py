@@ -18,25 +18,47 @@ import dataclasses
 import numpy as np
 import scipy.linalg
 
+from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
 
 from furuta_controllers._model import upright_model, wrap
-from furuta_controllers._settings import settings_from_options
+from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.compose import WithObserver
 from furuta_controllers.lqr import LQR, LQRSettings
 
-__all__ = ["KalmanSettings", "SteadyStateKalman", "make_lqr_kalman"]
+__all__ = ["KalmanSettings", "LQRKalmanSettings", "SteadyStateKalman", "make_lqr_kalman"]
 
 
 @dataclasses.dataclass(frozen=True)
 class KalmanSettings:
-    """Diagonal process-noise weights (state order theta, alpha, dtheta, dalpha) and measurement weight."""
+    """Diagonal process-noise weights (state order theta, alpha, dtheta, dalpha) and measurement
+    weight (seed 002 Table IV)."""
 
-    q_theta: float = 1e-2
-    q_alpha: float = 1e-3
-    q_dtheta: float = 1e-2
-    q_dalpha: float = 1e-2
-    r: float = 1e-9
+    q_theta: float = option(1e-2, "process-noise weight of the arm angle", low=0.0)
+    q_alpha: float = option(1e-3, "process-noise weight of the pendulum angle", low=0.0)
+    q_dtheta: float = option(1e-2, "process-noise weight of the arm rate", low=0.0)
+    q_dalpha: float = option(1e-2, "process-noise weight of the pendulum rate", low=0.0)
+    r: float = option(1e-9, "measurement-noise weight of each encoder angle", low=0.0, low_exclusive=True)
+
+
+_KALMAN_PREFIX = "kf_"
+
+
+@dataclasses.dataclass(frozen=True)
+class LQRKalmanSettings(LQRSettings):
+    """``lqr_kalman``: the LQR's weights and, prefixed ``kf_``, the Kalman filter's."""
+
+    kf_q_theta: float = option(KalmanSettings.q_theta, "Kalman process-noise weight of the arm angle", low=0.0)
+    kf_q_alpha: float = option(KalmanSettings.q_alpha, "Kalman process-noise weight of the pendulum angle", low=0.0)
+    kf_q_dtheta: float = option(KalmanSettings.q_dtheta, "Kalman process-noise weight of the arm rate", low=0.0)
+    kf_q_dalpha: float = option(KalmanSettings.q_dalpha, "Kalman process-noise weight of the pendulum rate", low=0.0)
+    kf_r: float = option(KalmanSettings.r, "Kalman measurement-noise weight of each encoder angle", low=0.0, low_exclusive=True)
+
+    def lqr_settings(self) -> LQRSettings:
+        return LQRSettings(**{f.name: getattr(self, f.name) for f in dataclasses.fields(LQRSettings)})
+
+    def kalman_settings(self) -> KalmanSettings:
+        return KalmanSettings(**{f.name: getattr(self, _KALMAN_PREFIX + f.name) for f in dataclasses.fields(KalmanSettings)})
 
 
 class SteadyStateKalman:
@@ -47,7 +69,10 @@ class SteadyStateKalman:
         C = np.eye(2, 4)
         Q = np.diag([settings.q_theta, settings.q_alpha, settings.q_dtheta, settings.q_dalpha])
         R = settings.r * np.eye(2)
-        P = scipy.linalg.solve_discrete_are(A.T, C.T, Q, R)
+        try:
+            P = scipy.linalg.solve_discrete_are(A.T, C.T, Q, R)
+        except (np.linalg.LinAlgError, ValueError) as error:
+            raise ConfigError(f"Kalman filter design failed (DARE): {error}") from None
         self.gain = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
         self.A, self.B, self.C = A, B, C
         self._v_limit = context.voltage_limit
@@ -77,8 +102,10 @@ class SteadyStateKalman:
 
 def make_lqr_kalman(context: ControllerContext) -> WithObserver:
     """LQR on the Kalman estimate (velocities estimated from the angles alone)."""
-    observer_options = {k.removeprefix("kf_"): v for k, v in context.options.items() if k.startswith("kf_")}
-    lqr_options = {k: v for k, v in context.options.items() if not k.startswith("kf_")}
-    observer = SteadyStateKalman(context, settings_from_options(KalmanSettings(), observer_options, "lqr_kalman (kf_)"))
-    controller = LQR(context, settings_from_options(LQRSettings(), lqr_options, "lqr_kalman"))
+    settings = settings_from_options(LQRKalmanSettings(), context.options, "lqr_kalman")
+    observer = SteadyStateKalman(context, settings.kalman_settings())
+    controller = LQR(context, settings.lqr_settings())
     return WithObserver(observer, controller)
+
+
+make_lqr_kalman.settings_type = LQRKalmanSettings

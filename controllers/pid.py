@@ -10,7 +10,7 @@ position is the arm angle theta::
 
 The derivatives are the measured velocities (no differentiation of encoder steps). The
 integral is clamped (anti-windup) so that it can never ask for more than ``alpha_ref_limit``.
-Default gains: when a gain is left at NaN it is taken from the LQR design on the prior model
+Default gains: when a gain is left at None it is taken from the LQR design on the prior model
 (the cascade then equals LQR plus an integral in the linear range), so the defaults adapt to
 the plant; every gain can be set with ``--set ctrl.NAME=VALUE``.
 """
@@ -18,12 +18,11 @@ the plant; every gain can be set with ``--set ctrl.NAME=VALUE``.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 from furuta_bench.interfaces import ControllerContext
 
-from furuta_controllers._model import upright_model, wrap
-from furuta_controllers._settings import settings_from_options
+from furuta_controllers._model import measured_state, upright_model
+from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.lqr import LQRSettings, design_lqr
 
 __all__ = ["CascadePIDSettings", "CascadePID", "make_cascade_pid"]
@@ -31,16 +30,17 @@ __all__ = ["CascadePIDSettings", "CascadePID", "make_cascade_pid"]
 
 @dataclasses.dataclass(frozen=True)
 class CascadePIDSettings:
-    """Gains (SI: V/rad, V s/rad for the inner loop; rad/rad, rad s/rad, rad/(rad s) for the outer)."""
+    """Gains (SI: V/rad, V s/rad for the inner loop; rad/rad, rad s/rad, rad/(rad s) for the outer).
 
-    kp_alpha: float = math.nan
-    kd_alpha: float = math.nan
-    kp_theta: float = math.nan
-    kd_theta: float = math.nan
-    ki_theta: float = math.nan
-    """Default: ``kp_theta / 2`` (integral time 2 s)."""
-    alpha_ref_limit: float = 0.2
-    """Largest pendulum-angle reference the outer loop may request, rad."""
+    A gain left at None is taken from the LQR design on the prior model (module docstring).
+    """
+
+    kp_alpha: float | None = option(None, "inner P gain on alpha, V/rad; none: from the LQR design")
+    kd_alpha: float | None = option(None, "inner D gain on dalpha, V s/rad; none: from the LQR design")
+    kp_theta: float | None = option(None, "outer P gain on the arm error, rad/rad; none: from the LQR design")
+    kd_theta: float | None = option(None, "outer D gain on dtheta, rad s/rad; none: from the LQR design")
+    ki_theta: float | None = option(None, "outer I gain on the arm error, rad/(rad s); none: kp_theta / 2 (integral time 2 s)")
+    alpha_ref_limit: float = option(0.2, "largest pendulum-angle reference the outer loop may request, rad", low=0.0)
 
 
 class CascadePID:
@@ -53,7 +53,7 @@ class CascadePID:
         # kp_a = k2, kd_a = k4, alpha_ref = -(k1 e + k3 de) / k2
         defaults = {"kp_alpha": k2, "kd_alpha": k4, "kp_theta": k1 / k2, "kd_theta": k3 / k2, "ki_theta": 0.5 * k1 / k2}
         self.settings = dataclasses.replace(
-            settings, **{k: float(v) for k, v in defaults.items() if math.isnan(getattr(settings, k))}
+            settings, **{k: float(v) for k, v in defaults.items() if getattr(settings, k) is None}
         )
         self._reference = context.reference
         self._period = context.control_period
@@ -65,7 +65,7 @@ class CascadePID:
 
     def step(self, y, t: float) -> float:
         s = self.settings
-        theta, alpha, dtheta, dalpha = float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])
+        theta, alpha, dtheta, dalpha = measured_state(y).tolist()
         error = theta - self._reference(t)
         limit = s.alpha_ref_limit
         if s.ki_theta:
@@ -81,4 +81,8 @@ class CascadePID:
 
 
 def make_cascade_pid(context: ControllerContext) -> CascadePID:
+    """Cascade PID: outer PID on the arm angle, inner PD on the pendulum (gains from LQR by default)."""
     return CascadePID(context, settings_from_options(CascadePIDSettings(), context.options, "pid"))
+
+
+make_cascade_pid.settings_type = CascadePIDSettings

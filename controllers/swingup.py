@@ -24,9 +24,10 @@ import dataclasses
 import math
 
 from furuta_bench.dynamics import FurutaDynamics
+from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
 
-from furuta_controllers._settings import settings_from_options
+from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.compose import Switch
 from furuta_controllers.lqr import LQR, LQRSettings
 
@@ -35,22 +36,27 @@ __all__ = ["SwingUpSettings", "EnergySwingUp", "make_energy_swingup", "make_swin
 
 @dataclasses.dataclass(frozen=True)
 class SwingUpSettings:
-    mu: float = 400.0
-    """Energy gain, (m/s^2)/J."""
-    accel_limit: float = 16.0
-    """Largest pivot acceleration requested, m/s^2."""
-    energy_margin: float = 0.0
-    """Target energy above rest upright, as a fraction of ``2 mp g lp`` (covers friction losses)."""
-    arm_stiffness: float = 200.0
-    """Arm centring added to the requested pivot acceleration, ``-Lr (k_s theta + k_d dtheta)``, 1/s^2.
+    """Energy pump and arm centring (module docstring); ``catch_deg``/``release_deg`` are read
+    by the hybrid ``swingup_lqr`` only. The class defaults are the QUBE's;
+    other plants' defaults are their device's tuning (``furuta_bench/devices/srv02.py``: ``arm_damping = 10``,
+    ``energy_margin = 0.1``), which the runner passes as options.
 
-    Without it the arm runs into the QUBE's +-2 rad limit before the pendulum is up."""
-    arm_damping: float = 5.0
-    """See ``arm_stiffness``, 1/s."""
-    catch_deg: float = 5.0
-    """Hybrid only: switch to LQR inside this angle of upright (seed 002: 5 deg)."""
-    release_deg: float = 30.0
-    """Hybrid only: back to swing-up beyond this angle."""
+    The arm centring is added to the requested pivot acceleration as
+    ``-Lr (arm_stiffness theta + arm_damping dtheta)``: without it the arm runs into the
+    QUBE's +-2 rad limit before the pendulum is up.
+    """
+
+    mu: float = option(400.0, "energy gain, (m/s^2)/J", low=0.0)
+    accel_limit: float = option(16.0, "largest pivot acceleration requested, m/s^2", low=0.0, low_exclusive=True)
+    energy_margin: float = option(0.0, "target energy above rest upright, fraction of 2 mp g lp (covers friction losses)", low=0.0)
+    arm_stiffness: float = option(200.0, "arm centring stiffness added to the pivot acceleration, 1/s^2", low=0.0)
+    arm_damping: float = option(5.0, "arm centring damping added to the pivot acceleration, 1/s", low=0.0)
+    catch_deg: float = option(
+        5.0, "hybrid only: switch to LQR inside this angle of upright, deg (seed 002: 5)", low=0.0, high=180.0, low_exclusive=True
+    )
+    release_deg: float = option(
+        30.0, "hybrid only: back to swing-up beyond this angle of upright, deg", low=0.0, high=180.0, low_exclusive=True
+    )
 
 
 class EnergySwingUp:
@@ -90,26 +96,22 @@ class EnergySwingUp:
         return {"energy": self._energy}
 
 
-# Tuned per plant by a grid search (mu, accel_limit, arm_stiffness, arm_damping, catch angle,
-# energy margin) on the swingup-v1 scenarios from three initial angles: the settings that
-# came up fastest and held with the arm furthest from its trip limit.
-PLANT_DEFAULTS = {
-    "qube": SwingUpSettings(),
-    "srv02": SwingUpSettings(arm_damping=10.0, energy_margin=0.1),
-}
-
-
 def _settings(context: ControllerContext, name: str) -> SwingUpSettings:
-    return settings_from_options(PLANT_DEFAULTS.get(context.plant, SwingUpSettings()), context.options, name)
+    return settings_from_options(SwingUpSettings(), context.options, name)
 
 
 def make_energy_swingup(context: ControllerContext) -> EnergySwingUp:
+    """Energy-based swing-up alone (seed 002 sec. VII), with arm centring; it does not balance."""
     return EnergySwingUp(context, _settings(context, "energy_swingup"))
 
 
 def make_swingup_lqr(context: ControllerContext) -> Switch:
     """Energy swing-up, then LQR inside ``catch_deg`` of upright (options: the swing-up's)."""
     settings = _settings(context, "swingup_lqr")
+    if settings.catch_deg > settings.release_deg:
+        raise ConfigError(
+            f"controller swingup_lqr: ctrl.catch_deg ({settings.catch_deg:g}) must not exceed ctrl.release_deg ({settings.release_deg:g})"
+        )
     balance = LQR(dataclasses.replace(context, options={}), LQRSettings())
     return Switch(
         EnergySwingUp(context, settings),
@@ -117,3 +119,7 @@ def make_swingup_lqr(context: ControllerContext) -> Switch:
         catch_angle=math.radians(settings.catch_deg),
         release_angle=math.radians(settings.release_deg),
     )
+
+
+make_energy_swingup.settings_type = SwingUpSettings
+make_swingup_lqr.settings_type = SwingUpSettings

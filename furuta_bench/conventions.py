@@ -35,9 +35,17 @@ THETA, ALPHA, DTHETA, DALPHA = 0, 1, 2, 3
 STATE_NAMES = ("theta", "alpha", "dtheta", "dalpha")
 
 
+_TWO_PI = 2.0 * math.pi
+
+
 def wrap_to_pi(angle):
-    """Wrap an angle (or array of angles) to [-pi, pi). The project's only wrapping helper."""
-    return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi
+    """Wrap an angle (or array of angles) to [-pi, pi). The project's only wrapping helper.
+
+    A Python float stays a float (plain arithmetic: the controllers call this every tick).
+    """
+    if type(angle) is float:
+        return (angle + math.pi) % _TWO_PI - math.pi
+    return (np.asarray(angle) + math.pi) % _TWO_PI - math.pi
 
 
 def from_seed002_state(x_seed002) -> np.ndarray:

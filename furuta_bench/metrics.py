@@ -225,22 +225,24 @@ def success(trajectory: Trajectory, spec: SuccessSpec, theta_limit: float | None
     if scenario is not None:
         theta, alpha = _channels(trajectory, scenario)
         duration = scenario.duration
+        tracked, balanced = scenario.device.tracked, scenario.device.balanced
     else:  # the Furuta layout
         theta, alpha = trajectory.x[:, 0], wrap_to_pi(trajectory.x[:, 1])
         duration = float(t[-1])
+        tracked, balanced = "theta", "alpha"
     if alpha is not None:
         if spec.upright_by > duration + 1e-12:
             reasons.append(f"upright_by = {spec.upright_by} s is after the episode's end ({duration} s): cannot be met")
         late = t >= spec.upright_by - 1e-12
         if late.any() and np.abs(alpha[late]).max() > spec.alpha_band:
-            reasons.append(f"|alpha| reached {np.abs(alpha[late]).max():.3f} rad > {spec.alpha_band} rad after t = {spec.upright_by} s")
+            reasons.append(f"|{balanced}| reached {np.abs(alpha[late]).max():.3f} rad > {spec.alpha_band} rad after t = {spec.upright_by} s")
     if spec.theta_error_band is not None and theta is not None:
         if spec.final_window > duration + 1e-12:
             reasons.append(f"final_window = {spec.final_window} s is longer than the episode ({duration} s): cannot be evaluated")
         final = t >= t[-1] - spec.final_window - 1e-12
         error = np.abs(theta[final] - trajectory.reference[final]).max()
         if error > spec.theta_error_band:
-            reasons.append(f"|theta - theta_ref| = {error:.3f} rad > {spec.theta_error_band} rad in the last {spec.final_window} s")
+            reasons.append(f"|{tracked} - {tracked}_ref| = {error:.3f} > {spec.theta_error_band} in the last {spec.final_window} s")
     if spec.level_band_fraction is not None and theta is not None:
         initial = float(theta[0])
         levels = level_settling(t, theta, trajectory.reference, initial, spec.level_band_fraction)
@@ -254,7 +256,7 @@ def success(trajectory: Trajectory, spec: SuccessSpec, theta_limit: float | None
     if theta_limit is not None and theta is not None:
         excess = np.abs(theta).max() - theta_limit
         if excess > spec.theta_limit_tolerance:
-            reasons.append(f"|theta| exceeded the limit {theta_limit:.3f} rad by {excess:.3f} rad")
+            reasons.append(f"|{tracked}| exceeded the limit {theta_limit:.3f} by {excess:.3f}")
     return not reasons, reasons
 
 

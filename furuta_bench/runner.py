@@ -147,7 +147,7 @@ class EpisodeLoop:
         self.n_sub = substeps_per_period(T, self.plant.timestep)
         self.n = n = episode_ticks(scenario.duration, T)
         sensor_stream, _spare = np.random.SeedSequence(seed).spawn(2)
-        self.sensor = device.make_sensor(scenario.sensor, T, np.random.default_rng(sensor_stream))
+        self.sensor = device.make_sensor(scenario.sensor, T, np.random.default_rng(sensor_stream), self.plant.params)
         self.context = controller_context(scenario, self.user_options, controller_name)
         self.events: list[Event] = []
         self.status = Status.COMPLETED

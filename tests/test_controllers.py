@@ -17,13 +17,32 @@ from furuta_controllers.observers import SteadyStateKalman
 
 REGISTERED = controller_names()
 
+# Controllers of the other device families, by package (a factory may instead declare its
+# devices itself as ``factory.devices = ("qube_disk",)``); everything else is a Furuta controller.
+_PACKAGE_DEVICES = {"furuta_controllers.disk": ("qube_disk",), "furuta_controllers.nxt": ("nxt",)}
+
+
+def devices_for(name: str) -> tuple[str, ...]:
+    """The devices the registered controller ``name`` is built for."""
+    factory = load_controller(name)
+    declared = getattr(factory, "devices", None)
+    if declared:
+        return tuple(declared)
+    for package, devices in _PACKAGE_DEVICES.items():
+        if factory.__module__.startswith(package + "."):
+            return devices
+    return ("qube", "srv02")
+
+
+CONFORMANCE_CASES = [(name, device) for name in REGISTERED for device in devices_for(name)]
+
 
 def test_the_builtin_controllers_are_registered():
     assert {"lqr", "lqr_integral", "lqr_kalman", "pid", "energy_swingup", "swingup_lqr", "zero"} <= set(REGISTERED)
+    assert all(devices_for(name) == ("qube", "srv02") for name in ("lqr", "mpc", "tvmpc_case_b", "zero"))
 
 
-@pytest.mark.parametrize("plant", ["qube", "srv02"])
-@pytest.mark.parametrize("name", REGISTERED)
+@pytest.mark.parametrize(("name", "plant"), CONFORMANCE_CASES)
 def test_every_registered_controller_passes_the_conformance_check(name, plant):
     check_controller(load_controller(name), default_context(plant))
 

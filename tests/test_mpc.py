@@ -59,7 +59,7 @@ def test_mpc_step_response_equals_lqr_on_the_plant_when_no_constraint_is_active(
     with preview the MPC starts moving before the step and tracks better."""
     base = get_scenario("qube/step-v1")
     exact = dataclasses.replace(base, sensor=SensorSpec(arm_counts=0, pendulum_counts=0, velocity="ideal"))
-    mpc = run(exact, load_controller("mpc"), 0, controller_options={"preview": 0.0})
+    mpc = run(exact, load_controller("mpc"), 0, controller_options={"preview": False})
     lqr = run(exact, load_controller("lqr"), 0)
     assert np.abs(mpc.x - lqr.x).max() < 1e-9
     with_preview = episode_metrics(run(base, load_controller("mpc"), 0), base)
@@ -175,3 +175,58 @@ def test_seed001_controllers_balance_in_its_simulation_setting(name):
     metrics = episode_metrics(trajectory, scenario)
     assert metrics["success"], metrics["failure_reasons"]
     assert metrics["settling_time_pendulum"] < 2.0
+
+
+# --- injected solver failures: counted, then the shifted plan, then LQR ------------------------------
+
+
+def test_injected_qp_failures_apply_the_shifted_plan_then_the_lqr_law(monkeypatch):
+    from furuta_controllers.mpc import qp as qp_module
+    from furuta_controllers.mpc._common import lqr_fallback
+
+    context = dataclasses.replace(default_context("qube"), reference=Constant(0.0))
+    mpc = ConstrainedMPC(context, ConstrainedMPCSettings(horizon=5))
+    y = np.array([0.1, 0.05, 0.0, 0.0])
+    mpc.step(y, 0.0)
+    plan = mpc._plan.copy()
+    failed = qp_module.QPResult("iteration_limit", False, None, 7)
+    monkeypatch.setattr(qp_module.DaqpQP, "solve", lambda self, f, lower, upper: failed)
+    applied = [mpc.step(y, 0.01 * (k + 1)) for k in range(6)]
+    assert applied[:4] == list(plan[1:5])  # the plan shifted while it lasts (N - 1 periods)
+    lqr = lqr_fallback(mpc.K, mpc._hold, y, 0.0, context.voltage_limit)
+    assert applied[4] == pytest.approx(lqr, abs=1e-12) and applied[5] == pytest.approx(lqr, abs=1e-12)
+    internals = mpc.internals()
+    assert internals["solver_failures"] == 1.0 and internals["fallback_steps"] == 1.0 and internals["qp_iterations"] == 7.0
+
+
+def test_injected_qp_failures_are_counted_over_an_episode_and_it_still_tracks(monkeypatch):
+    from furuta_controllers.mpc import qp as qp_module
+
+    real, calls, injected = qp_module.DaqpQP.solve, [0], []
+
+    def solve(self, f, lower, upper):
+        calls[0] += 1
+        if calls[0] % 25 == 0:
+            injected.append(calls[0])
+            return qp_module.QPResult("iteration_limit", False, None, 0)
+        return real(self, f, lower, upper)
+
+    monkeypatch.setattr(qp_module.DaqpQP, "solve", solve)
+    scenario = get_scenario("qube/step-v1")
+    trajectory = run(scenario, load_controller("mpc"), 0)
+    metrics = episode_metrics(trajectory, scenario)
+    assert len(injected) == calls[0] // 25 > 10
+    assert metrics["solver_failures"] == len(injected) and metrics["fallback_steps"] == len(injected)
+    assert metrics["success"], metrics["failure_reasons"]
+    assert np.all(np.isfinite(trajectory.u_cmd))
+
+
+def test_lifted_mpc_reports_no_failures_and_holds_the_voltage_on_a_non_finite_input():
+    context = dataclasses.replace(default_context("qube"), reference=Constant(0.0))
+    mpc = LiftedMPC(context, LiftedMPCSettings(horizon=30))
+    y = np.array([0.05, -0.02, 0.3, 0.1])
+    u = mpc.step(y, 0.0)
+    assert math.isfinite(u) and mpc.internals() == {"solver_failures": 0.0, "fallback_steps": 0.0}
+    broken = LiftedMPC(dataclasses.replace(context, reference=lambda t: np.full(np.shape(t), np.nan)), LiftedMPCSettings(horizon=30))
+    assert broken.step(y, 0.0) == 0.0  # the last applied voltage (none yet: 0 V)
+    assert broken.internals() == {"solver_failures": 1.0, "fallback_steps": 1.0}

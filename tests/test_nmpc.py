@@ -84,3 +84,37 @@ def test_after_a_failure_the_fallback_applies_the_next_input_of_the_last_plan(me
     applied = [controller.step(outside, 0.05 + 0.01 * k) for k in range(3)]
     assert applied == pytest.approx(plan[1:4], abs=1e-12)
     assert controller.internals()["fallback_steps"] == 1.0
+
+
+class _FailingIpopt:
+    """IPOPT as built, but its stats say it did not converge (``nlpsol`` does not raise)."""
+
+    def __init__(self, real):
+        self.real = real
+
+    def __call__(self, **arguments):
+        return self.real(**arguments)
+
+    def stats(self):
+        return {"success": False, "return_status": "Maximum_Iterations_Exceeded", "iter_count": 30}
+
+
+@pytest.mark.parametrize("method", ["rti", "ipopt"])
+def test_an_injected_solver_failure_is_counted_and_applies_the_shifted_plan(method, monkeypatch):
+    import daqp
+
+    controller = NonlinearMPC(default_context("qube"), method=method)
+    x = np.array([0.1, 0.05, 0.0, 0.0])
+    for k in range(5):
+        controller.step(x, 0.01 * k)
+    assert controller.internals()["solver_failures"] == 0.0
+    plan = controller._plan.copy()
+    if method == "rti":
+        monkeypatch.setattr(daqp, "solve", lambda H, f, A, bu, bl, sense: (np.zeros(len(f)), 0.0, -4, {"iterations": 50}))
+    else:
+        monkeypatch.setattr(controller, "_nlp", _FailingIpopt(controller._nlp))
+    applied = [controller.step(x, 0.05 + 0.01 * k) for k in range(3)]
+    assert applied == pytest.approx(plan[1:4], abs=1e-12)
+    assert controller.internals()["solver_failures"] == 1.0 and controller.internals()["fallback_steps"] == 1.0
+    if method == "ipopt":
+        assert controller.last_status == "Maximum_Iterations_Exceeded"

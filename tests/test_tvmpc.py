@@ -143,3 +143,93 @@ def test_integrated_voltage_stays_inside_the_limit():
     voltages = [controller.step(np.array([0.0, 0.6, 0.0, 4.0]), 0.01 * k) for k in range(50)]
     assert max(abs(v) for v in voltages) == pytest.approx(10.0)
     assert controller.internals()["omega_indefinite"] in (0.0, 1.0)
+
+
+# --- solver failures: counted, and the controller falls back instead of raising ----------------------
+
+
+def _failing_osqp(monkeypatch, fail):
+    """Replace the TV-MPC's OSQP call by one that reports ``maximum_iterations_reached`` on the
+    calls for which ``fail(call_number)`` is true; returns the list of injected call numbers."""
+    import furuta_controllers.tvmpc.controller as module
+
+    real, calls, injected = module._solve_osqp, [0], []
+
+    def solve(*args):
+        calls[0] += 1
+        if fail(calls[0]):
+            injected.append(calls[0])
+            return "maximum_iterations_reached", None
+        return real(*args)
+
+    monkeypatch.setattr(module, "_solve_osqp", solve)
+    return injected
+
+
+def test_a_failed_qp_applies_the_previous_plan_shifted_then_the_unconstrained_law(monkeypatch):
+    import dataclasses
+
+    from furuta_bench.testing import default_context
+    from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
+
+    settings = dataclasses.replace(CASE_B, constraints=True, max_shift_steps=2)
+    controller = TVMPC(default_context("srv02"), settings)
+    y = np.array([0.05, 0.02, 0.0, 0.0])
+    for k in range(3):
+        controller.step(y, 0.01 * k)
+    assert controller.internals()["solver_failures"] == 0.0 and controller.last_status == "solved"
+    plan = controller._plan.copy()
+    injected = _failing_osqp(monkeypatch, lambda call: True)
+    u_before = controller._u
+    u = controller.step(y, 0.03)
+    # the plan one period on: udot(h) = L(h)' eta with L(h) = e^{A_p h} L(0), computed independently
+    L_h = laguerre_functions(settings.p, settings.n_laguerre, [0.01])[0]
+    assert controller.internals()["dV_dt"] == pytest.approx(float(L_h @ plan), rel=1e-9)
+    assert u == pytest.approx(u_before + 0.01 * float(L_h @ plan), rel=1e-9)
+    assert controller.internals()["solver_failures"] == 1.0 and controller.internals()["fallback_steps"] == 1.0
+    assert controller.last_status == "maximum_iterations_reached"
+    controller.step(y, 0.04)  # second shifted period
+    assert controller._plan is not None
+    voltages = [controller.step(y, 0.05 + 0.01 * k) for k in range(5)]  # the shift is used up: the unconstrained law
+    assert controller._plan is None and len(injected) == 7
+    assert all(math.isfinite(v) and abs(v) <= 10.0 for v in voltages)
+    assert controller.internals()["fallback_steps"] == 1.0
+
+
+def test_injected_osqp_failures_are_counted_and_the_episode_completes(monkeypatch):
+    scenario = get_scenario("srv02/tvmpc-case-b-v1").with_settings({"duration": 3.0})
+    injected = _failing_osqp(monkeypatch, lambda call: call % 9 == 0)
+    trajectory = run(scenario, load_controller("tvmpc_case_b"), 0, controller_options={"constraints": True})
+    metrics = episode_metrics(trajectory, scenario)
+    assert len(injected) == 33
+    assert metrics["solver_failures"] == 33 and metrics["fallback_steps"] == 33
+    assert metrics["status"] == "completed" and metrics["success"], metrics["failure_reasons"]
+    assert np.all(np.isfinite(trajectory.u_cmd)) and np.abs(trajectory.x[:, 0] - trajectory.reference).max() < 0.1
+
+
+def test_case_a_with_constraints_falls_back_instead_of_faulting(case_runs):
+    """Case A's Omega is numerically indefinite (cond ~1e20): the QP of eq. (28) is not convex,
+    so every period is a counted solver failure and the unconstrained law is applied, exactly
+    as without constraints (no fault, no exception from OSQP's setup)."""
+    scenario, plain = case_runs["a"]
+    short = scenario.with_settings({"duration": 1.0})
+    constrained = run(short, load_controller("tvmpc_case_a"), 0, controller_options={"constraints": True})
+    metrics = episode_metrics(constrained, short)
+    assert metrics["status"] == "completed"
+    steps = len(constrained.u_cmd)
+    assert steps >= 100 and metrics["solver_failures"] == steps and metrics["fallback_steps"] == steps
+    np.testing.assert_array_equal(constrained.u_cmd, plain.u_cmd[:steps])
+    assert episode_metrics(plain, scenario)["solver_failures"] == 0
+
+
+def test_the_unconstrained_law_counts_non_finite_coefficients_as_failures(monkeypatch):
+    import furuta_controllers.tvmpc.controller as module
+    from furuta_bench.testing import default_context
+
+    controller = module.TVMPC(default_context("srv02"), module.CASE_B)
+    y = np.array([0.05, 0.02, 0.0, 0.0])
+    controller.step(y, 0.0)
+    monkeypatch.setattr(module, "_solve_spd", lambda Omega, b: (np.full(len(b), np.nan), 0.0))
+    u = controller.step(y, 0.01)
+    assert math.isfinite(u) and controller.internals()["solver_failures"] == 1.0
+    assert controller.last_status == "non_finite"

@@ -38,15 +38,23 @@ from furuta_bench.dynamics import discretize_zoh
 from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
 
-from furuta_controllers._model import upright_model, wrap
-from furuta_controllers._settings import settings_from_options
+from furuta_controllers._model import measured_state, upright_model, wrap
+from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.lqr import design_lqr
 from furuta_controllers.mpc._common import TrackingMPCSettings, arm_limit, clipped_references, lqr_fallback, reference_bound
 from furuta_controllers.mpc.prediction import state_prediction
 from furuta_controllers.mpc.qp import make_qp
 from furuta_controllers.mpc.terminal import InvariantSet, maximal_invariant_set
 
-__all__ = ["ConstrainedMPCSettings", "ConstrainedMPC", "make_mpc", "make_mpc_osqp", "make_mpc_osqp_sparse", "make_mpc_disturbance"]
+__all__ = [
+    "ConstrainedMPCSettings",
+    "DisturbanceMPCSettings",
+    "ConstrainedMPC",
+    "make_mpc",
+    "make_mpc_osqp",
+    "make_mpc_osqp_sparse",
+    "make_mpc_disturbance",
+]
 
 # A one-sided row's open side. Finite on purpose: with np.inf OSQP (1.x) failed 41 of 2000
 # condensed N = 80 solves on the benchmark states, with 1e20 only 5 (the same 4 fail without
@@ -56,16 +64,20 @@ _NO_BOUND = 1e20
 
 @dataclasses.dataclass(frozen=True)
 class ConstrainedMPCSettings(TrackingMPCSettings):
-    terminal_set: float = 1.0
-    """1: constrain x_N to the MPI set of the LQR loop; 0: terminal cost only."""
-    disturbance_estimator: float = 0.0
-    """1: augmented Kalman filter with disturbance estimate and K_w = 1 outer loop."""
-    q_disturbance: float = 1e-7
-    """Process-noise weight of the disturbance state (seed 002 sec. VI-D)."""
-    preview: float = 1.0
-    """1: the reference over the horizon (the MPC moves before a step); 0: held at r(t)."""
-    warm_start: float = 1.0
-    """1: reuse the solver's previous working set / iterate; 0: solve cold (benchmarks)."""
+    """The tracking MPC's settings (:class:`TrackingMPCSettings`) and the constrained MPC's own."""
+
+    terminal_set: bool = option(True, "constrain x_N to the MPI set of the LQR loop (false: terminal cost only)")
+    disturbance_estimator: bool = option(False, "augmented Kalman filter with a disturbance estimate and the K_w = 1 outer loop")
+    q_disturbance: float = option(1e-7, "process-noise weight of the disturbance state (seed 002 sec. VI-D)", low=0.0)
+    preview: bool = option(True, "the reference over the horizon, so the MPC moves before a step (false: held at r(t))")
+    warm_start: bool = option(True, "reuse the solver's previous working set / iterate (false: solve cold, for benchmarks)")
+
+
+@dataclasses.dataclass(frozen=True)
+class DisturbanceMPCSettings(ConstrainedMPCSettings):
+    """``mpc_disturbance``: :class:`ConstrainedMPCSettings` with the disturbance estimator on."""
+
+    disturbance_estimator: bool = option(True, "augmented Kalman filter with a disturbance estimate and the K_w = 1 outer loop")
 
 
 @functools.lru_cache(maxsize=32)
@@ -199,7 +211,7 @@ class ConstrainedMPC:
         if self._estimator is not None:
             x, self._w_hat = self._estimator.update(y)
         else:
-            x = np.array([float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])])
+            x = measured_state(y)
         u = self._optimise(x, t)
         self._first_input = u
         if self._estimator is not None:
@@ -311,9 +323,8 @@ class _DisturbanceKalman:
         self._prior = self.A @ self._x + self.B[:, 0] * u
 
 
-def _make(context: ControllerContext, name: str, backend: str, **defaults) -> ConstrainedMPC:
-    settings = settings_from_options(dataclasses.replace(ConstrainedMPCSettings(), **defaults), context.options, name)
-    return ConstrainedMPC(context, settings, backend)
+def _make(context: ControllerContext, name: str, backend: str, defaults: ConstrainedMPCSettings = ConstrainedMPCSettings()) -> ConstrainedMPC:
+    return ConstrainedMPC(context, settings_from_options(defaults, context.options, name), backend)
 
 
 def make_mpc(context: ControllerContext) -> ConstrainedMPC:
@@ -333,4 +344,10 @@ def make_mpc_osqp_sparse(context: ControllerContext) -> ConstrainedMPC:
 
 def make_mpc_disturbance(context: ControllerContext) -> ConstrainedMPC:
     """Constrained MPC with seed 002's disturbance estimator and K_w = 1 outer loop (DAQP)."""
-    return _make(context, "mpc_disturbance", "daqp", disturbance_estimator=1.0)
+    return _make(context, "mpc_disturbance", "daqp", DisturbanceMPCSettings())
+
+
+for _factory in (make_mpc, make_mpc_osqp, make_mpc_osqp_sparse):
+    _factory.settings_type = ConstrainedMPCSettings
+make_mpc_disturbance.settings_type = DisturbanceMPCSettings
+del _factory

@@ -25,6 +25,11 @@ Variants:
     ``H = B_c``), and the applied input is ``u = v - d_hat`` (eq. (12), (17)); ``v`` is the
     plain lifted MPC. (Eq. (13) evaluates ``A x`` at ``x(t_k)``; the Euler model it discretises
     needs ``x(t_{k-1})``, which is what we use.)
+
+The law is a fixed gain pair, so no solver can fail; ``internals()`` still reports
+``solver_failures`` and ``fallback_steps`` (the diagnostics every MPC gives): 1 for a period
+whose input came out non-finite (a non-finite reference or disturbance estimate), in which
+case the last applied voltage is held.
 """
 
 from __future__ import annotations
@@ -37,8 +42,9 @@ from furuta_bench.dynamics import UPRIGHT, FurutaDynamics
 from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
 
-from furuta_controllers._model import upright_model, wrap
-from furuta_controllers._settings import settings_from_options
+from furuta_controllers._model import measured_state, upright_model
+from furuta_controllers._settings import option, settings_from_options
+from furuta_controllers.mpc._common import MAX_HORIZON
 from furuta_controllers.mpc.prediction import output_prediction
 
 __all__ = ["LiftedMPCSettings", "LiftedMPC", "make_lifted_mpc", "make_lifted_mpc_integral", "make_lifted_mpc_compensated"]
@@ -48,12 +54,12 @@ VARIANTS = ("plain", "integral", "compensated")
 
 @dataclasses.dataclass(frozen=True)
 class LiftedMPCSettings:
-    horizon: float = 50.0
-    q1: float = 1000.0
-    """Weight of the arm angle theta (seed 001 sec. 4: 1000)."""
-    q2: float = 5.0
-    """Weight of the pendulum angle alpha (seed 001 sec. 4: 5)."""
-    r: float = 1.0
+    """Horizon and weights of eq. (9) (seed 001 sec. 4: N = 50, q1 = 1000, q2 = 5, R = I)."""
+
+    horizon: int = option(50, "prediction horizon N, steps (seed 001: 50)", low=1, high=MAX_HORIZON)
+    q1: float = option(1000.0, "weight of the arm angle theta (seed 001 sec. 4: 1000)", low=0.0)
+    q2: float = option(5.0, "weight of the pendulum angle alpha (seed 001 sec. 4: 5)", low=0.0)
+    r: float = option(1.0, "weight of the input (of its increment in the integral variant), 1/V^2", low=0.0, low_exclusive=True)
 
 
 def lifted_gains(A: np.ndarray, B: np.ndarray, C: np.ndarray, settings: LiftedMPCSettings) -> tuple[np.ndarray, np.ndarray]:
@@ -96,9 +102,10 @@ class LiftedMPC:
         self._u_prev = 0.0
         self._x_prev: np.ndarray | None = None
         self._d_hat = 0.0
+        self._failures = self._fallback = 0.0
 
     def _state(self, y) -> np.ndarray:
-        return np.array([float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])])
+        return measured_state(y)
 
     def step(self, y, t: float) -> float:
         x = self._state(y)
@@ -114,12 +121,21 @@ class LiftedMPC:
                     self._d_hat = float(self._pinv_B @ residual)
                 self._x_prev = x
                 u -= self._d_hat
+        # The law is a fixed gain (no solver can fail), but a non-finite input (a non-finite
+        # reference or disturbance estimate) is caught the same way: hold the last voltage.
+        self._failures = self._fallback = 0.0 if np.isfinite(u) else 1.0
+        if self._fallback:
+            u = self._u_prev
+            self._d_hat = 0.0 if not np.isfinite(self._d_hat) else self._d_hat
         u_applied = min(max(u, -self._v_limit), self._v_limit)  # what the amplifier will apply
         self._u_prev = u_applied
         return u
 
     def internals(self) -> dict[str, float]:
-        return {"disturbance_estimate": self._d_hat} if self.variant == "compensated" else {}
+        values = {"solver_failures": self._failures, "fallback_steps": self._fallback}
+        if self.variant == "compensated":
+            values["disturbance_estimate"] = self._d_hat
+        return values
 
 
 def _make(context: ControllerContext, name: str, variant: str) -> LiftedMPC:
@@ -139,4 +155,9 @@ def make_lifted_mpc_integral(context: ControllerContext) -> LiftedMPC:
 def make_lifted_mpc_compensated(context: ControllerContext) -> LiftedMPC:
     """Seed 001 MPC with uncertainty compensation, eq. (12)-(17)."""
     return _make(context, "lifted_mpc_compensated", "compensated")
+
+
+for _factory in (make_lifted_mpc, make_lifted_mpc_integral, make_lifted_mpc_compensated):
+    _factory.settings_type = LiftedMPCSettings
+del _factory
 

@@ -30,22 +30,27 @@ from furuta_bench.dynamics import FurutaDynamics
 from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
 
-from furuta_controllers._model import upright_model, wrap
-from furuta_controllers._settings import settings_from_options
+from furuta_controllers._model import measured_state, upright_model
+from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.lqr import design_lqr
-from furuta_controllers.mpc._common import TrackingMPCSettings, arm_limit, clipped_references, lqr_fallback
+from furuta_controllers.mpc._common import MAX_HORIZON, TrackingMPCSettings, arm_limit, clipped_references, lqr_fallback
 
 __all__ = ["NonlinearMPCSettings", "NonlinearMPC", "discrete_model", "make_nmpc", "make_nmpc_ipopt"]
 
 
 @dataclasses.dataclass(frozen=True)
 class NonlinearMPCSettings(TrackingMPCSettings):
-    time_budget: float = math.nan
-    """IPOPT's wall-clock budget (max_cpu_time), s. NaN (default): no clock limit, only
-    ``max_iterations``, so that runs stay bit-identical; a clock budget makes the result depend
-    on the machine's load."""
-    max_iterations: float = 30.0
-    """IPOPT's iteration budget (deterministic)."""
+    """The tracking MPC's settings and IPOPT's budgets (``nmpc_ipopt`` only).
+
+    ``time_budget`` is off by default: a wall-clock limit makes the result depend on the
+    machine's load, while ``max_iterations`` keeps runs bit-identical.
+    """
+
+    horizon: int = option(20, "prediction horizon N, steps (at least 2 shooting intervals)", low=2, high=MAX_HORIZON)
+    time_budget: float | None = option(
+        None, "IPOPT's wall-clock budget (max_cpu_time), s; none: no clock limit (deterministic)", low=0.0, low_exclusive=True
+    )
+    max_iterations: int = option(30, "IPOPT's iteration budget per period (deterministic)", low=1, high=10000)
 
 
 def _require_casadi():
@@ -126,7 +131,7 @@ class NonlinearMPC:
         return lqr_fallback(self.K, self._hold, x, r0, self._v_limit)
 
     def step(self, y, t: float) -> float:
-        x = np.array([float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])])
+        x = measured_state(y)
         r = self._references(t)
         u = self._rti(x, r) if self.method == "rti" else self._solve_ipopt(x, r)
         return u if math.isfinite(u) else self._fallback_input(x, r[0])
@@ -208,8 +213,8 @@ class NonlinearMPC:
         w = ca.vertcat(ca.vec(X), U)
         nlp = {"x": w, "p": ca.vertcat(p_x0, p_r), "f": cost, "g": ca.vertcat(*gaps)}
         ipopt = {"print_level": 0, "max_iter": int(s.max_iterations), "tol": 1e-6, "warm_start_init_point": "yes", "sb": "yes"}
-        if not math.isnan(s.time_budget):
-            ipopt["max_cpu_time"] = s.time_budget
+        if s.time_budget is not None:
+            ipopt["max_cpu_time"] = float(s.time_budget)
         options = {"print_time": False, "ipopt": ipopt}
         self._nlp = ca.nlpsol("nmpc", "ipopt", nlp, options)
         lbx = np.full((4, N + 1), -np.inf)
@@ -264,3 +269,7 @@ def make_nmpc(context: ControllerContext) -> NonlinearMPC:
 def make_nmpc_ipopt(context: ControllerContext) -> NonlinearMPC:
     """Nonlinear MPC solved to convergence by IPOPT, iteration budget 30 (N = 20)."""
     return NonlinearMPC(context, settings_from_options(NonlinearMPCSettings(), context.options, "nmpc_ipopt"), "ipopt")
+
+
+make_nmpc.settings_type = NonlinearMPCSettings
+make_nmpc_ipopt.settings_type = NonlinearMPCSettings

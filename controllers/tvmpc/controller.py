@@ -17,6 +17,14 @@ Each period ``h``, at the measured state ``x_m`` (all states measured, Assumptio
 4. ``eta = -Omega^-1 psi x`` (eq. (23)) or, with constraints, the QP of eq. (28) by OSQP;
    ``udot = L(0)' eta`` (eq. (26)-(27)) and ``u = u_prev + h udot`` (eq. (29)-(31)).
 
+Failures, checked every period: a QP that OSQP does not solve (status by name), a non-convex
+QP (``Omega`` not positive definite: Case A's is numerically indefinite, so with constraints
+every period fails) or non-finite coefficients. The controller then applies the previous
+plan shifted by one period, exactly (``L(tau + h) = e^{A_p h} L(tau)``, so
+``eta <- e^{A_p' h} eta``), for at most ``max_shift_steps`` periods, then the unconstrained
+law of eq. (23) (the voltage clipped), and ``udot = 0`` if even that is not finite;
+``internals()`` reports ``solver_failures`` and ``fallback_steps`` per period.
+
 ``internals()`` exposes what seed 000 plots: the condition number of ``Omega``, the largest
 real part of the prediction model's eigenvalues (Hurwitz or not, Fig. 9/15), the fitness
 ``||A_m(x_pred) - A_m(x_m)||`` of the previous period's one-step prediction (Fig. 8/13) and
@@ -35,38 +43,54 @@ from furuta_bench.dynamics import FurutaDynamics
 from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
 
-from furuta_controllers._model import wrap
-from furuta_controllers._settings import settings_from_options
+from furuta_controllers._model import measured_state
+from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.tvmpc.laguerre import laguerre_generator
 from furuta_controllers.tvmpc.prediction import LaguerreCost
 from furuta_controllers.tvmpc.sdc import decompose, input_matrix
 
-__all__ = ["TVMPCSettings", "CASE_A", "CASE_B", "TVMPC", "make_tvmpc_case_a", "make_tvmpc_case_b"]
+__all__ = ["TVMPCSettings", "TVMPCCaseASettings", "TVMPCCaseBSettings", "CASE_A", "CASE_B", "TVMPC", "make_tvmpc_case_a", "make_tvmpc_case_b"]
 
 _C_M = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])  # outputs theta, dtheta
 
 
 @dataclasses.dataclass(frozen=True)
 class TVMPCSettings:
-    prediction_horizon: float = 2.0
-    """T_p, s."""
-    q: float = 1.0
-    """Q = q C'C on the augmented state (the output errors)."""
-    r: float = 0.1
-    p: float = 1.1
-    """Laguerre scaling factor."""
-    n_laguerre: float = 50.0
-    gamma: float = 0.0
-    """Exponential data weighting; 0 = off (Case A)."""
-    beta: float = 0.0
-    """Prescribed degree of stability (only with gamma > 0)."""
-    constraints: float = 0.0
-    """1: enforce |V| <= V_max over the horizon with OSQP (eq. (28)); 0: the unconstrained law."""
+    """Seed 000's tuning: horizon, weights, Laguerre basis, exponential data weighting,
+    and whether the voltage limit is a constraint of the QP (eq. (28))."""
+
+    prediction_horizon: float = option(2.0, "prediction horizon T_p, s", low=0.0, high=60.0, low_exclusive=True)
+    q: float = option(1.0, "Q = q C'C on the augmented state (the output errors)", low=0.0)
+    r: float = option(0.1, "R_L = r I, weight of the Laguerre coefficients", low=0.0, low_exclusive=True)
+    p: float = option(1.1, "Laguerre scaling factor, 1/s", low=0.0, low_exclusive=True)
+    n_laguerre: int = option(50, "number of Laguerre functions N", low=1, high=200)
+    gamma: float = option(0.0, "exponential data weighting, 1/s; 0: off (Case A)", low=0.0)
+    beta: float = option(0.0, "prescribed degree of stability, 1/s (only with gamma > 0)")
+    constraints: bool = option(False, "enforce |V| <= V_max over the horizon with OSQP (eq. (28)); false: the unconstrained law")
+    max_shift_steps: int = option(
+        10, "after a failed solve, periods the previous plan may be applied shifted before the unconstrained law", low=0, high=1000
+    )
 
 
-CASE_A = TVMPCSettings(q=800.0, r=0.01, gamma=0.0, beta=0.0)
+@dataclasses.dataclass(frozen=True)
+class TVMPCCaseASettings(TVMPCSettings):
+    """Seed 000 Table 3 (Case A: no exponential data weighting)."""
+
+    q: float = option(800.0, "Q = q C'C on the augmented state (the output errors)", low=0.0)
+    r: float = option(0.01, "R_L = r I, weight of the Laguerre coefficients", low=0.0, low_exclusive=True)
+
+
+@dataclasses.dataclass(frozen=True)
+class TVMPCCaseBSettings(TVMPCSettings):
+    """Seed 000 Table 4 (Case B: exponential data weighting, gamma = 15, beta = -0.1)."""
+
+    gamma: float = option(15.0, "exponential data weighting, 1/s; 0: off (Case A)", low=0.0)
+    beta: float = option(-0.1, "prescribed degree of stability, 1/s (only with gamma > 0)")
+
+
+CASE_A = TVMPCCaseASettings()
 """Seed 000 Table 3."""
-CASE_B = TVMPCSettings(q=1.0, r=0.1, gamma=15.0, beta=-0.1)
+CASE_B = TVMPCCaseBSettings()
 """Seed 000 Table 4."""
 
 
@@ -84,6 +108,9 @@ class TVMPC:
         self._cost = LaguerreCost(self.A_p, self.L0, s.prediction_horizon)
         C = np.hstack([np.zeros((2, 4)), np.eye(2)])
         self.Q = s.q * C.T @ C
+        # one period on, the plan udot(tau) = L(tau)' eta becomes L(tau)' (e^{A_p' h} eta), since
+        # L(tau + h) = e^{A_p h} L(tau): the previous plan shifted, exactly
+        self._shift = scipy.linalg.expm(self.A_p * self._period).T
         self._constraint_rows = None
         if s.constraints:
             self._setup_constraints()
@@ -99,6 +126,10 @@ class TVMPC:
         self._indefinite = 0.0
         self._predicted_next: np.ndarray | None = None
         self._P: np.ndarray | None = None
+        self._plan: np.ndarray | None = None  # eta of the last solved period, shifted while it is used
+        self._plan_age = 0
+        self._failures = self._fallback = 0.0
+        self.last_status = "not_solved"
 
     # --- model -----------------------------------------------------------------------------------
     def augmented_model(self, x_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -125,7 +156,7 @@ class TVMPC:
 
     # --- control ---------------------------------------------------------------------------------
     def step(self, y, t: float) -> float:
-        x_m = np.array([float(y[0]), wrap(float(y[1])), float(y[2]), float(y[3])])
+        x_m = measured_state(y)
         A, B, A_m = self.augmented_model(x_m)
         self._steps += 1
         diagnostics = self._steps % 10 == 1  # condition number and fitness every 10th period (0.2 ms)
@@ -144,11 +175,13 @@ class TVMPC:
         r, r_rate = self._reference(t), self._reference_rate(t)
         z = self._dynamics.f(x_m, self._u)  # xdot_m: the model's, the accelerations are not measured
         x = np.concatenate([z, [x_m[0] - r, x_m[2] - r_rate]])
-        if self._constraint_rows is not None:
-            eta = self._constrained_eta(Omega, psi @ x)
+        linear = psi @ x
+        eta = self._constrained_eta(Omega, linear) if self._constraint_rows is not None else self._unconstrained_eta(Omega, linear)
+        if eta is not None:
+            self._plan, self._plan_age = eta, 0
+            self._failures = self._fallback = 0.0
         else:
-            solution, self._indefinite = _solve_spd(Omega, psi @ x)
-            eta = -solution
+            eta = self._fallback_eta(Omega, linear)
         self._udot = float(self.L0 @ eta)
         # eq. (29)-(31), the integrated voltage held inside the limit: the plant cannot apply
         # more, and the model's z = f(x, u) must see the voltage that was applied (anti-windup)
@@ -177,31 +210,51 @@ class TVMPC:
         A_p_inv = np.linalg.inv(self.A_p)
         self._constraint_rows = np.array([A_p_inv @ (scipy.linalg.expm(self.A_p * tau) - np.eye(len(self.L0))) @ self.L0 for tau in taus])
 
-    def _constrained_eta(self, Omega: np.ndarray, linear: np.ndarray) -> np.ndarray:
-        import osqp
-        import scipy.sparse
+    def _unconstrained_eta(self, Omega: np.ndarray, linear: np.ndarray) -> np.ndarray | None:
+        """``-Omega^-1 psi x`` (eq. (23)); None if the solve gave non-finite coefficients."""
+        solution, self._indefinite = _solve_spd(Omega, linear)
+        if not np.all(np.isfinite(solution)):
+            self.last_status = "non_finite"
+            return None
+        self.last_status = "solved"
+        return -solution
 
-        rows = self._constraint_rows
+    def _constrained_eta(self, Omega: np.ndarray, linear: np.ndarray) -> np.ndarray | None:
+        """The QP of eq. (28) by OSQP; None (``last_status`` says why) when it is not solved.
+
+        A QP whose Hessian ``Omega`` is not positive definite (Case A: cond ~1e20, numerically
+        indefinite) is non-convex: OSQP's setup would raise, so it is not called."""
+        try:
+            scipy.linalg.cho_factor(Omega, check_finite=False)
+        except np.linalg.LinAlgError:
+            self._indefinite = 1.0
+            self.last_status = "non_convex"
+            return None
+        self._indefinite = 0.0
         lower = -self._v_limit - self._u
         upper = self._v_limit - self._u
-        solver = osqp.OSQP()
-        solver.setup(
-            scipy.sparse.triu(scipy.sparse.csc_matrix(2.0 * Omega), format="csc"),
-            2.0 * linear,
-            scipy.sparse.csc_matrix(rows),
-            np.full(len(rows), lower),
-            np.full(len(rows), upper),
-            verbose=False,
-            eps_abs=1e-7,
-            eps_rel=1e-7,
-            polishing=True,
-        )
-        result = solver.solve(raise_error=False)
-        if str(result.info.status).lower() != "solved" or result.x is None or not np.all(np.isfinite(result.x)):
-            eta, self._indefinite = _solve_spd(Omega, linear)  # the unconstrained law (u is clipped)
-            return -eta
-        self._indefinite = 0.0
-        return np.asarray(result.x)
+        status, eta = _solve_osqp(2.0 * Omega, 2.0 * linear, self._constraint_rows, lower, upper)
+        if status != "solved" or eta is None or not np.all(np.isfinite(eta)):
+            self.last_status = status if status != "solved" else "non_finite"
+            return None
+        self.last_status = "solved"
+        return eta
+
+    def _fallback_eta(self, Omega: np.ndarray, linear: np.ndarray) -> np.ndarray:
+        """After a failed solve: the previous plan shifted by one period (for at most
+        ``max_shift_steps`` periods), then the unconstrained law of eq. (23) (the voltage is
+        clipped), and if even that is not finite, ``udot = 0`` (hold the voltage)."""
+        self._failures = self._fallback = 1.0
+        if self._plan is not None and self._plan_age < self.settings.max_shift_steps:
+            self._plan = self._shift @ self._plan
+            self._plan_age += 1
+            return self._plan
+        self._plan = None
+        if self._constraint_rows is not None:
+            solution, self._indefinite = _solve_spd(Omega, linear)
+            if np.all(np.isfinite(solution)):
+                return -solution
+        return np.zeros(len(self.L0))
 
     def internals(self) -> dict[str, float]:
         return {
@@ -210,7 +263,37 @@ class TVMPC:
             "fitness": self._fitness,
             "dV_dt": self._udot,
             "omega_indefinite": self._indefinite,
+            "solver_failures": self._failures,
+            "fallback_steps": self._fallback,
         }
+
+
+def _solve_osqp(P: np.ndarray, q: np.ndarray, rows: np.ndarray, lower: float, upper: float) -> tuple[str, np.ndarray | None]:
+    """``min 1/2 z' P z + q' z`` s.t. ``lower <= rows z <= upper`` by OSQP; ``(status name, z)``.
+
+    OSQP does not raise on a failed solve (``raise_error=False``) but its setup raises
+    ``OSQPException`` on a non-convex problem: that is reported as a status too."""
+    import osqp
+    import scipy.sparse
+
+    solver = osqp.OSQP()
+    try:
+        solver.setup(
+            scipy.sparse.triu(scipy.sparse.csc_matrix(P), format="csc"),
+            q,
+            scipy.sparse.csc_matrix(rows),
+            np.full(len(rows), lower),
+            np.full(len(rows), upper),
+            verbose=False,
+            eps_abs=1e-7,
+            eps_rel=1e-7,
+            polishing=True,
+        )
+    except osqp.OSQPException as error:
+        return f"setup_failed_{error}", None
+    result = solver.solve(raise_error=False)
+    status = str(result.info.status).lower().replace(" ", "_")
+    return status, (None if result.x is None else np.asarray(result.x))
 
 
 def _solve_spd(Omega: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
@@ -275,3 +358,7 @@ def make_tvmpc_case_a(context: ControllerContext) -> TVMPC:
 def make_tvmpc_case_b(context: ControllerContext) -> TVMPC:
     """Seed 000 TV-MPC, Case B (Table 4: exponential data weighting, gamma = 15, beta = -0.1)."""
     return TVMPC(context, settings_from_options(CASE_B, context.options, "tvmpc_case_b"))
+
+
+make_tvmpc_case_a.settings_type = TVMPCCaseASettings
+make_tvmpc_case_b.settings_type = TVMPCCaseBSettings

@@ -166,7 +166,8 @@ class Device:
         balanced: the channel kept at 0 (upright), wrapped if an angle, or None.
         disturbances: torque disturbance kinds (``voltage`` disturbances are generic).
         sensor_spec: default sensor specification (a frozen dataclass; scenarios override fields).
-        make_sensor: ``(spec, period, rng) -> Sensor``.
+        make_sensor: ``(spec, period, rng, true_params) -> Sensor`` (the true parameters: a sensor
+            may depend on the plant's geometry, as the NXT's wheel encoders on its track width).
         watchdogs: protective limits checked at tick boundaries.
         analytic: ``(params, variant) -> AnalyticModel``, or None when the device has none.
         analytic_variants: names accepted by ``analytic``; the first is ``simulator=analytic``'s.
@@ -193,7 +194,7 @@ class Device:
     balanced: str | None
     disturbances: tuple[DisturbanceChannel, ...]
     sensor_spec: Any
-    make_sensor: Callable[[Any, float, np.random.Generator], Sensor]
+    make_sensor: Callable[[Any, float, np.random.Generator, Any], Sensor]
     watchdogs: tuple[Watchdog, ...] = ()
     analytic: Callable[[Any, str], AnalyticModel] | None = None
     analytic_variants: tuple[str, ...] = ()

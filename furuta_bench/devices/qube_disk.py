@@ -61,7 +61,7 @@ class DiskSensorSpec:
         return 2.0 * math.pi / self.counts if self.counts else 0.0
 
 
-def make_disk_sensor(spec: DiskSensorSpec, period: float, rng: np.random.Generator) -> EncoderSensor:
+def make_disk_sensor(spec: DiskSensorSpec, period: float, rng: np.random.Generator, params=None) -> EncoderSensor:
     """``y = [disk angle (encoder), disk rate (filtered difference, ideal, or NaN)]``."""
     return EncoderSensor(
         (spec.resolution,),

@@ -62,17 +62,47 @@ def require_rerun():
 
 
 def write_recording(path: str | os.PathLike, *, application_id: str, recording_id: str, blueprint, log: Callable) -> pathlib.Path:
-    """Open a file sink, call ``log(rr, recording)``, close it; the file appears atomically."""
+    """Open a file sink, call ``log(rr, recording)``, close it; the file appears atomically.
+
+    Every stream opened here is closed and released, so a suite writing thousands of
+    recordings in one process keeps its memory (issue 16, item 21). With rerun-sdk 0.41,
+    ``RecordingStream.save(path, default_blueprint=...)`` leaks about 0.9 MB and two threads per
+    recording (measured: 245 threads after 120 recordings): the blueprint's in-memory stream
+    and its memory sink keep each other alive, and a dropped recording stays registered until
+    ``flush_and_cleanup_orphaned_recordings`` runs (as ``rr.init`` does). So the blueprint
+    stream is built here and disconnected once the file sink holds its contents, the recording
+    is neither the global nor the thread default, and the orphans are swept afterwards.
+    """
     rr = require_rerun()
+    import rerun_bindings
 
     def write(temp: pathlib.Path) -> None:
-        recording = rr.RecordingStream(application_id, recording_id=recording_id)
-        recording.save(str(temp), default_blueprint=blueprint)
-        log(rr, recording)
-        recording.flush()
-        recording.disconnect()
+        recording = rr.RecordingStream(application_id, recording_id=recording_id, make_default=False, make_thread_default=False)
+        try:
+            blueprint_stream = _blueprint_stream(rr, rerun_bindings, application_id, blueprint)
+            try:
+                storage = blueprint_stream.memory_recording().storage
+                rerun_bindings.save(path=str(temp), default_blueprint=storage, recording=recording.to_native(), write_footer=True)
+            finally:
+                blueprint_stream.disconnect()  # the file sink has copied the blueprint; this breaks the cycle
+            log(rr, recording)
+            recording.flush()
+        finally:
+            recording.disconnect()
+            del recording
+            rerun_bindings.flush_and_cleanup_orphaned_recordings()
 
     return write_atomic(path, write)
+
+
+def _blueprint_stream(rr, rerun_bindings, application_id: str, blueprint):
+    """A blueprint stream holding ``blueprint`` (what rerun's ``create_in_memory_blueprint`` builds, kept to close it)."""
+    stream = rr.RecordingStream._from_native(
+        rerun_bindings.new_blueprint(application_id=application_id, make_default=False, make_thread_default=False, default_enabled=True)
+    )
+    stream.set_time("blueprint", sequence=0)
+    blueprint.to_blueprint()._log_to_stream(stream)
+    return stream
 
 
 def _send_series(rr, recording, series: Sequence[Series]) -> None:

@@ -1,0 +1,299 @@
+"""Learned policies as contestants: a policy ``obs -> action`` run by the benchmark's runner.
+
+A policy trained in the Gymnasium environment (:mod:`furuta_bench.gym`) sees an observation
+built from the sensor reading ``y`` (cos/sin of the angle channels, the other channels raw,
+the tracking error when the scenario has a reference) and returns an action in [-1, 1] per
+motor; volts = action x the scenario's voltage limit. :class:`PolicyController` rebuilds the
+same float32 observation from ``step(y, t)`` with the same numpy operations, so the policy
+acts in ``furuta-bench run`` exactly as it acted in the environment: same seed, same
+trajectory, bit for bit (tests/test_gym.py). The observation labels a policy was trained on
+are stored with it and checked against the device when it is loaded.
+
+Policy files (no pickle, no deep-learning stack): ``.npz`` or ``.json`` holding
+``format = "furuta-bench-policy-1"``, ``device``, ``measurement_labels``,
+``observation_labels``, the layers ``weights_0, biases_0, ...`` (``weights_i`` of shape
+(out, in)) and an ``info`` record (training command, seed, scores). The network is
+``tanh`` on every hidden layer, linear at the output, clipped to [-1, 1] and rounded to
+float32 (the action space's type); one layer is a linear policy ``a = W obs + b``.
+
+Use::
+
+    furuta-bench run --scenario qube/balance-v1 --controller furuta_controllers.learned:make_learned --set ctrl.policy=my_policy.npz
+
+(``--controller furuta_controllers.learned:make_learned`` needs no registration), or
+``policy_factory(policy)`` for a policy held in memory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.resources
+import json
+import pathlib
+import re
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+from furuta_controllers._settings import option, settings_from_options
+
+from furuta_bench.errors import ConfigError
+from furuta_bench.interfaces import ControllerContext
+
+__all__ = [
+    "POLICY_FORMAT",
+    "CommittedPolicySettings",
+    "LearnedSettings",
+    "ObservationEncoder",
+    "Policy",
+    "PolicyController",
+    "load_policy",
+    "make_ars_balance",
+    "make_learned",
+    "policy_factory",
+    "save_policy",
+]
+
+POLICY_FORMAT = "furuta-bench-policy-1"
+_TRIG = re.compile(r"^(cos|sin)\((\w+)\)$")
+_ERROR = re.compile(r"^(\w+) - ref$")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Policy:
+    """A tanh network (one layer: a linear policy) and the observation layout it was trained on."""
+
+    weights: tuple[np.ndarray, ...]
+    biases: tuple[np.ndarray, ...]
+    device: str
+    measurement_labels: tuple[str, ...]
+    observation_labels: tuple[str, ...]
+    info: Mapping[str, object] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        weights = tuple(np.array(w, dtype=np.float64) for w in self.weights)
+        biases = tuple(np.array(b, dtype=np.float64).reshape(-1) for b in self.biases)
+        object.__setattr__(self, "weights", weights)
+        object.__setattr__(self, "biases", biases)
+        object.__setattr__(self, "measurement_labels", tuple(self.measurement_labels))
+        object.__setattr__(self, "observation_labels", tuple(self.observation_labels))
+        if not weights or len(weights) != len(biases):
+            raise ConfigError(f"policy: expected as many weight matrices as bias vectors (>= 1), got {len(weights)} and {len(biases)}")
+        width = len(self.observation_labels)
+        for i, (w, b) in enumerate(zip(weights, biases)):
+            if w.ndim != 2 or w.shape[1] != width or b.shape != (w.shape[0],):
+                raise ConfigError(f"policy: layer {i}: weights {w.shape} and biases {b.shape} do not fit an input of {width}")
+            if not (np.all(np.isfinite(w)) and np.all(np.isfinite(b))):
+                raise ConfigError(f"policy: layer {i}: weights and biases must be finite")
+            width = w.shape[0]
+
+    @property
+    def n_outputs(self) -> int:
+        return self.weights[-1].shape[0]
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        """The action (float32, in [-1, 1]) for one float32 observation."""
+        h = np.asarray(observation, dtype=np.float64)
+        last = len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            h = w @ h + b
+            if i < last:
+                h = np.tanh(h)
+        return np.clip(h, -1.0, 1.0).astype(np.float32)
+
+    __call__ = act
+
+
+class ObservationEncoder:
+    """``y, t -> observation``: :mod:`furuta_bench.gym.observation` rebuilt from its labels.
+
+    The labels come in the environment's order: ``cos(a), sin(a)`` per angle, then raw
+    measurement names, then at most one ``name - ref`` or ``-ref``.
+    """
+
+    def __init__(self, observation_labels: Sequence[str], measurement_labels: Sequence[str]) -> None:
+        labels, measured = list(observation_labels), list(measurement_labels)
+        where = "policy: observation_labels"
+
+        def index(name: str) -> int:
+            if name not in measured:
+                raise ConfigError(f"{where}: {name!r} is not a measurement of the device ({', '.join(measured)})")
+            return measured.index(name)
+
+        trig: list[int] = []
+        i = 0
+        while i + 1 < len(labels) and _TRIG.match(labels[i]):
+            first, second = _TRIG.match(labels[i]), _TRIG.match(labels[i + 1])
+            if not (second and first.group(1) == "cos" and second.group(1) == "sin" and first.group(2) == second.group(2)):
+                raise ConfigError(f"{where}: expected cos(NAME), sin(NAME) pairs, got {labels[i]!r}, {labels[i + 1]!r}")
+            trig.append(index(first.group(2)))
+            i += 2
+        raw: list[int] = []
+        while i < len(labels) and labels[i] in measured:
+            raw.append(index(labels[i]))
+            i += 1
+        self.with_reference, self.tracked_index = False, None
+        if i < len(labels):
+            error = _ERROR.match(labels[i])
+            if labels[i] != "-ref" and not error:
+                raise ConfigError(f"{where}: unexpected label {labels[i]!r} (expected cos(NAME), sin(NAME), NAME, NAME - ref or -ref)")
+            self.with_reference = True
+            self.tracked_index = index(error.group(1)) if error else None
+            i += 1
+        if i != len(labels):
+            raise ConfigError(f"{where}: nothing may follow the reference entry, got {labels[i:]!r}")
+        self.trig_index, self.raw_index = np.array(trig, dtype=int), np.array(raw, dtype=int)
+        self.size = len(labels)
+
+    def encode(self, y: np.ndarray, reference_value: float) -> np.ndarray:
+        """The float32 observation, computed as the environment computes it."""
+        angles = y[self.trig_index]
+        cosines, sines = np.cos(angles), np.sin(angles)
+        trig = np.empty(2 * len(angles))
+        trig[0::2], trig[1::2] = cosines, sines
+        parts = [trig, y[self.raw_index]]
+        if self.with_reference:
+            tracked = 0.0 if self.tracked_index is None else y[self.tracked_index]
+            parts.append(np.array([tracked - reference_value]))
+        return np.concatenate(parts).astype(np.float32)
+
+
+class PolicyController:
+    """Runs a policy as a benchmark controller: ``step(y, t)`` -> volts."""
+
+    def __init__(self, policy: Callable[[np.ndarray], np.ndarray], encoder: ObservationEncoder, context: ControllerContext) -> None:
+        self.policy, self.encoder = policy, encoder
+        self.reference = context.reference
+        self.voltage_limit = float(context.voltage_limit)
+        self.single = context.n_inputs == 1
+        self.n_inputs = context.n_inputs
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, y, t: float):
+        observation = self.encoder.encode(np.asarray(y, dtype=np.float64), self.reference(t))
+        action = np.asarray(self.policy(observation), dtype=np.float32).reshape(-1)
+        if action.shape != (self.n_inputs,):
+            raise ValueError(f"the policy returned {action.shape[0]} actions for a device with {self.n_inputs} input(s)")
+        volts = action.astype(np.float64) * self.voltage_limit
+        return float(volts[0]) if self.single else volts
+
+
+def _check_device(policy: Policy, context: ControllerContext) -> None:
+    if policy.device != context.device:
+        raise ConfigError(f"policy: trained for device {policy.device!r}, the scenario's device is {context.device!r}")
+    if policy.n_outputs != context.n_inputs:
+        raise ConfigError(f"policy: {policy.n_outputs} output(s), the device {context.device} has {context.n_inputs} input(s)")
+
+
+def policy_factory(policy: Policy):
+    """A controller factory for ``policy`` (in memory): the adapter every learned contestant uses."""
+
+    def make(context: ControllerContext) -> PolicyController:
+        _check_device(policy, context)
+        encoder = ObservationEncoder(policy.observation_labels, policy.measurement_labels)
+        return PolicyController(policy.act, encoder, context)
+
+    return make
+
+
+# --- files -------------------------------------------------------------------------------------
+def _record(policy: Policy) -> dict[str, object]:
+    record: dict[str, object] = {
+        "format": POLICY_FORMAT,
+        "device": policy.device,
+        "measurement_labels": list(policy.measurement_labels),
+        "observation_labels": list(policy.observation_labels),
+        "info": dict(policy.info),
+    }
+    for i, (w, b) in enumerate(zip(policy.weights, policy.biases)):
+        record[f"weights_{i}"], record[f"biases_{i}"] = w, b
+    return record
+
+
+def save_policy(path: str | pathlib.Path, policy: Policy) -> pathlib.Path:
+    """Write ``policy`` as ``.npz`` or ``.json`` (by the suffix); returns the path."""
+    path = pathlib.Path(path)
+    record = _record(policy)
+    if path.suffix == ".json":
+        plain = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in record.items()}
+        path.write_text(json.dumps(plain, indent=1) + "\n", encoding="utf-8")
+    elif path.suffix == ".npz":
+        arrays = {k: (v if isinstance(v, np.ndarray) else np.array(json.dumps(v) if isinstance(v, dict) else v)) for k, v in record.items()}
+        np.savez(path, **arrays)
+    else:
+        raise ConfigError(f"policy file {path}: expected a .npz or .json name")
+    return path
+
+
+def load_policy(path: str | pathlib.Path) -> Policy:
+    """Read a policy file written by :func:`save_policy` (ConfigError naming what is wrong)."""
+    path = pathlib.Path(path)
+    try:
+        if path.suffix == ".json":
+            record = json.loads(path.read_text(encoding="utf-8"))
+        elif path.suffix == ".npz":
+            with np.load(path, allow_pickle=False) as data:
+                record = {k: data[k] for k in data.files}
+            for key in ("format", "device"):
+                if key in record:
+                    record[key] = str(record[key])
+            for key in ("measurement_labels", "observation_labels"):
+                if key in record:
+                    record[key] = [str(v) for v in record[key]]
+            record["info"] = json.loads(str(record["info"])) if "info" in record else {}
+        else:
+            raise ConfigError(f"policy file {path}: expected a .npz or .json file")
+    except OSError as error:
+        raise ConfigError(f"policy file {path}: cannot read ({error.strerror or error})") from None
+    except (ValueError, KeyError) as error:
+        raise ConfigError(f"policy file {path}: not a policy file ({type(error).__name__}: {error})") from None
+    if not isinstance(record, dict) or record.get("format") != POLICY_FORMAT:
+        raise ConfigError(f"policy file {path}: format: expected {POLICY_FORMAT!r}")
+    for key in ("device", "measurement_labels", "observation_labels"):
+        if key not in record:
+            raise ConfigError(f"policy file {path}: missing {key!r}")
+    n_layers = sum(1 for key in record if key.startswith("weights_"))
+    try:
+        weights = tuple(np.asarray(record[f"weights_{i}"], dtype=np.float64) for i in range(n_layers))
+        biases = tuple(np.asarray(record[f"biases_{i}"], dtype=np.float64) for i in range(n_layers))
+    except KeyError as error:
+        raise ConfigError(f"policy file {path}: missing {error.args[0]!r}") from None
+    return Policy(weights, biases, record["device"], record["measurement_labels"], record["observation_labels"], record.get("info") or {})
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnedSettings:
+    """The policy file to run."""
+
+    policy: str = option("", "path of the policy file (.npz or .json, see furuta_controllers.learned)")
+
+
+def make_learned(context: ControllerContext) -> PolicyController:
+    """A saved policy (``ctrl.policy=FILE``) as a controller."""
+    settings = settings_from_options(LearnedSettings(), context.options, "learned")
+    if not settings.policy:
+        raise ConfigError("controller learned: ctrl.policy: expected the path of a policy file (.npz or .json)")
+    return policy_factory(load_policy(settings.policy))(context)
+
+
+make_learned.settings_type = LearnedSettings
+
+
+@dataclasses.dataclass(frozen=True)
+class CommittedPolicySettings:
+    """A committed policy takes no options (any ``ctrl.NAME`` is rejected)."""
+
+
+def make_ars_balance(context: ControllerContext) -> PolicyController:
+    """The committed ARS linear policy for QUBE balance (``policies/ars_balance.json``; its
+    ``info`` record holds the training command, seed and scores)."""
+    settings_from_options(CommittedPolicySettings(), context.options, "ars_balance")
+    resource = importlib.resources.files("furuta_controllers").joinpath("policies/ars_balance.json")
+    with importlib.resources.as_file(resource) as path:
+        policy = load_policy(path)
+    return policy_factory(policy)(context)
+
+
+make_ars_balance.settings_type = CommittedPolicySettings
+make_ars_balance.devices = ("qube",)
