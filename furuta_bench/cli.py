@@ -14,32 +14,10 @@ import sys
 from collections.abc import Sequence
 
 from furuta_bench.errors import ConfigError
+from furuta_bench.set_arguments import parse_set_arguments
 from furuta_bench.devices import all_devices, device_names
 
 __all__ = ["main", "parse_set_arguments", "build_parser"]
-
-
-def parse_set_arguments(items: Sequence[str]) -> dict[str, float | str]:
-    """``["mp=0.026", "sensor.velocity=ideal"]`` -> ``{"mp": 0.026, "sensor.velocity": "ideal"}``.
-
-    Values are numbers where they parse as numbers, else strings (whoever uses the key checks it).
-    """
-    settings: dict[str, float | str] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        key, text = key.strip(), text.strip()
-        if not sep or not key or not text:
-            raise ConfigError(f"--set {item!r}: expected key=value, e.g. --set mp=0.026")
-        try:
-            value: float | str = float(text)
-        except ValueError:
-            value = text
-        if isinstance(value, float) and not math.isfinite(value):
-            raise ConfigError(f"--set {item!r}: value must be finite")
-        if key in settings:
-            raise ConfigError(f"--set {key}: given twice")
-        settings[key] = value
-    return settings
 
 
 def rerun_command() -> str:
@@ -341,6 +319,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ilc_trials.build_parser(ilc)
     ilc.set_defaults(handler=ilc_trials.command)
+
+    from furuta_bench.studies import gp_data  # imports no contestant code until it runs
+
+    gp_train = commands.add_parser(
+        "gp-train",
+        help="seed 004's data experiment (eq. 25) and the GP models of eq. (13), for the gp_mpc controller",
+        description="Excite the QUBE in the +-pi/3 band at 100 Hz, differentiate the encoder angles, fit the two GP "
+        "models; writes gp_data.npz and gp_model.npz (use it with --controller gp_mpc --set ctrl.model=OUT/gp_model.npz).",
+    )
+    gp_data.build_parser(gp_train)
+    gp_train.set_defaults(handler=gp_data.command)
 
     fidelity = commands.add_parser(
         "fidelity",

@@ -1,0 +1,124 @@
+"""Seed 004's tracking experiment: gp_mpc on qube/sinusoid-v1 against training-set size and rho.
+
+One data experiment (eq. 25, ``furuta_bench.studies.gp_data``) on the nominal QUBE gives 800
+in-band points; the models of 200 / 400 / 600 / 800 points are its first N points (a shorter
+experiment), each fitted by scikit-learn. Each model then tracks ``0.6 sin t + 0.4 sin 4t``
+(``qube/sinusoid-v1``, 20 s, |V| <= 5 V, T = 20 ms) with the FITC posterior; the rho study
+(Fig. 4b) uses the 200-point model. The model-based ``lqr`` and ``mpc`` on the same scenario
+and ``eic`` (seed 004's baseline: the same EIC structure on the prior) are the baselines;
+``--mismatch mp=0.036`` adds the paper's claim: a true plant the prior gets wrong, a model
+learned on it, gp_mpc against the prior-based controllers there. Prints a markdown table: RMS of
+``e_theta`` and of ``alpha`` over the run, max |alpha|, mean Sigma_d (the paper's Fig. 4b
+number), p99 compute time and the episode status.
+
+Run:  python benchmarks/gp_tracking.py [--sizes 200,400,600,800] [--rhos 0,1,10,40,60,100] [--duration 20] [--mismatch mp=0.036]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import pathlib
+import tempfile
+import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+
+from furuta_bench.registry import load_controller
+from furuta_bench.runner import run
+from furuta_bench.scenarios import get_scenario
+from furuta_bench.studies.gp_data import (
+    ExcitationSettings,
+    collect_gp_data,
+    train_gp_model,
+)
+
+from furuta_controllers.gp.controller import make_eic, make_gp_mpc
+
+
+def episode_row(label: str, scenario, factory, options) -> dict:
+    started = time.perf_counter()
+    trajectory = run(scenario, factory, 0, controller_name=label, controller_options=options)
+    alpha = (trajectory.x[:, 1] + math.pi) % (2.0 * math.pi) - math.pi
+    sigma = trajectory.internals.get("sigma_d")
+    return {
+        "run": label,
+        "status": str(getattr(trajectory.status, "value", trajectory.status)),
+        "rms_e_theta": float(np.sqrt(np.mean((trajectory.x[:, 0] - trajectory.reference) ** 2))),
+        "rms_alpha": float(np.sqrt(np.mean(alpha**2))),
+        "max_alpha": float(np.abs(alpha).max()),
+        "mean_sigma_d": float(np.mean(sigma)) if sigma is not None else float("nan"),
+        "p99_ms": float(np.percentile(trajectory.compute_time, 99) * 1e3),
+        "wall_s": time.perf_counter() - started,
+    }
+
+
+def markdown(rows) -> str:
+    lines = [
+        "| run | status | RMS e_theta (rad) | RMS alpha (rad) | max abs alpha (rad) | mean Sigma_d | compute p99 (ms) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['run']} | {r['status']} | {r['rms_e_theta']:.3f} | {r['rms_alpha']:.4f} | {r['max_alpha']:.3f} | "
+            f"{r['mean_sigma_d']:.4f} | {r['p99_ms']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", default="200,400,600,800")
+    parser.add_argument("--rhos", default="0,1,10,40,60,100")
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--gp", default="fitc", choices=["fitc", "exact"])
+    parser.add_argument(
+        "--mismatch", default="", metavar="KEY=VALUE", help="also: a true plant the prior gets wrong (e.g. mp=0.036): data, 800-point model, gp_mpc vs eic/lqr/mpc on it"
+    )
+    args = parser.parse_args()
+    sizes = [int(s) for s in args.sizes.split(",") if s]
+    rhos = [float(r) for r in args.rhos.split(",") if r]
+    scenario = get_scenario("qube/sinusoid-v1").with_settings({"duration": args.duration})
+    data = collect_gp_data("qube", ExcitationSettings(points=max(sizes)), seed=0)
+    print(f"data: {data.points} in-band points in {data.metadata['experiment_duration']:.1f} s of experiment", flush=True)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = {}
+        for n in sizes:
+            started = time.perf_counter()
+            model = train_gp_model(data.first(n), seed=0)
+            paths[n] = str(model.save(pathlib.Path(tmp) / f"gp_{n}.npz"))
+            print(f"fit {n} points: {time.perf_counter() - started:.1f} s", flush=True)
+            rows.append(episode_row(f"gp_mpc, {n} points, rho = 1", scenario, make_gp_mpc, {"model": paths[n], "gp": args.gp}))
+            print(markdown(rows[-1:]).splitlines()[-1], flush=True)
+        smallest = min(sizes)
+        for rho in rhos:
+            rows.append(
+                episode_row(f"gp_mpc, {smallest} points, rho = {rho:g}", scenario, make_gp_mpc, {"model": paths[smallest], "gp": args.gp, "rho": rho})
+            )
+            print(markdown(rows[-1:]).splitlines()[-1], flush=True)
+    for name, factory in (("eic", make_eic), ("lqr", load_controller("lqr")), ("mpc", load_controller("mpc"))):
+        rows.append(episode_row(name, scenario, factory, {}))
+        print(markdown(rows[-1:]).splitlines()[-1], flush=True)
+    if args.mismatch:
+        key, _, text = args.mismatch.partition("=")
+        overrides = {key: float(text)}
+        wrong = scenario.with_settings(overrides)  # true plant changed, the prior stays nominal
+        data_wrong = collect_gp_data("qube", ExcitationSettings(points=max(sizes)), seed=0, overrides=overrides)
+        with tempfile.TemporaryDirectory() as tmp:
+            path = str(train_gp_model(data_wrong, seed=0).save(pathlib.Path(tmp) / "gp_wrong.npz"))
+            rows.append(episode_row(f"gp_mpc, {max(sizes)} points learned on {args.mismatch}", wrong, make_gp_mpc, {"model": path, "gp": args.gp}))
+            print(markdown(rows[-1:]).splitlines()[-1], flush=True)
+        for name, factory in (("eic", make_eic), ("lqr", load_controller("lqr")), ("mpc", load_controller("mpc"))):
+            rows.append(episode_row(f"{name}, nominal prior, true {args.mismatch}", wrong, factory, {}))
+            print(markdown(rows[-1:]).splitlines()[-1], flush=True)
+    print()
+    print(f"qube/sinusoid-v1, {args.duration:g} s, seed 0, gp = {args.gp}")
+    print(markdown(rows))
+
+
+if __name__ == "__main__":
+    main()
