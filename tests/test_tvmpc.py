@@ -65,14 +65,17 @@ def test_algebraic_omega_and_psi_equal_fine_quadrature(shift):
     Omega, psi = laguerre_cost_matrices(A, B, Q, 0.1, A_p, L0, T)
     Omega_fast, psi_fast = LaguerreCost(A_p, L0, T).matrices(A, B, Q, 0.1)
 
-    def phi_t(t):  # phi(t)' = int_0^t e^{A (t - s)} B L(s)' ds, by adaptive quadrature
-        if t == 0.0:
-            return np.zeros((6, 5))
-        integrand = lambda s: scipy.linalg.expm(A * (t - s)) @ B @ (scipy.linalg.expm(A_p * s) @ L0)[None, :]  # noqa: E731
-        return scipy.integrate.quad_vec(integrand, 0.0, t, epsabs=1e-13)[0]
+    # phi(t)' = int_0^t e^{A (t - s)} B L(s)' ds solves d phi/dt = A phi + B L(t)', phi(0) = 0, with
+    # dL/dt = A_p L, L(0) = L0: integrated by DOP853 at tight tolerances (an oracle independent of the
+    # Sylvester / Van Loan algebra under test, and far cheaper than a quadrature per sample).
+    def rhs(_t, z):
+        phi, lag = z[:30].reshape(6, 5), z[30:]
+        return np.concatenate([(A @ phi + B @ lag[None, :]).ravel(), A_p @ lag])
 
     taus = np.linspace(0.0, T, 301)
-    P = np.array([phi_t(t) for t in taus])
+    solution = scipy.integrate.solve_ivp(rhs, (0.0, T), np.concatenate([np.zeros(30), L0]), method="DOP853", t_eval=taus, rtol=1e-12, atol=1e-14)
+    assert solution.success
+    P = solution.y[:30].T.reshape(len(taus), 6, 5)
     E = np.array([scipy.linalg.expm(A * t) for t in taus])
     Omega_q = 0.1 * np.eye(5) + scipy.integrate.simpson(np.einsum("tin,ij,tjm->tnm", P, Q, P), x=taus, axis=0)
     psi_q = scipy.integrate.simpson(np.einsum("tin,ij,tjk->tnk", P, Q, E), x=taus, axis=0)
