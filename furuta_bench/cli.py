@@ -320,6 +320,17 @@ def build_parser() -> argparse.ArgumentParser:
     ilc_trials.build_parser(ilc)
     ilc.set_defaults(handler=ilc_trials.command)
 
+    from furuta_bench.studies import reproduce as reproduce_study  # imports no contestant code until it runs
+
+    reproduce = commands.add_parser(
+        "reproduce",
+        help="each seed paper's headline numbers on its own model and on MuJoCo, with verdicts",
+        description="Paper value, paper-model / MuJoCo-with-paper-parameters / cited-MuJoCo columns, tested "
+        "explanations and a verdict per row; writes reproduce.json, reproduce.md (or --markdown PATH) and figures/.",
+    )
+    reproduce_study.build_parser(reproduce)
+    reproduce.set_defaults(handler=reproduce_study.command)
+
     from furuta_bench.studies import gp_data  # imports no contestant code until it runs
 
     gp_train = commands.add_parser(

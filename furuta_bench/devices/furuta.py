@@ -2,7 +2,8 @@
 
 State ``[theta, alpha, dtheta, dalpha]`` (:mod:`furuta_bench.conventions`), one motor, arm
 and pendulum encoders, torque disturbances on both joints, the arm watchdog, the exact and
-workbook analytic models of :mod:`furuta_bench.dynamics`, and the MJCF parameter writer.
+workbook analytic models of :mod:`furuta_bench.dynamics` (and the seed papers' own models of
+:mod:`furuta_bench.devices.paper_models` as further variants), and the MJCF parameter writer.
 :func:`furuta_device` builds a device record from the few facts in which the two differ.
 """
 
@@ -14,6 +15,7 @@ import mujoco
 import numpy as np
 
 from furuta_bench.devices.base import Channel, Device, DisturbanceChannel, JointCodec, Watchdog
+from furuta_bench.devices.paper_models import PAPER_VARIANTS, paper_model
 from furuta_bench.dynamics import VARIANTS, FurutaDynamics
 from furuta_bench.events import Status
 from furuta_bench.mjcf import ModelOptions, apply_simulation_options
@@ -96,7 +98,15 @@ class FurutaAnalyticModel:
         return np.array([dtheta, dalpha, ddtheta, ddalpha])
 
 
-def _furuta_sensor(spec: SensorSpec, period: float, rng: np.random.Generator) -> Sensor:
+def _analytic_model(params: FurutaParams, variant: str):
+    """``exact`` / ``workbook`` on the scenario's parameters; a paper's variant on its own table
+    (:mod:`furuta_bench.devices.paper_models`)."""
+    if variant in VARIANTS:
+        return FurutaAnalyticModel(params, variant)
+    return paper_model(variant)
+
+
+def _furuta_sensor(spec: SensorSpec, period: float, rng: np.random.Generator, params: FurutaParams | None = None) -> Sensor:
     return Sensor(spec, period, rng)
 
 
@@ -130,8 +140,8 @@ def furuta_device(
         sensor_spec=SensorSpec(arm_counts=encoder_counts, pendulum_counts=encoder_counts),
         make_sensor=_furuta_sensor,
         watchdogs=(Watchdog("arm_trip", "theta", arm_trip, Status.ARM_TRIP, arm_trip_source),),
-        analytic=FurutaAnalyticModel,
-        analytic_variants=VARIANTS,
+        analytic=_analytic_model,
+        analytic_variants=VARIANTS + PAPER_VARIANTS.get(name, ()),
         voltage_limit=lambda p: float(p.V_max),
         baseline_tuning=baseline_tuning or {},
         reference_controller="lqr",
