@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib
 import json
 import math
 import pathlib
@@ -289,7 +288,7 @@ def _design_gains(context, variant: str, design: str, settings):
 
 def _lifted_factory(variant: str, design: str = "zoh"):
     """Seed 001's lifted MPC (``furuta_controllers.mpc.lifted``), its gains from another design model when asked."""
-    from furuta_controllers._settings import settings_from_options
+    from furuta_bench.options import settings_from_options
     from furuta_controllers.mpc.lifted import LiftedMPC, LiftedMPCSettings
 
     def factory(context):
@@ -729,26 +728,37 @@ def rows_seed003_part_b(seed: int = 0, figures: dict | None = None) -> list[Row]
 
 # --- hooks for the rows other modules provide ---------------------------------------------------
 
+def _seed003_part_a_rows(seed: int) -> list[Row]:
+    from furuta_bench.studies.reproduce_seed003 import rows_seed003
+
+    return rows_seed003(seed)
+
+
+def _seed004_rows(seed: int) -> list[Row]:
+    from furuta_bench.studies.reproduce_seed004 import rows_seed004
+
+    return rows_seed004(seed)
+
+
 HOOKS = {
-    "003": ("furuta_bench.studies.reproduce_seed003", "rows_seed003", "part A (the NXT two-wheeled robot: cascade PID + Kalman, MPC)"),
-    "004": ("furuta_bench.studies.reproduce_seed004", "rows_seed004", "the GP model-based controller (training-size and rho studies, Fig. 3-4)"),
+    "003": ("furuta_bench.studies.reproduce_seed003", _seed003_part_a_rows, "part A (the NXT two-wheeled robot: cascade PID + Kalman, MPC)"),
+    "004": ("furuta_bench.studies.reproduce_seed004", _seed004_rows, "the GP model-based controller (training-size and rho studies, Fig. 3-4)"),
 }
 
 
 def hook_rows(paper_id: str, seed: int = 0) -> list[Row]:
     """The rows a seed's own module provides, or one ``not_attempted`` row saying why there are none."""
-    module_name, function_name, what = HOOKS[paper_id]
+    module_name, rows_of, what = HOOKS[paper_id]
     try:
-        module = importlib.import_module(module_name)
+        rows = list(rows_of(seed))
     except ModuleNotFoundError as error:
         if error.name != module_name:
             raise
         return [Row(paper_id=paper_id, key=f"{paper_id}.hook", quantity=what, source="-", paper=Column(None, "see the seed"),
                     differences=(f"not_attempted: {module_name} is not importable (its issue has not landed)",))]
-    rows = list(getattr(module, function_name)(seed))
     for row in rows:
         if not isinstance(row, Row) or row.paper_id != paper_id:
-            raise ConfigError(f"reproduce: {module_name}.{function_name} must return Row objects of paper {paper_id}")
+            raise ConfigError(f"reproduce: {module_name} must return Row objects of paper {paper_id}")
     return rows
 
 
