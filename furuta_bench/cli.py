@@ -7,15 +7,14 @@ line on stderr and exit code 2; nothing is half-written.
 from __future__ import annotations
 
 import argparse
-import math
 import pathlib
 import shutil
 import sys
 from collections.abc import Sequence
 
+from furuta_bench.devices import all_devices, device_names
 from furuta_bench.errors import ConfigError
 from furuta_bench.set_arguments import parse_set_arguments
-from furuta_bench.devices import all_devices, device_names
 
 __all__ = ["main", "parse_set_arguments", "build_parser"]
 
@@ -216,7 +215,12 @@ def _identify(args: argparse.Namespace) -> int:
     from furuta_bench.io import ensure_output_dir, write_atomic, write_json_atomic
 
     try:
-        from furuta_bench.studies.identification import IdentificationSettings, identification_study, markdown_report, plot_validation
+        from furuta_bench.studies.identification import (
+            IdentificationSettings,
+            identification_study,
+            markdown_report,
+            plot_validation,
+        )
     except ImportError as error:  # the study calls the contestants' estimators
         raise ConfigError(f"system identification needs furuta_controllers: {error}") from None
     if not args.amplitude > 0.0 or not args.duration > 0.0:
@@ -330,6 +334,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     reproduce_study.build_parser(reproduce)
     reproduce.set_defaults(handler=reproduce_study.command)
+
+    from furuta_bench import leaderboard
+    from furuta_bench.studies import robustness
+    from furuta_bench.sweeps import command as sweep_command
+
+    sweep = commands.add_parser(
+        "sweep",
+        help="a grid of settings x scenarios x controllers x seeds on a process pool, Dask or Ray",
+        description=sweep_command.__doc__.split("\n\n")[0],
+    )
+    sweep_command.build_parser(sweep)
+    sweep.set_defaults(handler=sweep_command.command)
+    robust = commands.add_parser(
+        "robustness", help="RealAIGym-style robustness scores per controller (docs/robustness.md)",
+        description=robustness.__doc__.split("\n\n")[0],
+    )
+    robustness.build_parser(robust)
+    robust.set_defaults(handler=robustness.command)
+    report = commands.add_parser("report", help="a robustness, sweep or suite folder as a static web page (DIR/index.html)")
+    leaderboard.build_parser(report)
+    report.set_defaults(handler=leaderboard.command)
 
     from furuta_bench.studies import gp_data  # imports no contestant code until it runs
 

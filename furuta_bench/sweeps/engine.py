@@ -1,0 +1,197 @@
+"""Run a list of episodes on any executor into one result folder, resumable, the same for any worker count.
+
+The folder follows the result-folder contract of :mod:`furuta_bench.results` (one sub-folder per
+episode, named by its key, written into a staging folder and swapped in whole, verified on
+resume). Only the client writes: workers return each episode folder's files as bytes
+(:func:`furuta_bench.sweeps.work.execute`), the client stages and commits them. So:
+
+* **resume**: an episode whose folder verifies is not run again; a sweep killed at any moment
+  (SIGINT or SIGKILL) leaves whole folders or none, and :func:`furuta_bench.results.clean_output_dir`
+  removes the staging left behind;
+* **identical for any worker count and executor**: every episode's result depends only on its
+  data and seed; the tables list episodes in definition order, never completion order;
+* **one folder, one definition**: ``sweep.json`` records the definition's hash (the sorted
+  episode keys); another definition in the same folder is refused with the reason;
+* **failures recorded, the sweep goes on**: a controller fault is its episode's status (the
+  runner's); a judge error on the worker is ``worker_error``; a worker process that dies on an
+  episode twice is ``worker_crash``. Both count as failures; neither has a folder, so a later
+  run tries them again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import pathlib
+import sys
+import time
+from collections.abc import Mapping, Sequence
+
+from furuta_bench.errors import ConfigError
+from furuta_bench.io import ensure_output_dir, write_atomic, write_json_atomic
+from furuta_bench.results import SCHEMA_VERSION, clean_output_dir, commit_staging, staging_dir, verified_metrics
+from furuta_bench.suite import csv_text, markdown_table
+from furuta_bench.sweeps.executors import WorkerCrash, run_tasks
+from furuta_bench.sweeps.work import SweepEpisode, Task
+
+__all__ = ["SweepResult", "definition_hash", "run_sweep", "FAILURE_STATUSES"]
+
+FAILURE_STATUSES = ("worker_crash", "worker_error")
+"""Statuses the engine gives an episode that produced no result; each counts as a failure in every score."""
+
+
+@dataclasses.dataclass
+class SweepResult:
+    """Every episode's metrics in definition order (a failed one: ``{"status": ..., "success": False, ...}``)."""
+
+    out_dir: pathlib.Path
+    episodes: list[dict]
+    ran: int
+    resumed: int
+    wall_time_s: float
+
+
+def definition_hash(name: str, episodes: Sequence[SweepEpisode]) -> str:
+    """sha256 of the sweep's name and the sorted set of its episode keys."""
+    keys = sorted({e.key for e in episodes})
+    return hashlib.sha256(json.dumps({"name": name, "keys": keys}).encode()).hexdigest()
+
+
+def _check_definition(out_dir: pathlib.Path, name: str, digest: str, count: int) -> None:
+    path = out_dir / "sweep.json"
+    if not path.exists():
+        return
+    try:
+        saved = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return  # an unreadable table is rewritten; the episode folders verify themselves
+    if saved.get("definition_hash") != digest:
+        raise ConfigError(
+            f"--out {out_dir}: holds another sweep ({saved.get('name')!r}, {len(saved.get('episodes', []))} episodes, "
+            f"definition {str(saved.get('definition_hash'))[:10]}); this one ({name!r}, {count} episodes) differs: use another folder"
+        )
+
+
+def _failure(episode: SweepEpisode, status: str, detail: str) -> dict:
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "scenario": episode.scenario.id,
+        "controller": episode.controller,
+        "seed": episode.seed,
+        "settings": dict(episode.settings),
+        "perturbation": episode.perturbation.changed(),
+        "key": episode.key,
+        "status": status,
+        "success": False,
+        "failure_reasons": [detail],
+    }
+
+
+def _commit(out_dir: pathlib.Path, episode: SweepEpisode, files: Mapping[str, bytes], worker: Mapping[str, object]) -> dict:
+    """Write a worker's episode files into a staging folder, point metrics.json at the real folder, swap it in."""
+    target = out_dir / episode.directory_name
+    staging = staging_dir(target)
+    metrics = json.loads(files["metrics.json"].decode("utf-8"))
+    for name, data in files.items():
+        if name != "metrics.json":
+            (staging / name).write_bytes(data)
+    metrics["output_dir"] = str(target)
+    metrics["outputs"] = {kind: str(target / pathlib.Path(path).name) for kind, path in metrics.get("outputs", {}).items()}
+    metrics["perturbation"] = episode.perturbation.changed()
+    metrics["worker"] = dict(worker)
+    write_json_atomic(staging / "metrics.json", metrics)
+    commit_staging(staging, target)
+    return metrics
+
+
+class _Progress:
+    """One line per finished episode with the count, the rate and an ETA (to ``stream``; None: silent)."""
+
+    def __init__(self, total: int, stream) -> None:
+        self.total, self.stream, self.done, self.started = total, stream, 0, time.perf_counter()
+
+    def update(self, label: str) -> None:
+        self.done += 1
+        if self.stream is None:
+            return
+        elapsed = time.perf_counter() - self.started
+        eta = elapsed / self.done * (self.total - self.done)
+        print(f"[{self.done}/{self.total}] {label}  {elapsed:.0f} s elapsed, ETA {eta:.0f} s", file=self.stream, flush=True)
+
+
+def run_sweep(
+    episodes: Sequence[SweepEpisode],
+    out_dir: pathlib.Path,
+    *,
+    name: str = "sweep",
+    executor: str = "processes",
+    workers: int | None = None,
+    address: str | None = None,
+    plot: bool = False,
+    progress=sys.stderr,
+    extra: Mapping[str, object] | None = None,
+) -> SweepResult:
+    """Run every episode not already complete in ``out_dir``; write ``sweep.json/.csv/.md``.
+
+    ``extra`` is recorded in ``sweep.json`` (e.g. the command line that made the sweep).
+    """
+    import multiprocessing
+
+    if multiprocessing.parent_process() is not None:
+        raise ConfigError("run_sweep was called inside a worker process: a script that starts a sweep needs `if __name__ == '__main__':` (spawn re-imports the main module)")
+    if not episodes:
+        raise ConfigError("sweep: no episodes (an empty grid or no controller/scenario)")
+    own = sorted({e.controller for e in episodes if ".py:" in e.controller})
+    if address is not None and own:
+        raise ConfigError(f"--controller {own[0]}: a controller file is not shipped to a remote cluster; install it there and give MODULE:FACTORY")
+    keys = [e.key for e in episodes]
+    if len(set(keys)) != len(keys):
+        raise ConfigError("sweep: the same episode is listed twice (identical scenario, settings, controller and seed)")
+    if address is not None:
+        from furuta_bench.sweeps.executors import check_address
+
+        check_address(address, executor)  # before the disk is touched
+    started = time.perf_counter()
+    digest = definition_hash(name, episodes)
+    out_dir = ensure_output_dir(out_dir)
+    _check_definition(out_dir, name, digest, len(episodes))
+    clean_output_dir(out_dir)
+    results: list[dict | None] = [verified_metrics(out_dir / e.directory_name, e.key) for e in episodes]
+    tasks = [Task(i, e, plot) for i, e in enumerate(episodes) if results[i] is None]
+    resumed = len(episodes) - len(tasks)
+    if progress is not None and resumed:
+        print(f"sweep {name}: {resumed} of {len(episodes)} episodes already done in {out_dir}", file=progress, flush=True)
+    meter = _Progress(len(tasks), progress)
+    try:
+        if tasks:
+            for task, outcome in run_tasks(tasks, executor, workers, address):
+                episode = task.episode
+                if isinstance(outcome, WorkerCrash):
+                    results[task.index] = _failure(episode, "worker_crash", outcome.detail)
+                elif outcome.error is not None:
+                    results[task.index] = _failure(episode, "worker_error", outcome.error)
+                else:
+                    results[task.index] = _commit(out_dir, episode, outcome.files, outcome.worker)
+                done = results[task.index]
+                meter.update(f"{episode.scenario.id} x {episode.controller} seed {episode.seed}: {done['status']}")
+    finally:
+        finished = [r for r in results if r is not None]
+        _write_tables(out_dir, name, digest, finished, extra)
+    return SweepResult(out_dir, [r for r in results if r is not None], len(tasks), resumed, time.perf_counter() - started)
+
+
+def _write_tables(out_dir: pathlib.Path, name: str, digest: str, results: list[dict], extra) -> None:
+    from furuta_bench.trajectory import environment_metadata
+
+    data = {
+        "schema_version": SCHEMA_VERSION,
+        "name": name,
+        "definition_hash": digest,
+        "environment": environment_metadata(),
+        "episodes": results,
+        **dict(extra or {}),
+    }
+    write_json_atomic(out_dir / "sweep.json", data)
+    write_atomic(out_dir / "sweep.csv", lambda temp: temp.write_text(csv_text(results), encoding="utf-8"))
+    write_atomic(out_dir / "sweep.md", lambda temp: temp.write_text(markdown_table(results) + "\n", encoding="utf-8"))

@@ -1,0 +1,267 @@
+"""The sweep engine: grids, executors (serial, process pool, a real Dask LocalCluster, a local Ray),
+identical results for any worker count, resume, crashes, refusals."""
+
+import json
+import os
+import pathlib
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from furuta_bench.errors import ConfigError
+from furuta_bench.sweeps import SignalPerturbation, SweepDefinition, build_episodes, parse_grid, run_sweep
+from furuta_bench.sweeps.executors import check_address
+from furuta_bench.sweeps.grid import grid_points, load_sweep_file, parse_values
+from furuta_bench.sweeps.work import PerturbedController
+
+SHORT = {"duration": 1.0, "success.final_window": 0.5}
+"""1 s balance episodes (the success window fits the episode)."""
+
+
+def short_episodes(controllers=("lqr",), grid=("mp=0.022,0.026",)):
+    return build_episodes(SweepDefinition(("qube/balance-v1",), tuple(controllers), parse_grid(list(grid)), settings=SHORT))
+
+
+def arrays(folder: pathlib.Path) -> dict[str, bytes]:
+    """Every deterministic array of an episode (compute_time is the wall time of step: machine-dependent)."""
+    with np.load(folder / "trajectory.npz") as data:
+        return {k: data[k].tobytes() for k in data.files if k != "compute_time"}
+
+
+@pytest.fixture(scope="module")
+def serial_reference(tmp_path_factory):
+    episodes = short_episodes()
+    out = tmp_path_factory.mktemp("serial")
+    result = run_sweep(episodes, out, executor="serial", progress=None)
+    return episodes, out, result
+
+
+def test_grid_values_and_product_order():
+    assert parse_values("mp", "0.02:0.03:3") == pytest.approx([0.02, 0.025, 0.03])
+    assert parse_values("mp", "0.02:0.03:3")[-1] == 0.03
+    assert parse_values("sensor.velocity", "ideal,filtered") == ["ideal", "filtered"]
+    assert parse_values("actuator.delay_periods", "0,2") == [0, 2]
+    points = grid_points(parse_grid(["mp=1,2", "Dr=3,4,5"]))
+    assert points[:4] == [{"mp": 1, "Dr": 3}, {"mp": 1, "Dr": 4}, {"mp": 1, "Dr": 5}, {"mp": 2, "Dr": 3}]
+    assert len(points) == 6
+    assert grid_points({}) == [{}]
+    for bad in (["mp="], ["mp=1:2"], ["mp=1:2:0"], ["mp"], ["mp=1,,2"], ["mp=1", "mp=2"]):
+        with pytest.raises(ConfigError):
+            parse_grid(bad)
+
+
+def test_sweep_file_matches_command_line(tmp_path):
+    path = tmp_path / "sweep.toml"
+    path.write_text(textwrap.dedent("""
+        scenarios = ["qube/balance-v1"]
+        controllers = ["lqr"]
+        seeds = 2
+        [grid]
+        mp = "0.022,0.026"
+        [set]
+        duration = 1.0
+        "success.final_window" = 0.5
+    """))
+    definition = load_sweep_file(path)
+    assert definition.seeds == (0, 1)
+    episodes = build_episodes(definition)
+    assert [e.seed for e in episodes] == [0, 1, 0, 1]
+    assert {e.key for e in episodes if e.seed == 0} == {e.key for e in short_episodes()}
+    (tmp_path / "bad.toml").write_text('scenarios = ["qube/balance-v1"]\ncontrollers = ["lqr"]\ncolour = 1\n')
+    with pytest.raises(ConfigError, match="colour"):
+        load_sweep_file(tmp_path / "bad.toml")
+
+
+def test_bad_definitions_are_config_errors(tmp_path):
+    with pytest.raises(ConfigError, match="no selected controller declares"):
+        build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["ctrl.no_such_option=1,2"])))
+    with pytest.raises(ConfigError):
+        build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["no_such_parameter=1,2"])))
+    with pytest.raises(ConfigError, match="no episodes"):
+        run_sweep([], tmp_path, executor="serial", progress=None)
+    with pytest.raises(ConfigError, match="executor"):
+        run_sweep(short_episodes(), tmp_path / "x", executor="threads", progress=None)
+
+
+def test_perturbed_controller_laws():
+    class Constant:
+        def reset(self):
+            pass
+
+        def step(self, y, t):
+            self.seen = np.array(y)
+            return 1.0
+
+    lagged = PerturbedController(Constant(), SignalPerturbation(actuator_response=0.5), seed=0, n_inputs=1)
+    assert [lagged.step(np.zeros(4), 0.0) for _ in range(3)] == [0.5, 0.75, 0.875]
+    lagged.reset()
+    assert lagged.step(np.zeros(4), 0.0) == 0.5
+    inner = Constant()
+    noisy = PerturbedController(inner, SignalPerturbation(velocity_noise_std=0.1, voltage_noise_std=0.2), seed=7, n_inputs=1)
+    first = [noisy.step(np.zeros(4), 0.0) for _ in range(50)]
+    assert np.all(inner.seen[:2] == 0.0) and np.all(inner.seen[2:] != 0.0)
+    assert 0.1 < np.std(first) < 0.3
+    noisy.reset()
+    assert [noisy.step(np.zeros(4), 0.0) for _ in range(50)] == first  # the same seed, the same noise
+    with pytest.raises(ConfigError, match="actuator_response"):
+        SignalPerturbation(actuator_response=3.0)
+
+
+def test_perturbation_is_part_of_the_key():
+    nominal = short_episodes()[0]
+    import dataclasses
+
+    lagged = dataclasses.replace(nominal, perturbation=SignalPerturbation(actuator_response=0.5))
+    assert lagged.key != nominal.key and lagged.directory_name != nominal.directory_name
+
+
+def test_process_pool_is_bit_identical_for_1_and_2_workers_and_resumes(tmp_path, serial_reference):
+    episodes, serial_out, _ = serial_reference
+    one = run_sweep(episodes, tmp_path / "one", executor="processes", workers=1, progress=None)
+    two = run_sweep(episodes, tmp_path / "two", executor="processes", workers=2, progress=None)
+    assert one.ran == two.ran == 2
+    for e in episodes:
+        reference = arrays(serial_out / e.directory_name)
+        assert arrays(tmp_path / "one" / e.directory_name) == reference
+        assert arrays(tmp_path / "two" / e.directory_name) == reference
+    assert [r["key"] for r in one.episodes] == [r["key"] for r in two.episodes] == [e.key for e in episodes]
+    assert [r["rms_theta_error"] for r in one.episodes] == [r["rms_theta_error"] for r in two.episodes]
+    assert {r["worker"]["pid"] for r in two.episodes} != {os.getpid()}
+    again = run_sweep(episodes, tmp_path / "two", executor="processes", workers=2, progress=None)
+    assert (again.ran, again.resumed) == (0, 2)
+    # A damaged result is not trusted: only that episode runs again.
+    damaged = tmp_path / "two" / episodes[1].directory_name / "trajectory.npz"
+    damaged.write_bytes(damaged.read_bytes()[:100])
+    repaired = run_sweep(episodes, tmp_path / "two", executor="serial", progress=None)
+    assert (repaired.ran, repaired.resumed) == (1, 1)
+    assert arrays(damaged.parent) == arrays(serial_out / episodes[1].directory_name)
+    table = json.loads((tmp_path / "two" / "sweep.json").read_text())
+    assert [r["key"] for r in table["episodes"]] == [e.key for e in episodes]
+
+
+CRASHER = """
+import os
+
+def make(context):
+    class Crasher:
+        def reset(self):
+            pass
+
+        def step(self, y, t):
+            if context.prior.mp > 0.025:
+                os._exit(3)  # the worker process dies mid-episode
+            return 0.0
+
+    return Crasher()
+"""
+
+
+def test_a_crashing_worker_is_recorded_and_the_sweep_goes_on(tmp_path):
+    path = tmp_path / "crasher.py"
+    path.write_text(CRASHER)
+    # prior.mp reaches the controller: one episode kills its worker, every time.
+    episodes = build_episodes(
+        SweepDefinition(("qube/balance-v1",), (f"{path}:make",), parse_grid(["prior.mp=0.022,0.026,0.024"]), settings=SHORT)
+    )
+    result = run_sweep(episodes, tmp_path / "out", executor="processes", workers=2, progress=None)
+    statuses = [r["status"] for r in result.episodes]
+    assert statuses[1] == "worker_crash" and result.episodes[1]["success"] is False
+    assert statuses[0] != "worker_crash" and statuses[2] != "worker_crash"
+    assert (tmp_path / "out" / episodes[0].directory_name / "metrics.json").is_file()
+    assert not (tmp_path / "out" / episodes[1].directory_name).exists()
+
+
+def test_another_definition_is_refused(tmp_path, serial_reference):
+    episodes, _, _ = serial_reference
+    run_sweep(episodes[:1], tmp_path, executor="serial", progress=None)
+    with pytest.raises(ConfigError, match="another sweep"):
+        run_sweep(episodes, tmp_path, executor="serial", progress=None)
+
+
+KILLED_SWEEP = """
+import pathlib, sys
+from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
+episodes = build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["mp=0.021,0.023,0.025,0.027"]),
+                                          settings={"duration": 1.0, "success.final_window": 0.5}))
+run_sweep(episodes, pathlib.Path(sys.argv[1]), executor="serial", progress=None)
+"""
+
+
+def test_a_killed_sweep_resumes_without_running_finished_episodes(tmp_path):
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-c", KILLED_SWEEP, str(out)])
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and process.poll() is None:
+            if out.is_dir() and any((d / "metrics.json").is_file() for d in out.iterdir() if d.is_dir()):
+                break
+            time.sleep(0.05)
+        os.kill(process.pid, signal.SIGKILL)
+    finally:
+        process.wait()
+    finished = {d.name for d in out.iterdir() if d.is_dir() and not d.name.startswith(".") and (d / "metrics.json").is_file()}
+    assert finished, "the sweep was killed before any episode finished"
+    episodes = build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["mp=0.021,0.023,0.025,0.027"]), settings=SHORT))
+    result = run_sweep(episodes, out, executor="serial", progress=None)
+    assert result.resumed >= len(finished) and result.ran == 4 - result.resumed
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+    assert all(r["status"] == "completed" for r in result.episodes)
+
+
+def test_an_unreachable_address_fails_fast():
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    started = time.monotonic()
+    with pytest.raises(ConfigError, match="no dask cluster answers"):
+        check_address(f"tcp://127.0.0.1:{port}", "dask")
+    with pytest.raises(ConfigError, match="HOST:PORT"):
+        check_address("nonsense", "ray")
+    assert time.monotonic() - started < 10
+
+
+def test_dask_local_cluster_gives_the_serial_results(tmp_path, serial_reference):
+    episodes, serial_out, _ = serial_reference
+    result = run_sweep(episodes, tmp_path, executor="dask", workers=2, progress=None)
+    assert result.ran == 2 and [r["status"] for r in result.episodes] == ["completed", "completed"]
+    assert {r["worker"]["pid"] for r in result.episodes} != {os.getpid()}
+    for e in episodes:
+        assert arrays(tmp_path / e.directory_name) == arrays(serial_out / e.directory_name)
+
+
+def test_local_ray_gives_the_serial_results(tmp_path, serial_reference):
+    episodes, serial_out, _ = serial_reference
+    result = run_sweep(episodes, tmp_path, executor="ray", workers=2, progress=None)
+    assert result.ran == 2 and [r["status"] for r in result.episodes] == ["completed", "completed"]
+    assert {r["worker"]["pid"] for r in result.episodes} != {os.getpid()}
+    for e in episodes:
+        assert arrays(tmp_path / e.directory_name) == arrays(serial_out / e.directory_name)
+
+
+def test_the_sweep_command_runs_a_grid_and_refuses_files_on_a_remote_cluster(tmp_path, capsys):
+    import argparse
+
+    from furuta_bench.sweeps import command
+
+    parser = command.build_parser(argparse.ArgumentParser())
+    args = parser.parse_args(
+        ["--plant", "qube", "--scenario", "balance-v1", "--controller", "lqr", "--grid", "mp=0.022:0.026:2",
+         "--set", "duration=1", "--set", "success.final_window=0.5", "--executor", "serial", "--out", str(tmp_path / "out")]
+    )
+    assert command.command(args) == 0
+    assert "2 episodes (2 run, 0 resumed)" in capsys.readouterr().out
+    assert [e["settings"]["mp"] for e in json.loads((tmp_path / "out" / "sweep.json").read_text())["episodes"]] == [0.022, 0.026]
+    (tmp_path / "mine.py").write_text("def make(context):\n    raise RuntimeError\n")
+    args = parser.parse_args(
+        ["--plant", "qube", "--scenario", "balance-v1", "--controller", f"{tmp_path / 'mine.py'}:make", "--executor", "dask",
+         "--address", "tcp://127.0.0.1:1", "--out", str(tmp_path / "remote")]
+    )
+    with pytest.raises(ConfigError, match="not shipped to a remote cluster"):
+        command.command(args)
+    assert not (tmp_path / "remote").exists()
