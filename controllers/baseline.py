@@ -5,10 +5,9 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from furuta_controllers._settings import settings_from_options
 
 from furuta_bench.interfaces import ControllerContext
-
-from furuta_controllers._settings import settings_from_options
 
 __all__ = ["ZeroSettings", "ZeroVoltage", "make_zero"]
 

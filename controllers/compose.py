@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import math
 
-from furuta_bench.errors import ConfigError
-
 from furuta_controllers._model import wrap
+
+from furuta_bench.errors import ConfigError
 
 __all__ = ["Switch", "WithObserver"]
 
@@ -28,8 +28,7 @@ class Switch:
     def __init__(self, swing_up, balance, *, catch_angle: float = math.radians(5.0), release_angle: float = math.radians(30.0)) -> None:
         if not 0.0 < catch_angle <= release_angle:
             raise ConfigError(
-                f"Switch needs 0 < catch angle <= release angle, got {math.degrees(catch_angle):g} deg and "
-                f"{math.degrees(release_angle):g} deg"
+                f"Switch needs 0 < catch angle <= release angle, got {math.degrees(catch_angle):g} deg and {math.degrees(release_angle):g} deg"
             )
         self.swing_up, self.balance = swing_up, balance
         self.catch_angle, self.release_angle = catch_angle, release_angle

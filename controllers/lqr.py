@@ -15,12 +15,11 @@ import dataclasses
 
 import numpy as np
 import scipy.linalg
+from furuta_controllers._model import measured_state, upright_model
+from furuta_controllers._settings import option, settings_from_options
 
 from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
-
-from furuta_controllers._model import measured_state, upright_model
-from furuta_controllers._settings import option, settings_from_options
 
 __all__ = ["LQRSettings", "LQRIntegralSettings", "LQRDesign", "design_lqr", "LQR", "make_lqr", "make_lqr_integral"]
 

@@ -17,14 +17,13 @@ import dataclasses
 
 import numpy as np
 import scipy.linalg
-
-from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
-
 from furuta_controllers._model import upright_model, wrap
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.compose import WithObserver
 from furuta_controllers.lqr import LQR, LQRSettings
+
+from furuta_bench.errors import ConfigError
+from furuta_bench.interfaces import ControllerContext
 
 __all__ = ["KalmanSettings", "LQRKalmanSettings", "SteadyStateKalman", "make_lqr_kalman"]
 

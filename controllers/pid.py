@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import dataclasses
 
-from furuta_bench.interfaces import ControllerContext
-
 from furuta_controllers._model import measured_state, upright_model
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.lqr import LQRSettings, design_lqr
+
+from furuta_bench.interfaces import ControllerContext
 
 __all__ = ["CascadePIDSettings", "CascadePID", "make_cascade_pid"]
 
@@ -52,9 +52,7 @@ class CascadePID:
         # u = -(k1 e + k2 alpha + k3 de + k4 dalpha) == kp_a (alpha_ref - alpha) - kd_a dalpha with
         # kp_a = k2, kd_a = k4, alpha_ref = -(k1 e + k3 de) / k2
         defaults = {"kp_alpha": k2, "kd_alpha": k4, "kp_theta": k1 / k2, "kd_theta": k3 / k2, "ki_theta": 0.5 * k1 / k2}
-        self.settings = dataclasses.replace(
-            settings, **{k: float(v) for k, v in defaults.items() if getattr(settings, k) is None}
-        )
+        self.settings = dataclasses.replace(settings, **{k: float(v) for k, v in defaults.items() if getattr(settings, k) is None})
         self._reference = context.reference
         self._period = context.control_period
         self.reset()

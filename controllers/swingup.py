@@ -23,13 +23,13 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from furuta_bench.dynamics import FurutaDynamics
-from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
-
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.compose import Switch
 from furuta_controllers.lqr import LQR, LQRSettings
+
+from furuta_bench.dynamics import FurutaDynamics
+from furuta_bench.errors import ConfigError
+from furuta_bench.interfaces import ControllerContext
 
 __all__ = ["SwingUpSettings", "EnergySwingUp", "make_energy_swingup", "make_swingup_lqr"]
 
@@ -54,9 +54,7 @@ class SwingUpSettings:
     catch_deg: float = option(
         5.0, "hybrid only: switch to LQR inside this angle of upright, deg (seed 002: 5)", low=0.0, high=180.0, low_exclusive=True
     )
-    release_deg: float = option(
-        30.0, "hybrid only: back to swing-up beyond this angle of upright, deg", low=0.0, high=180.0, low_exclusive=True
-    )
+    release_deg: float = option(30.0, "hybrid only: back to swing-up beyond this angle of upright, deg", low=0.0, high=180.0, low_exclusive=True)
 
 
 class EnergySwingUp:

@@ -107,16 +107,17 @@ def _run(args: argparse.Namespace) -> int:
     episode, spec = prepare_episode(scenario, args.controller[0], args.seed, options=options, settings=settings)
     out = ensure_output_dir(args.out)  # everything is validated: only now is the disk touched
     print(f"running {scenario.id} x {spec.name} ({scenario.duration:g} s simulated) ...", file=sys.stderr, flush=True)
-    metrics = run_episode(
-        episode, out, rerun=args.rerun, video=args.video, factory=spec.factory, log=lambda m: print(m, file=sys.stderr, flush=True)
-    )
+    metrics = run_episode(episode, out, rerun=args.rerun, video=args.video, factory=spec.factory, log=lambda m: print(m, file=sys.stderr, flush=True))
     print(markdown_table([metrics]))
     if metrics["failure_reasons"]:
         print("not a success: " + "; ".join(metrics["failure_reasons"]))
     print(f"\nresults in {metrics['output_dir']}/ (metrics.json, trajectory.npz/.json, plot.png)")
     outputs = metrics["outputs"]
     if "rerun" in outputs:
-        print(f"recording: {outputs['rerun']}  (open it with: {rerun_command()} {outputs['rerun']}, or {rerun_command()} --web-viewer FILE on a headless machine)")
+        print(
+            f"recording: {outputs['rerun']}  (open it with: {rerun_command()} {outputs['rerun']}, or "
+            f"{rerun_command()} --web-viewer FILE on a headless machine)"
+        )
     if "video" in outputs:
         print(f"video: {outputs['video']}")
     for name, error in metrics["output_errors"].items():
@@ -266,13 +267,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run_cmd = commands.add_parser("run", help="run one controller on one scenario", description="Run one episode.")
     run_cmd.add_argument("--plant", choices=plants, default=None, help="plant (needed when --scenario is a short name)")
-    run_cmd.add_argument(
-        "--controller", required=True, action="append", help="a registered controller (see list), FILE.py:FACTORY or MODULE:FACTORY"
-    )
+    run_cmd.add_argument("--controller", required=True, action="append", help="a registered controller (see list), FILE.py:FACTORY or MODULE:FACTORY")
     run_cmd.add_argument("--scenario", required=True, help="scenario: NAME with --plant, PLANT/NAME, or FILE.toml:NAME")
     _add_set(run_cmd, set_help)
     run_cmd.add_argument(
-        "--seed", type=int, default=0, help="random seed of the sensor noise (only scenarios marked 'seeded' in list have noise); same seed, same result"
+        "--seed",
+        type=int,
+        default=0,
+        help="random seed of the sensor noise (only scenarios marked 'seeded' in list have noise); same seed, same result",
     )
     run_cmd.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/runs"), help="output directory")
     run_cmd.add_argument("--video", action="store_true", help="also render an MP4 (needs EGL or OSMesa)")
@@ -288,7 +290,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     suite.add_argument("--plant", choices=plants, default=None, help="only this plant's scenarios")
     suite.add_argument(
-        "--controller", action="append", default=[], help="only these controllers (repeatable); with --scenario: every given controller on every given scenario"
+        "--controller",
+        action="append",
+        default=[],
+        help="only these controllers (repeatable); with --scenario: every given controller on every given scenario",
     )
     suite.add_argument("--scenario", action="append", default=[], help="only these scenarios (repeatable): NAME with --plant, or PLANT/NAME")
     _add_set(suite, set_help + " (ctrl.X goes to the controllers that declare option X)")
@@ -318,8 +323,7 @@ def build_parser() -> argparse.ArgumentParser:
     ilc = commands.add_parser(
         "ilc",
         help="iterative learning control trials on the QUBE inertia disk (seed 003 part III)",
-        description="Repeated trials of one reference on the MuJoCo plant; norm-optimal ILC between trials; "
-        "writes ilc.json, ilc.png and ilc.rrd.",
+        description="Repeated trials of one reference on the MuJoCo plant; norm-optimal ILC between trials; writes ilc.json, ilc.png and ilc.rrd.",
     )
     ilc_trials.build_parser(ilc)
     ilc.set_defaults(handler=ilc_trials.command)
@@ -347,7 +351,8 @@ def build_parser() -> argparse.ArgumentParser:
     sweep_command.build_parser(sweep)
     sweep.set_defaults(handler=sweep_command.command)
     robust = commands.add_parser(
-        "robustness", help="RealAIGym-style robustness scores per controller (docs/robustness.md)",
+        "robustness",
+        help="RealAIGym-style robustness scores per controller (docs/robustness.md)",
         description=robustness.__doc__.split("\n\n")[0],
     )
     robustness.build_parser(robust)

@@ -81,9 +81,7 @@ class DeviceFidelityReport:
     def targets(self) -> dict[str, bool]:
         first = get_device(self.plant).analytic_variants[0]
         return {
-            f"{first}_max_error_1s_below_{TARGET_MAX_ERROR_1S:g}": all(
-                e[first]["max_error_1s"] < TARGET_MAX_ERROR_1S for e in self.errors.values()
-            )
+            f"{first}_max_error_1s_below_{TARGET_MAX_ERROR_1S:g}": all(e[first]["max_error_1s"] < TARGET_MAX_ERROR_1S for e in self.errors.values())
         }
 
     def to_dict(self) -> dict:

@@ -82,9 +82,7 @@ class FurutaDynamics:
         m12 = -self._c * co
         return np.array([[m11, m12], [m12, self._m22]])
 
-    def accelerations(
-        self, theta, alpha, dtheta, dalpha, voltage, *, sin=math.sin, cos=math.cos, tau_arm=0.0, tau_pendulum=0.0
-    ):
+    def accelerations(self, theta, alpha, dtheta, dalpha, voltage, *, sin=math.sin, cos=math.cos, tau_arm=0.0, tau_pendulum=0.0):
         """``(ddtheta, ddalpha)``. Written with arithmetic and ``sin``/``cos`` only, so symbolic
         scalars work too: pass ``sin=casadi.sin, cos=casadi.cos`` to get CasADi expressions of
         exactly these equations (the nonlinear MPC does). ``tau_arm`` and ``tau_pendulum`` are

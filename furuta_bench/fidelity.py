@@ -70,14 +70,10 @@ def default_episodes(duration: float = DURATION) -> list[Episode]:
         Episode(f"free_swing_{deg}deg", f"0 V, released at rest {deg} deg from hanging", (0.0, hanging - math.radians(deg), 0.0, 0.0), np.zeros(n))
         for deg in (6, 60, 120)
     ]
-    episodes.append(
-        Episode("fall_from_30deg", "0 V, released at rest 30 deg from upright", (0.0, math.radians(30.0), 0.0, 0.0), np.zeros(n))
-    )
+    episodes.append(Episode("fall_from_30deg", "0 V, released at rest 30 deg from upright", (0.0, math.radians(30.0), 0.0, 0.0), np.zeros(n)))
     f0, f1, amplitude = 0.2, 5.0, 2.0
     phase = 2.0 * math.pi * (f0 * t + (f1 - f0) * t**2 / (2.0 * duration))
-    episodes.append(
-        Episode("chirp", f"{amplitude:g} V chirp {f0:g}-{f1:g} Hz from hanging", (0.0, hanging, 0.0, 0.0), amplitude * np.sin(phase))
-    )
+    episodes.append(Episode("chirp", f"{amplitude:g} V chirp {f0:g}-{f1:g} Hz from hanging", (0.0, hanging, 0.0, 0.0), amplitude * np.sin(phase)))
     bit_holds = 4  # 20 ms per PRBS bit
     bits = scipy.signal.max_len_seq(8)[0].astype(float) * 2.0 - 1.0
     prbs = 1.5 * np.resize(np.repeat(bits, bit_holds), n)
@@ -133,9 +129,7 @@ def error_metrics(times: np.ndarray, reference: np.ndarray, candidate: np.ndarra
     }
 
 
-def mujoco_continuous_jacobians(
-    plant: str, params: FurutaParams, x0=UPRIGHT, u0: float = 0.0, step: float = 1e-5
-) -> tuple[np.ndarray, np.ndarray]:
+def mujoco_continuous_jacobians(plant: str, params: FurutaParams, x0=UPRIGHT, u0: float = 0.0, step: float = 1e-5) -> tuple[np.ndarray, np.ndarray]:
     """Continuous-time ``(A, B)`` of the MJCF from ``mjd_transitionFD`` (centred differences).
 
     ``mjd_transitionFD`` does not support RK4, so the model is compiled with the (semi-implicit)
@@ -241,8 +235,7 @@ class FidelityReport:
         lines += ["", "| model | A: max rel. error | B: max rel. error | A: max abs. error on zero entries |", "|---|---|---|---|"]
         for variant, lin in self.linearization.items():
             lines.append(
-                f"| {variant} | {lin['A']['max_rel_error']:.2e} | {lin['B']['max_rel_error']:.2e} | "
-                f"{lin['A']['max_abs_error_zero_entries']:.1e} |"
+                f"| {variant} | {lin['A']['max_rel_error']:.2e} | {lin['B']['max_rel_error']:.2e} | {lin['A']['max_abs_error_zero_entries']:.1e} |"
             )
         lines += ["", "Targets: " + ", ".join(f"{k}: {'PASS' if v else 'FAIL'}" for k, v in self.targets().items())]
         return "\n".join(lines)

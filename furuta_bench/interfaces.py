@@ -102,4 +102,3 @@ class Controller(Protocol):
 
 ControllerFactory = Callable[[ControllerContext], Controller]
 """``factory(context) -> controller``; registered under the ``furuta_bench.controllers`` entry points."""
-

@@ -77,11 +77,19 @@ def leaderboard_data(directory: pathlib.Path) -> dict:
         board = data.get("controllers") or {}
         rows = [{key: entry.get(key) for key, _, _ in _ROBUSTNESS_COLUMNS} for entry in board.values()]
         rows.sort(key=lambda r: (-(r["overall"] or 0.0), str(r["controller"])))
-        columns = [c for c in _ROBUSTNESS_COLUMNS if c[0] in ("controller", "overall", "cvar_0.5_rms_theta_error", "failure_rate") or any(r.get(c[0]) is not None for r in rows)]
+        columns = [
+            c
+            for c in _ROBUSTNESS_COLUMNS
+            if c[0] in ("controller", "overall", "cvar_0.5_rms_theta_error", "failure_rate") or any(r.get(c[0]) is not None for r in rows)
+        ]
         title = f"Robustness leaderboard: {data.get('scenario')} ({data.get('distinct_episodes')} episodes)"
         return {
-            "title": title, "kind": "robustness", "columns": [dict(key=k, title=t, type=ty) for k, t, ty in columns], "rows": rows,
-            "sort": {"key": "overall", "descending": True}, "command": data.get("command"),
+            "title": title,
+            "kind": "robustness",
+            "columns": [dict(key=k, title=t, type=ty) for k, t, ty in columns],
+            "rows": rows,
+            "sort": {"key": "overall", "descending": True},
+            "command": data.get("command"),
         }
     for name in ("sweep.json", "suite.json"):
         if (directory / name).is_file():
@@ -96,9 +104,12 @@ def leaderboard_data(directory: pathlib.Path) -> dict:
                     row["link"] = f"{folder.name}/plot.png"
                 rows.append(row)
             return {
-                "title": f"{name.split('.')[0].title()}: {len(rows)} episodes", "kind": "episodes",
-                "columns": [dict(key=k, title=t, type=ty) for k, t, ty in _EPISODE_COLUMNS], "rows": rows,
-                "sort": {"key": "scenario", "descending": False}, "command": data.get("command"),
+                "title": f"{name.split('.')[0].title()}: {len(rows)} episodes",
+                "kind": "episodes",
+                "columns": [dict(key=k, title=t, type=ty) for k, t, ty in _EPISODE_COLUMNS],
+                "rows": rows,
+                "sort": {"key": "scenario", "descending": False},
+                "command": data.get("command"),
             }
     raise ConfigError(f"report {directory}: no robustness.json, sweep.json or suite.json there (run furuta-bench robustness, sweep or suite first)")
 
@@ -185,11 +196,11 @@ def render_html(data: Mapping) -> str:
 <html lang="en">
 <head>
 <meta charset="utf-8">
-<title>{html.escape(data['title'])}</title>
+<title>{html.escape(data["title"])}</title>
 <style>{_STYLE}</style>
 </head>
 <body>
-<h1>{html.escape(data['title'])}</h1>
+<h1>{html.escape(data["title"])}</h1>
 {command_line}
 <input id="filter" type="search" placeholder="filter rows" aria-label="filter rows">
 <span id="count"></span>

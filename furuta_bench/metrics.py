@@ -125,8 +125,12 @@ def compute_time_stats(compute_time: np.ndarray, period: float) -> dict[str, flo
     measured = np.asarray(compute_time, dtype=float)
     if measured.size == 0 or np.all(np.isnan(measured)):
         return {
-            "compute_median_us": math.nan, "compute_p99_us": math.nan, "compute_max_us": math.nan,
-            "compute_first_tick_us": math.nan, "deadline_misses": 0, "deadline_misses_after_warmup": 0,
+            "compute_median_us": math.nan,
+            "compute_p99_us": math.nan,
+            "compute_max_us": math.nan,
+            "compute_first_tick_us": math.nan,
+            "deadline_misses": 0,
+            "deadline_misses_after_warmup": 0,
             "realtime_success": None,
         }
     us = measured[~np.isnan(measured)] * 1e6

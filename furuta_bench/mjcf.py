@@ -55,10 +55,7 @@ class ModelOptions:
 
     def __post_init__(self) -> None:
         if self.integrator not in INTEGRATORS:
-            raise ConfigError(
-                f"ModelOptions.integrator: unknown integrator {self.integrator!r}; expected one of: "
-                f"{', '.join(INTEGRATORS)}"
-            )
+            raise ConfigError(f"ModelOptions.integrator: unknown integrator {self.integrator!r}; expected one of: {', '.join(INTEGRATORS)}")
         if self.timestep is not None and not (0.0 < self.timestep <= 0.01):
             raise ConfigError(f"ModelOptions.timestep: expected 0 < timestep <= 0.01 s, got {self.timestep!r}")
 

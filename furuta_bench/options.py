@@ -325,6 +325,5 @@ def format_options(infos: list[OptionInfo]) -> str:
     rows = [(f"ctrl.{i.name}", i.type_text, f"default {_default_text(i.default)}", i.doc) for i in infos]
     widths = [max(len(row[column]) for row in rows) for column in range(3)]
     return "\n".join(
-        "  " + "  ".join(cell.ljust(width) for cell, width in zip(row[:3], widths, strict=True)) + ("  " + row[3] if row[3] else "")
-        for row in rows
+        "  " + "  ".join(cell.ljust(width) for cell, width in zip(row[:3], widths, strict=True)) + ("  " + row[3] if row[3] else "") for row in rows
     )

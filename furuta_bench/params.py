@@ -99,9 +99,7 @@ class FurutaParams:
                 continue
             value = getattr(self, field.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(
-                    f"FurutaParams.{field.name}: expected a real number, got {value!r}"
-                )
+                raise ConfigError(f"FurutaParams.{field.name}: expected a real number, got {value!r}")
             if not math.isfinite(value):
                 raise ConfigError(f"FurutaParams.{field.name}: expected a finite number, got {value!r}")
             object.__setattr__(self, field.name, float(value))
@@ -117,9 +115,7 @@ class FurutaParams:
             if not 0.0 < getattr(self, name) <= 1.0:
                 raise ConfigError(f"FurutaParams.{name}: must be in (0, 1] (got {getattr(self, name)!r})")
         if self.lp > self.Lp:
-            raise ConfigError(
-                f"FurutaParams.lp: the centre of mass ({self.lp} m) must lie on the pendulum (Lp = {self.Lp} m)"
-            )
+            raise ConfigError(f"FurutaParams.lp: the centre of mass ({self.lp} m) must lie on the pendulum (Lp = {self.Lp} m)")
 
     # --- derived quantities (never stored) -------------------------------------------------------
     @property
@@ -177,9 +173,7 @@ class FurutaParams:
             if key not in names:
                 derived = [n for n in dir(type(self)) if isinstance(getattr(type(self), n), property)]
                 hint = " (a derived quantity; set the parameters it is computed from)" if key in derived else ""
-                raise ConfigError(
-                    f"unknown parameter {key!r}{hint}; known parameters: {', '.join(sorted(names - {'device'}))}"
-                )
+                raise ConfigError(f"unknown parameter {key!r}{hint}; known parameters: {', '.join(sorted(names - {'device'}))}")
         return dataclasses.replace(self, **overrides)
 
     def as_dict(self) -> dict[str, float | str]:
@@ -246,6 +240,7 @@ SRV02_ROTPEN = FurutaParams(
     Jp_axial=0.5 * 0.127 * 0.0048**2,  # [GEO] solid rod, radius 4.8 mm
     Dp=0.0024,  # [S000] Table 2
 )
+
 
 def params_for(plant: str) -> FurutaParams:
     """The preset parameters of a device by its short name (``qube``, ``srv02``, ...)."""

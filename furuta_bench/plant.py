@@ -165,10 +165,7 @@ class AnalyticPlant:
             raise ConfigError(f"simulator: device {plant} has no analytic model")
         variant = variant or device.analytic_variants[0]
         if variant not in device.analytic_variants:
-            raise ConfigError(
-                f"simulator: unknown analytic model {variant!r} for {plant}; expected one of: "
-                f"{', '.join(device.analytic_variants)}"
-            )
+            raise ConfigError(f"simulator: unknown analytic model {variant!r} for {plant}; expected one of: {', '.join(device.analytic_variants)}")
         self.device = device
         self.plant = plant
         self.variant = variant
@@ -262,4 +259,3 @@ class OdePlant:
             return Event(0.0, Status.DIVERGED, f"ODE integration failed: {solution.message}")
         self._x = solution.y[:, -1]
         return None
-

@@ -83,9 +83,7 @@ def substeps_per_period(control_period: float, physics_timestep: float) -> int:
     ratio = control_period / physics_timestep
     n = int(round(ratio))
     if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
-        raise ConfigError(
-            f"control period {control_period:g} s is not a whole multiple of the physics step {physics_timestep:g} s"
-        )
+        raise ConfigError(f"control period {control_period:g} s is not a whole multiple of the physics step {physics_timestep:g} s")
     return n
 
 
@@ -136,7 +134,15 @@ def command_error(u, n_inputs: int) -> str | None:
 class EpisodeLoop:
     """One episode's loop, in three parts short enough to read at once: setup, tick, finish."""
 
-    def __init__(self, scenario: Scenario, make_controller: Callable[[ControllerContext], Controller], seed: int, *, controller_name: str, controller_options=None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        make_controller: Callable[[ControllerContext], Controller],
+        seed: int,
+        *,
+        controller_name: str,
+        controller_options=None,
+    ) -> None:
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ConfigError(f"seed: expected a whole number >= 0, got {seed!r}")
         self.scenario, self.seed, self.controller_name = scenario, seed, controller_name

@@ -85,9 +85,7 @@ class ActuatorSpec:
     delay_periods: int = 0
 
     def __post_init__(self) -> None:
-        if self.voltage_limit is not None and (
-            isinstance(self.voltage_limit, bool) or not isinstance(self.voltage_limit, (int, float))
-        ):
+        if self.voltage_limit is not None and (isinstance(self.voltage_limit, bool) or not isinstance(self.voltage_limit, (int, float))):
             raise ConfigError(f"actuator.voltage_limit: expected a number of volts, got {self.voltage_limit!r}")
         if self.voltage_limit is not None and not self.voltage_limit > 0.0:
             raise ConfigError(f"actuator.voltage_limit: must be > 0 V, got {self.voltage_limit!r}")
@@ -183,7 +181,9 @@ class Scenario:
             if not low <= self.physics_timestep <= high:
                 raise ConfigError(f"{where}: physics_timestep must be in [{low:g}, {high:g}] s, got {self.physics_timestep!r}")
         if len(self.initial_state) != device.n_state or not all(math.isfinite(v) for v in self.initial_state):
-            raise ConfigError(f"{where}: initial_state needs {device.n_state} finite numbers ({', '.join(device.state_names)}), got {self.initial_state!r}")
+            raise ConfigError(
+                f"{where}: initial_state needs {device.n_state} finite numbers ({', '.join(device.state_names)}), got {self.initial_state!r}"
+            )
         for name, limit in self.watchdog_limits.items():
             device.watchdog(name)
             if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0.0:
@@ -234,8 +234,7 @@ class Scenario:
     def watchdogs(self) -> tuple:
         """The device's watchdogs with this scenario's limits."""
         return tuple(
-            dataclasses.replace(w, limit=float(self.watchdog_limits[w.name])) if w.name in self.watchdog_limits else w
-            for w in self.device.watchdogs
+            dataclasses.replace(w, limit=float(self.watchdog_limits[w.name])) if w.name in self.watchdog_limits else w for w in self.device.watchdogs
         )
 
     @property
@@ -349,8 +348,21 @@ def _coerce(spec, name: str, value, where: str):
 
 # --- loading from TOML --------------------------------------------------------------------------
 _TOP_KEYS = {
-    "description", "duration", "control_period", "initial_state", "true_params", "prior_params", "reference",
-    "sensor", "actuator", "disturbances", "success", "theta_limit", "physics_timestep", "simulator", "deadline",
+    "description",
+    "duration",
+    "control_period",
+    "initial_state",
+    "true_params",
+    "prior_params",
+    "reference",
+    "sensor",
+    "actuator",
+    "disturbances",
+    "success",
+    "theta_limit",
+    "physics_timestep",
+    "simulator",
+    "deadline",
 }
 
 

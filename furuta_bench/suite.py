@@ -216,6 +216,7 @@ def run_episode(
 
         attempt("plot", lambda: plot_run(trajectory, staging / "plot.png", scenario=episode.scenario))
     if rerun:
+
         def recording() -> pathlib.Path:
             from furuta_bench.mjcf import load_model
             from furuta_bench.viz.recording import write_run_recording
@@ -262,7 +263,9 @@ def select_pairs(
     if plant is not None:
         pairs = tuple(p for p in pairs if get_scenario(p[0]).plant == plant)
     if not pairs:
-        raise ConfigError("suite: no episodes match the --plant/--controller/--scenario filters (give both --controller and --scenario to run any pair)")
+        raise ConfigError(
+            "suite: no episodes match the --plant/--controller/--scenario filters (give both --controller and --scenario to run any pair)"
+        )
     return pairs
 
 
@@ -328,9 +331,7 @@ def _suite_episode(i: int, total: int, episode: Episode, spec: ControllerSpec, o
         print(f"{label}: already done ({'success' if done['success'] else 'failed'})", file=progress, flush=True)
         return done
     print(f"{label} ...", end="", file=progress, flush=True)
-    metrics = run_episode(
-        episode, out_dir, rerun=rerun, video=video, factory=spec.factory, log=lambda m: print(m, file=progress, flush=True)
-    )
+    metrics = run_episode(episode, out_dir, rerun=rerun, video=video, factory=spec.factory, log=lambda m: print(m, file=progress, flush=True))
     verdict = "success" if metrics["success"] else f"failed ({metrics['status']})"
     print(f" {verdict}, {metrics['wall_time_s']:.2f} s", file=progress, flush=True)
     return metrics
@@ -355,9 +356,7 @@ def folder_results(out_dir: pathlib.Path, first: Sequence[Mapping] = ()) -> list
 
 def _write_tables(out_dir: pathlib.Path, results: Sequence[Mapping]) -> None:
     everything = folder_results(out_dir, results)
-    write_json_atomic(
-        out_dir / "suite.json", {"schema_version": SCHEMA_VERSION, "environment": environment_metadata(), "episodes": everything}
-    )
+    write_json_atomic(out_dir / "suite.json", {"schema_version": SCHEMA_VERSION, "environment": environment_metadata(), "episodes": everything})
     write_atomic(out_dir / "suite.csv", lambda temp: temp.write_text(csv_text(everything), encoding="utf-8"))
     write_atomic(out_dir / "suite.md", lambda temp: temp.write_text(markdown_table(everything) + "\n", encoding="utf-8"))
 
@@ -399,9 +398,7 @@ def markdown_table(results: Sequence[Mapping]) -> str:
     header = "| " + " | ".join(title for _, title, _ in columns) + " |"
     rule = "|" + "---|" * len(columns)
     rows = [
-        "| "
-        + " | ".join(_settings_text(r.get("settings") or {}) if key == "settings" else _cell(r.get(key), fmt) for key, _, fmt in columns)
-        + " |"
+        "| " + " | ".join(_settings_text(r.get("settings") or {}) if key == "settings" else _cell(r.get(key), fmt) for key, _, fmt in columns) + " |"
         for r in results
     ]
     return "\n".join([header, rule, *rows, "", TIMING_FOOTNOTE])

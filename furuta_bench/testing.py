@@ -99,6 +99,4 @@ def check_controller(factory: ControllerFactory, context: ControllerContext | No
             interleaved.append(float(u) if n_inputs == 1 else tuple(float(v) for v in u))
             b.step(yb.copy(), k * period)
         assert interleaved == first, "two controller instances share state: stepping one changed the other's outputs"
-    assert context == before and dict(context.options) == dict(before.options), (
-        "building the controller modified its ControllerContext"
-    )
+    assert context == before and dict(context.options) == dict(before.options), "building the controller modified its ControllerContext"

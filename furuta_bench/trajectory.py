@@ -142,9 +142,7 @@ def _git_revision() -> dict[str, object] | None:
         revision = subprocess.run(
             ["git", "-C", str(source), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=True
         ).stdout.strip()
-        diff = subprocess.run(
-            ["git", "-C", str(source), "diff", "HEAD"], capture_output=True, timeout=5, check=True
-        ).stdout
+        diff = subprocess.run(["git", "-C", str(source), "diff", "HEAD"], capture_output=True, timeout=5, check=True).stdout
     except (OSError, subprocess.SubprocessError):
         return None
     info: dict[str, object] = {"revision": revision, "dirty": bool(diff)}
@@ -160,16 +158,18 @@ def _environment() -> tuple[tuple[str, object], ...]:
 
     import furuta_bench
 
-    return tuple({
-        "furuta_bench": furuta_bench.__version__,
-        "python": sys.version.split()[0],
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "mujoco": mujoco.__version__,
-        "platform": platform.platform(),
-        "machine": platform.machine(),
-        "git": _git_revision(),
-    }.items())
+    return tuple(
+        {
+            "furuta_bench": furuta_bench.__version__,
+            "python": sys.version.split()[0],
+            "numpy": np.__version__,
+            "scipy": scipy.__version__,
+            "mujoco": mujoco.__version__,
+            "platform": platform.platform(),
+            "machine": platform.machine(),
+            "git": _git_revision(),
+        }.items()
+    )
 
 
 def environment_metadata() -> dict[str, object]:

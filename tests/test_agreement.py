@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from furuta_bench.fidelity import HOLD, Episode, default_episodes, run_fidelity
 from furuta_bench.events import Status
-from furuta_bench.plant import MujocoPlant, OdePlant
+from furuta_bench.fidelity import HOLD, Episode, default_episodes, run_fidelity
 from furuta_bench.mjcf import ModelOptions
+from furuta_bench.plant import MujocoPlant, OdePlant
 
 
 @pytest.fixture(scope="module", params=["qube", "srv02"])

@@ -5,15 +5,15 @@ import math
 
 import numpy as np
 import pytest
+from furuta_controllers._model import upright_model
+from furuta_controllers.compose import Switch
+from furuta_controllers.lqr import LQR, LQRSettings
+from furuta_controllers.observers import SteadyStateKalman
 
 from furuta_bench.errors import ConfigError
 from furuta_bench.references import Constant
 from furuta_bench.registry import controller_names, load_controller
 from furuta_bench.testing import check_controller, default_context
-from furuta_controllers._model import upright_model
-from furuta_controllers.compose import Switch
-from furuta_controllers.lqr import LQR, LQRSettings
-from furuta_controllers.observers import SteadyStateKalman
 
 REGISTERED = controller_names()
 

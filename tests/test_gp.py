@@ -5,13 +5,6 @@ import math
 
 import numpy as np
 import pytest
-
-from furuta_bench.dynamics import FurutaDynamics
-from furuta_bench.errors import ConfigError
-from furuta_bench.params import params_for
-from furuta_bench.runner import controller_context, run
-from furuta_bench.scenarios import get_scenario
-
 from furuta_controllers.gp.controller import (
     GPMPC,
     default_model_path,
@@ -28,6 +21,12 @@ from furuta_controllers.gp.regression import (
     fitc_gp,
     kmeans_inducing,
 )
+
+from furuta_bench.dynamics import FurutaDynamics
+from furuta_bench.errors import ConfigError
+from furuta_bench.params import params_for
+from furuta_bench.runner import controller_context, run
+from furuta_bench.scenarios import get_scenario
 
 SCALES = np.array([0.5, 2.0, 0.3, 3.0, 40.0])
 
@@ -199,7 +198,9 @@ def test_planner_gradient_matches_finite_differences(analytic_model, variance_co
         Wp, Wn = W.copy(), W.copy()
         Wp[i] += h
         Wn[i] -= h
-        fd[i] = (planner._evaluate(Wp, (0.05, 0.1), theta_d, inner, False).cost - planner._evaluate(Wn, (0.05, 0.1), theta_d, inner, False).cost) / (2 * h)
+        fd[i] = (planner._evaluate(Wp, (0.05, 0.1), theta_d, inner, False).cost - planner._evaluate(Wn, (0.05, 0.1), theta_d, inner, False).cost) / (
+            2 * h
+        )
     if variance_cost:
         assert np.linalg.norm(gradient - fd) < 0.05 * np.linalg.norm(fd)
     else:

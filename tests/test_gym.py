@@ -158,8 +158,10 @@ def test_same_seed_and_volts_give_the_runners_trajectory_bit_for_bit(scenario_id
 
 
 def test_reset_with_a_seed_is_bit_identical_and_reset_without_continues_deterministically():
-    env = FurutaBenchEnv("qube/balance-noise-v1" if "qube/balance-noise-v1" in builtin_scenarios() else "qube/balance-v1",
-                         overrides={"duration": 0.3, "sensor.angle_noise_std": 1e-3})
+    env = FurutaBenchEnv(
+        "qube/balance-noise-v1" if "qube/balance-noise-v1" in builtin_scenarios() else "qube/balance-v1",
+        overrides={"duration": 0.3, "sensor.angle_noise_std": 1e-3},
+    )
     actions = np.full((30, 1), 0.1, dtype=np.float32)
     first, rewards_first, _ = play(env, actions, seed=3)
     second, rewards_second, _ = play(env, actions, seed=3)
@@ -311,7 +313,15 @@ def test_render_gives_frames_or_names_what_is_missing(tmp_path):
         backend = choose_backend()
     except RenderingUnavailable:
         backend = "disable"
-    result = subprocess.run([sys.executable, "-c", script], env=dict(os.environ, MUJOCO_GL=backend), capture_output=True, text=True, timeout=240, cwd=tmp_path, check=False)
+    result = subprocess.run(
+        [sys.executable, "-c", script],
+        env=dict(os.environ, MUJOCO_GL=backend),
+        capture_output=True,
+        text=True,
+        timeout=240,
+        cwd=tmp_path,
+        check=False,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     if backend == "disable":
         assert "MUJOCO_GL=egl" in result.stdout

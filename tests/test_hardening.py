@@ -55,7 +55,12 @@ def test_a_rejected_command_changes_nothing(tmp_path, capsys):
         assert _run(tmp_path, *bad) == 2
     assert {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*")} == before
     fresh = tmp_path / "never"
-    assert main(["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--out", str(fresh), "--set", "actuator.delay_periods=1e9"]) == 2
+    assert (
+        main(
+            ["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--out", str(fresh), "--set", "actuator.delay_periods=1e9"]
+        )
+        == 2
+    )
     assert not fresh.exists()
     assert "Traceback" not in capsys.readouterr().err
 
@@ -208,9 +213,19 @@ def test_a_real_ctrl_c_stops_the_suite_cleanly_and_it_resumes(tmp_path):
 # --- bad input: one line, exit 2 ------------------------------------------------------------------
 @pytest.mark.parametrize(
     "setting",
-    ["duration=1e308", "control_period=1e308", "duration=1e300", "duration=1e6", "actuator.delay_periods=1e9",
-     "actuator.delay_periods=1e300", "ctrl.q_theta=abc", "simulator=odeint", "deadline=soon", "sensor.nope=1",
-     "bogus.section=1"],
+    [
+        "duration=1e308",
+        "control_period=1e308",
+        "duration=1e300",
+        "duration=1e6",
+        "actuator.delay_periods=1e9",
+        "actuator.delay_periods=1e300",
+        "ctrl.q_theta=abc",
+        "simulator=odeint",
+        "deadline=soon",
+        "sensor.nope=1",
+        "bogus.section=1",
+    ],
 )
 def test_bad_settings_are_one_line_and_exit_2(tmp_path, capsys, setting):
     assert _run(tmp_path, "--set", setting) == 2
@@ -224,8 +239,10 @@ def test_a_non_utf8_scenario_file_and_a_disturbance_without_duration_are_clear_e
     with pytest.raises(ConfigError, match="not UTF-8"):
         load_scenario_file(bad)
     no_duration = tmp_path / "d.toml"
-    no_duration.write_text('plant = "qube"\n[x]\nduration = 1.0\ncontrol_period = 0.01\ninitial_state = {}\n'
-                           '[[x.disturbances]]\nkind = "arm_torque"\ntime = 0.1\nmagnitude = 0.1\n')
+    no_duration.write_text(
+        'plant = "qube"\n[x]\nduration = 1.0\ncontrol_period = 0.01\ninitial_state = {}\n'
+        '[[x.disturbances]]\nkind = "arm_torque"\ntime = 0.1\nmagnitude = 0.1\n'
+    )
     with pytest.raises(ConfigError, match=r"disturbances\[0\]\.duration: missing"):
         load_scenario_file(no_duration)
 
@@ -267,7 +284,9 @@ def test_a_controller_from_a_file_runs_in_run_and_suite(tmp_path, capsys):
     assert main(["suite", "--controller", spec, "--scenario", "qube/balance-v1", "--no-rerun", "--videos", "none", "--out", str(tmp_path / "s")]) == 0
     (episode,) = json.loads((tmp_path / "s" / "suite.json").read_text())["episodes"]
     assert episode["controller"] == spec and episode["success"]  # the README's example balances
-    assert main(["run", "--plant", "qube", "--controller", f"{tmp_path}/missing.py:make", "--scenario", "balance-v1", "--out", str(tmp_path / "x")]) == 2
+    assert (
+        main(["run", "--plant", "qube", "--controller", f"{tmp_path}/missing.py:make", "--scenario", "balance-v1", "--out", str(tmp_path / "x")]) == 2
+    )
 
 
 def test_suite_ctrl_options_go_to_the_controllers_that_declare_them(tmp_path, capsys):

@@ -181,7 +181,7 @@ def _report(problems: list[str]) -> str:
 
 
 def test_the_scanner_sees_lazy_relative_and_string_imports():
-    source = '''
+    source = """
 import importlib
 from importlib import import_module
 import furuta_bench.runner as r
@@ -196,7 +196,7 @@ def later():
     __import__("furuta_controllers.mpc")
     importlib.import_module(name_from_somewhere)
     importlib.import_module(f"{__name__}.{info.name}")
-'''
+"""
     found, unresolved = scan_source(source, "x/y.py", "furuta_bench.viz.y")
     seen = {(module, i.line) for i in found for module in i.modules()}
     for expected in [

@@ -47,8 +47,23 @@ def rejected(name, value) -> str:
 
 @pytest.mark.parametrize(
     ("value", "expected"),
-    [(True, True), (False, False), (1.0, True), (0.0, False), (1, True), (0, False), (np.bool_(True), True),
-     ("true", True), ("FALSE", False), ("Yes", True), ("no", False), ("on", True), ("OFF", False), ("1", True), ("0", False)],
+    [
+        (True, True),
+        (False, False),
+        (1.0, True),
+        (0.0, False),
+        (1, True),
+        (0, False),
+        (np.bool_(True), True),
+        ("true", True),
+        ("FALSE", False),
+        ("Yes", True),
+        ("no", False),
+        ("on", True),
+        ("OFF", False),
+        ("1", True),
+        ("0", False),
+    ],
 )
 def test_bool_accepts_booleans_one_zero_and_the_usual_words(value, expected):
     assert coerce("enabled", value) is expected

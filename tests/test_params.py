@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from furuta_bench.devices import get_device
 from furuta_bench.errors import ConfigError
 from furuta_bench.mjcf import load_model, model_path
-from furuta_bench.devices import get_device
 from furuta_bench.params import QUBE_SERVO2, SRV02_ROTPEN, params_for
 
 
@@ -66,10 +66,15 @@ def test_raw_mjcf_file_encodes_the_preset(plant_name):
 def test_mjcf_contract(plant_name):
     model = mujoco.MjModel.from_xml_path(str(model_path(plant_name)))
     assert (model.nq, model.nv, model.nu) == (2, 2, 1)
-    for kind, name in [(mujoco.mjtObj.mjOBJ_JOINT, "arm"), (mujoco.mjtObj.mjOBJ_JOINT, "pendulum"),
-                       (mujoco.mjtObj.mjOBJ_ACTUATOR, "motor"), (mujoco.mjtObj.mjOBJ_CAMERA, "front"),
-                       (mujoco.mjtObj.mjOBJ_CAMERA, "side"), (mujoco.mjtObj.mjOBJ_KEY, "upright"),
-                       (mujoco.mjtObj.mjOBJ_KEY, "hanging")]:
+    for kind, name in [
+        (mujoco.mjtObj.mjOBJ_JOINT, "arm"),
+        (mujoco.mjtObj.mjOBJ_JOINT, "pendulum"),
+        (mujoco.mjtObj.mjOBJ_ACTUATOR, "motor"),
+        (mujoco.mjtObj.mjOBJ_CAMERA, "front"),
+        (mujoco.mjtObj.mjOBJ_CAMERA, "side"),
+        (mujoco.mjtObj.mjOBJ_KEY, "upright"),
+        (mujoco.mjtObj.mjOBJ_KEY, "hanging"),
+    ]:
         assert mujoco.mj_name2id(model, kind, name) >= 0, name
     assert np.array_equal(model.jnt_axis[0], [0, 0, 1])
     hanging = model.key_qpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "hanging")]
@@ -79,7 +84,15 @@ def test_mjcf_contract(plant_name):
 
 @pytest.mark.parametrize(
     "overrides",
-    [{"mp": 0.026}, {"Dr": 1.5e-3, "Dp": 5e-4}, {"K_cable": 2e-3}, {"V_max": 5.0}, {"Rm": 9.0, "km": 0.05}, {"Lr": 0.1, "lp": 0.07}, {"arm_friction": 1e-3}],
+    [
+        {"mp": 0.026},
+        {"Dr": 1.5e-3, "Dp": 5e-4},
+        {"K_cable": 2e-3},
+        {"V_max": 5.0},
+        {"Rm": 9.0, "km": 0.05},
+        {"Lr": 0.1, "lp": 0.07},
+        {"arm_friction": 1e-3},
+    ],
 )
 def test_overrides_take_effect_in_the_compiled_model(plant_name, overrides):
     model, used = load_model(plant_name, overrides=overrides)

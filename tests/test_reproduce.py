@@ -133,8 +133,16 @@ def test_within(kind, width, paper, value, expected):
 
 
 def _row(cited, paper_model=rp.NOT_RUN, experiments=()):
-    return rp.Row(paper_id="001", key="001.pendulum_settling_plain", quantity="q", source="s", paper=rp.Column(1.6, "1.6 s"),
-                  paper_model=paper_model, mujoco_cited=rp.Column(cited, str(cited)), experiments=experiments)
+    return rp.Row(
+        paper_id="001",
+        key="001.pendulum_settling_plain",
+        quantity="q",
+        source="s",
+        paper=rp.Column(1.6, "1.6 s"),
+        paper_model=paper_model,
+        mujoco_cited=rp.Column(cited, str(cited)),
+        experiments=experiments,
+    )
 
 
 def test_verdict_rules():

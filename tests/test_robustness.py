@@ -84,7 +84,9 @@ def test_a_short_real_study_scores_writes_and_resumes(tmp_path):
     # The scores are the fractions of the saved episodes' own success flags.
     sweep = {e["key"]: e for e in json.loads((tmp_path / "sweep.json").read_text())["episodes"]}
     assert len(sweep) == data["distinct_episodes"] == 6  # noise level 0 is the nominal delay-0 episode
-    delay_ok = [sweep[k]["success"] for k in sweep if sweep[k]["controller"] == "lqr" and sweep[k]["settings"].get("actuator.delay_periods") is not None]
+    delay_ok = [
+        sweep[k]["success"] for k in sweep if sweep[k]["controller"] == "lqr" and sweep[k]["settings"].get("actuator.delay_periods") is not None
+    ]
     assert board["lqr"]["delay"] == sum(delay_ok) / len(delay_ok)
     assert board["zero"]["overall"] == 0.0 and board["zero"]["failure_rate"] == 1.0
     assert board["lqr"]["overall"] > board["zero"]["overall"]

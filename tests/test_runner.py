@@ -5,14 +5,14 @@ import math
 
 import numpy as np
 import pytest
+from furuta_controllers.lqr import make_lqr
+from furuta_controllers.swingup import make_swingup_lqr
 
 from furuta_bench.conventions import wrap_to_pi
 from furuta_bench.errors import ConfigError
 from furuta_bench.metrics import episode_metrics
 from furuta_bench.runner import disturbance_profiles, run, substeps_per_period
 from furuta_bench.scenarios import Disturbance, get_scenario
-from furuta_controllers.lqr import make_lqr
-from furuta_controllers.swingup import make_swingup_lqr
 
 
 class Scripted:

@@ -58,7 +58,8 @@ def test_grid_values_and_product_order():
 
 def test_sweep_file_matches_command_line(tmp_path):
     path = tmp_path / "sweep.toml"
-    path.write_text(textwrap.dedent("""
+    path.write_text(
+        textwrap.dedent("""
         scenarios = ["qube/balance-v1"]
         controllers = ["lqr"]
         seeds = 2
@@ -67,7 +68,8 @@ def test_sweep_file_matches_command_line(tmp_path):
         [set]
         duration = 1.0
         "success.final_window" = 0.5
-    """))
+    """)
+    )
     definition = load_sweep_file(path)
     assert definition.seeds == (0, 1)
     episodes = build_episodes(definition)
@@ -166,9 +168,7 @@ def test_a_crashing_worker_is_recorded_and_the_sweep_goes_on(tmp_path):
     path = tmp_path / "crasher.py"
     path.write_text(CRASHER)
     # prior.mp reaches the controller: one episode kills its worker, every time.
-    episodes = build_episodes(
-        SweepDefinition(("qube/balance-v1",), (f"{path}:make",), parse_grid(["prior.mp=0.022,0.026,0.024"]), settings=SHORT)
-    )
+    episodes = build_episodes(SweepDefinition(("qube/balance-v1",), (f"{path}:make",), parse_grid(["prior.mp=0.022,0.026,0.024"]), settings=SHORT))
     result = run_sweep(episodes, tmp_path / "out", executor="processes", workers=2, progress=None)
     statuses = [r["status"] for r in result.episodes]
     assert statuses[1] == "worker_crash" and result.episodes[1]["success"] is False
@@ -251,16 +251,44 @@ def test_the_sweep_command_runs_a_grid_and_refuses_files_on_a_remote_cluster(tmp
 
     parser = command.build_parser(argparse.ArgumentParser())
     args = parser.parse_args(
-        ["--plant", "qube", "--scenario", "balance-v1", "--controller", "lqr", "--grid", "mp=0.022:0.026:2",
-         "--set", "duration=1", "--set", "success.final_window=0.5", "--executor", "serial", "--out", str(tmp_path / "out")]
+        [
+            "--plant",
+            "qube",
+            "--scenario",
+            "balance-v1",
+            "--controller",
+            "lqr",
+            "--grid",
+            "mp=0.022:0.026:2",
+            "--set",
+            "duration=1",
+            "--set",
+            "success.final_window=0.5",
+            "--executor",
+            "serial",
+            "--out",
+            str(tmp_path / "out"),
+        ]
     )
     assert command.command(args) == 0
     assert "2 episodes (2 run, 0 resumed)" in capsys.readouterr().out
     assert [e["settings"]["mp"] for e in json.loads((tmp_path / "out" / "sweep.json").read_text())["episodes"]] == [0.022, 0.026]
     (tmp_path / "mine.py").write_text("def make(context):\n    raise RuntimeError\n")
     args = parser.parse_args(
-        ["--plant", "qube", "--scenario", "balance-v1", "--controller", f"{tmp_path / 'mine.py'}:make", "--executor", "dask",
-         "--address", "tcp://127.0.0.1:1", "--out", str(tmp_path / "remote")]
+        [
+            "--plant",
+            "qube",
+            "--scenario",
+            "balance-v1",
+            "--controller",
+            f"{tmp_path / 'mine.py'}:make",
+            "--executor",
+            "dask",
+            "--address",
+            "tcp://127.0.0.1:1",
+            "--out",
+            str(tmp_path / "remote"),
+        ]
     )
     with pytest.raises(ConfigError, match="not shipped to a remote cluster"):
         command.command(args)

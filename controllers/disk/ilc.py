@@ -27,10 +27,9 @@ import math
 
 import numpy as np
 import scipy.linalg
+from furuta_controllers.disk._model import discrete_model
 
 from furuta_bench.errors import ConfigError
-
-from furuta_controllers.disk._model import discrete_model
 
 __all__ = ["markov_parameters", "lifted_matrix", "disk_lifted_model", "NormOptimalILC", "GradientILC", "UPDATES", "make_learner"]
 

@@ -16,10 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
+from furuta_controllers.disk._model import discrete_model
 
 from furuta_bench.errors import ConfigError
-
-from furuta_controllers.disk._model import discrete_model
 
 __all__ = ["DisturbanceKalman"]
 

@@ -17,12 +17,11 @@ import dataclasses
 
 import numpy as np
 import scipy.linalg
+from furuta_controllers.disk._model import discrete_model
 
 from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
 from furuta_bench.options import option, settings_from_options
-
-from furuta_controllers.disk._model import discrete_model
 
 __all__ = ["DiskLQRSettings", "design_disk_lqr", "DiskLQR", "make_disk_lqr"]
 

@@ -29,15 +29,14 @@ from typing import Literal
 
 import numpy as np
 import scipy.linalg
-
-from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
-from furuta_bench.options import option, settings_from_options
-
 from furuta_controllers.disk._model import discrete_model, whole_periods
 from furuta_controllers.disk.kalman import DisturbanceKalman
 from furuta_controllers.mpc.prediction import state_prediction
 from furuta_controllers.mpc.qp import make_qp
+
+from furuta_bench.errors import ConfigError
+from furuta_bench.interfaces import ControllerContext
+from furuta_bench.options import option, settings_from_options
 
 __all__ = ["DiskMPCSettings", "DiskMPCSeed003Settings", "DiskMPC", "make_disk_mpc", "make_disk_mpc_seed003"]
 
@@ -47,7 +46,9 @@ class DiskMPCSettings:
     """``disk_mpc``: our MPC at the control period."""
 
     horizon: int = option(20, "prediction horizon N, samples", low=1, high=400)
-    sample_period: float | None = option(None, "MPC and filter period T_s, s (a whole multiple of the control period); none: the control period", low=0.0, low_exclusive=True)
+    sample_period: float | None = option(
+        None, "MPC and filter period T_s, s (a whole multiple of the control period); none: the control period", low=0.0, low_exclusive=True
+    )
     q_angle: float = option(100.0, "weight of the angle error, 1/rad^2", low=0.0)
     q_rate: float = option(0.01, "weight of the disk rate, s^2/rad^2", low=0.0)
     r: float = option(1.0, "weight of the voltage (with the disturbance estimate), 1/V^2", low=0.0, low_exclusive=True)
@@ -67,7 +68,9 @@ class DiskMPCSeed003Settings(DiskMPCSettings):
     no terminal cost, the reference as the signal generator gives it now)."""
 
     horizon: int = option(5, "prediction horizon N, samples", low=1, high=400)
-    sample_period: float | None = option(0.1, "MPC and filter period T_s, s (a whole multiple of the control period); none: the control period", low=0.0, low_exclusive=True)
+    sample_period: float | None = option(
+        0.1, "MPC and filter period T_s, s (a whole multiple of the control period); none: the control period", low=0.0, low_exclusive=True
+    )
     q_angle: float = option(1.0, "weight of the angle error, 1/rad^2", low=0.0)
     q_rate: float = option(0.0, "weight of the disk rate, s^2/rad^2", low=0.0)
     terminal_cost: bool = option(False, "the DARE's cost-to-go on the last predicted state")

@@ -26,12 +26,11 @@ import math
 
 import numpy as np
 import scipy.optimize
+from furuta_controllers.disk._model import discrete_model
 
 from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
 from furuta_bench.options import option, settings_from_options
-
-from furuta_controllers.disk._model import discrete_model
 
 __all__ = ["UltimateGain", "ultimate_gain", "ziegler_nichols", "DiskPIDSettings", "DiskPID", "make_disk_pid"]
 

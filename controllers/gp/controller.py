@@ -31,15 +31,14 @@ import pathlib
 from typing import Literal
 
 import numpy as np
-
-from furuta_bench.dynamics import FurutaDynamics
-from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
-
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.gp.learned import LearnedModel
 from furuta_controllers.gp.planner import GPPlanner, PlannerSettings
 from furuta_controllers.gp.prior import PriorModel
+
+from furuta_bench.dynamics import FurutaDynamics
+from furuta_bench.errors import ConfigError
+from furuta_bench.interfaces import ControllerContext
 
 __all__ = ["GPMPC", "EICSettings", "GPMPCSettings", "default_model_path", "make_eic", "make_gp_mpc"]
 
@@ -113,7 +112,16 @@ class GPMPC:
 
     def reset(self) -> None:
         self.planner.reset()
-        self._log = {"sigma_d": 0.0, "alpha_hat": 0.0, "w_hat": 0.0, "v": 0.0, "planner_status": 0.0, "planner_iterations": 0.0, "planner_cost": 0.0, "inner_fault": 0.0}
+        self._log = {
+            "sigma_d": 0.0,
+            "alpha_hat": 0.0,
+            "w_hat": 0.0,
+            "v": 0.0,
+            "planner_status": 0.0,
+            "planner_iterations": 0.0,
+            "planner_cost": 0.0,
+            "inner_fault": 0.0,
+        }
 
     def _references(self, t: float) -> np.ndarray:
         times = t + self._offsets

@@ -24,9 +24,6 @@ import pathlib
 import tempfile
 
 import numpy as np
-
-from furuta_bench.errors import ConfigError
-
 from furuta_controllers.gp.regression import (
     GaussianProcess,
     GPKind,
@@ -36,6 +33,8 @@ from furuta_controllers.gp.regression import (
     fitc_gp,
     kmeans_inducing,
 )
+
+from furuta_bench.errors import ConfigError
 
 __all__ = ["INPUT_NAMES", "MODEL_FORMAT", "MODEL_VERSION", "LearnedModel", "fit_learned_model", "model_inputs"]
 
@@ -138,7 +137,9 @@ class LearnedModel:
             hyper, inducing = {}, {}
             for name in _GPS:
                 v = np.asarray(arrays[f"{name}_variances"], dtype=float)
-                hyper[name] = Hyperparameters(np.asarray(arrays[f"{name}_length_scales"], dtype=float), float(v[0]), float(v[1]), float(v[2]), float(v[3]))
+                hyper[name] = Hyperparameters(
+                    np.asarray(arrays[f"{name}_length_scales"], dtype=float), float(v[0]), float(v[1]), float(v[2]), float(v[3])
+                )
                 inducing[name] = np.asarray(arrays[f"{name}_inducing"], dtype=float)
             model = cls(
                 inputs=np.asarray(arrays["inputs"], dtype=float),
@@ -155,9 +156,7 @@ class LearnedModel:
         return model
 
 
-def fit_learned_model(
-    inputs, theta_dd, voltage, *, inducing: int = 100, seed: int = 0, metadata: dict | None = None
-) -> LearnedModel:
+def fit_learned_model(inputs, theta_dd, voltage, *, inducing: int = 100, seed: int = 0, metadata: dict | None = None) -> LearnedModel:
     """Fit both GPs of eq. (13) from recorded data (inputs (n, 5), ``theta_dd`` and ``V`` (n,)).
 
     Hyperparameters by scikit-learn (``fit_hyperparameters``), ``inducing`` k-means points per GP

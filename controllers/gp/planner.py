@@ -40,7 +40,6 @@ import dataclasses
 import math
 
 import numpy as np
-
 from furuta_controllers.gp.regression import GaussianProcess
 
 __all__ = ["CONVERGED", "FALLBACK", "ITERATION_CAP", "GPPlanner", "PlanResult", "PlannerSettings"]

@@ -263,4 +263,3 @@ def fit_gp(X, y, *, kind: GPKind = "fitc", inducing: int = 40, seed: int = 0, na
         count = min(inducing, np.asarray(X).shape[0])
         return fitc_gp(X, y, hyper, kmeans_inducing(X, hyper, count, seed))
     raise ConfigError(f"{name}: kind must be 'exact' or 'fitc', got {kind!r}")
-

@@ -7,11 +7,10 @@ import dataclasses
 import math
 
 import numpy as np
-
-from furuta_bench.interfaces import ControllerContext
-
 from furuta_controllers._settings import option
 from furuta_controllers.lqr import LQRSettings
+
+from furuta_bench.interfaces import ControllerContext
 
 __all__ = ["MAX_HORIZON", "TrackingMPCSettings", "arm_limit", "reference_bound", "clipped_references", "lqr_fallback"]
 

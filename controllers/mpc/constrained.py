@@ -33,11 +33,6 @@ import functools
 import numpy as np
 import scipy.linalg
 import scipy.sparse
-
-from furuta_bench.dynamics import discretize_zoh
-from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
-
 from furuta_controllers._model import measured_state, upright_model, wrap
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.lqr import design_lqr
@@ -45,6 +40,10 @@ from furuta_controllers.mpc._common import TrackingMPCSettings, arm_limit, clipp
 from furuta_controllers.mpc.prediction import state_prediction
 from furuta_controllers.mpc.qp import make_qp
 from furuta_controllers.mpc.terminal import InvariantSet, maximal_invariant_set
+
+from furuta_bench.dynamics import discretize_zoh
+from furuta_bench.errors import ConfigError
+from furuta_bench.interfaces import ControllerContext
 
 __all__ = [
     "ConstrainedMPCSettings",

@@ -37,15 +37,14 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-
-from furuta_bench.dynamics import UPRIGHT, FurutaDynamics
-from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
-
 from furuta_controllers._model import measured_state, upright_model
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.mpc._common import MAX_HORIZON
 from furuta_controllers.mpc.prediction import output_prediction
+
+from furuta_bench.dynamics import UPRIGHT, FurutaDynamics
+from furuta_bench.errors import ConfigError
+from furuta_bench.interfaces import ControllerContext
 
 __all__ = ["LiftedMPCSettings", "LiftedMPC", "make_lifted_mpc", "make_lifted_mpc_integral", "make_lifted_mpc_compensated"]
 
@@ -160,4 +159,3 @@ def make_lifted_mpc_compensated(context: ControllerContext) -> LiftedMPC:
 for _factory in (make_lifted_mpc, make_lifted_mpc_integral, make_lifted_mpc_compensated):
     _factory.settings_type = LiftedMPCSettings
 del _factory
-

@@ -25,15 +25,14 @@ import dataclasses
 import math
 
 import numpy as np
-
-from furuta_bench.dynamics import FurutaDynamics
-from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
-
 from furuta_controllers._model import measured_state, upright_model
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.lqr import design_lqr
 from furuta_controllers.mpc._common import MAX_HORIZON, TrackingMPCSettings, arm_limit, clipped_references, lqr_fallback
+
+from furuta_bench.dynamics import FurutaDynamics
+from furuta_bench.errors import ConfigError
+from furuta_bench.interfaces import ControllerContext
 
 __all__ = ["NonlinearMPCSettings", "NonlinearMPC", "discrete_model", "make_nmpc", "make_nmpc_ipopt"]
 

@@ -107,9 +107,7 @@ class OsqpQP:
             np.concatenate([lb, bl]),
             np.concatenate([ub, bu]),
         )
-        self._settings = dict(
-            warm_starting=warm, polishing=False, eps_abs=eps, eps_rel=eps, max_iter=max_iter, time_limit=time_limit, verbose=False
-        )
+        self._settings = dict(warm_starting=warm, polishing=False, eps_abs=eps, eps_rel=eps, max_iter=max_iter, time_limit=time_limit, verbose=False)
         self.reset()
 
     def reset(self) -> None:
@@ -136,5 +134,3 @@ def make_qp(backend: str, H, A, lb, ub, bl, bu, *, warm: bool = True):
     if backend == "osqp":
         return OsqpQP(H, A, lb, ub, bl, bu, warm=warm)
     raise ConfigError(f"unknown QP backend {backend!r}; expected one of: {', '.join(QP_BACKENDS)}")
-
-

@@ -55,8 +55,8 @@ def ultimate_gain(model: NXTPriorModel, period: float, high: float = 1e4) -> tup
     """``(Ku, Tu)`` of P control ``v = K psi`` on both motors, on the ZOH model at ``period``.
 
     Bisection for the smallest K at which an oscillatory closed-loop mode (a complex pair, or a
-    negative real eigenvalue: period 2 T) reaches |lambda| = 1; the real drive-away pole (just above 1 for every K: P on psi leaves theta free) is not the
-    oscillation the experiment looks for. ConfigError if no K up to ``high`` oscillates.
+    negative real eigenvalue: period 2 T) reaches |lambda| = 1; the real drive-away pole (just
+    above 1 for every K: P on psi leaves theta free) is not the oscillation the experiment looks for. ConfigError if no K up to ``high`` oscillates.
     """
     Ad, bd = zoh(model.A1, model.b1, period)
     pick = np.array([0.0, 1.0, 0.0, 0.0])

@@ -122,9 +122,7 @@ class NXTServoLQR:
         self.reference = context.reference
         model = prior_model(context.prior)
         q = (s.q_theta, s.q_psi, s.q_dtheta, s.q_dpsi, s.q_integral)
-        self.k_f, self.k_i = servo_lqr_gain(
-            model, q, s.r, s.velocity_factor, None if s.design == "continuous" else self.period
-        )
+        self.k_f, self.k_i = servo_lqr_gain(model, q, s.r, s.velocity_factor, None if s.design == "continuous" else self.period)
         self.k_yaw = yaw_gain(model, s.q_phi, s.q_dphi, s.r_yaw)
         self._k = [float(g) for g in self.k_f]
         self._k_yaw = [float(g) for g in self.k_yaw]

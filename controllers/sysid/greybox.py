@@ -20,12 +20,11 @@ import dataclasses
 
 import numpy as np
 import scipy.optimize
+from furuta_controllers.sysid.identify import check_data
+from furuta_controllers.sysid.structured import simulate
 
 from furuta_bench.dynamics import HANGING, FurutaDynamics
 from furuta_bench.params import FurutaParams
-
-from furuta_controllers.sysid.identify import check_data
-from furuta_controllers.sysid.structured import simulate
 
 __all__ = ["GreyBoxFit"]
 

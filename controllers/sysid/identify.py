@@ -9,11 +9,10 @@ and the flip to the upright model. Learned results end in ``_``.
 from __future__ import annotations
 
 import numpy as np
-
-from furuta_bench.errors import ConfigError
-
 from furuta_controllers.sysid.structured import flip_to_upright, refine_output_error, simulate, structured_form, to_continuous
 from furuta_controllers.sysid.subspace import po_moesp
+
+from furuta_bench.errors import ConfigError
 
 __all__ = ["check_data", "vaf", "residual_correlations", "StructuredIdentifier"]
 

@@ -33,10 +33,7 @@ def po_moesp(u: np.ndarray, y: np.ndarray, order: int, block_rows: int) -> tuple
     s = block_rows
     columns = N - 2 * s + 1
     if columns < 10 * (2 * s * (m + l)):
-        raise ConfigError(
-            f"identification data too short: {N} samples for {s} block rows (need at least "
-            f"{2 * s - 1 + 10 * 2 * s * (m + l)})"
-        )
+        raise ConfigError(f"identification data too short: {N} samples for {s} block rows (need at least {2 * s - 1 + 10 * 2 * s * (m + l)})")
     U_p, U_f = block_hankel(u, 0, s, columns), block_hankel(u, s, s, columns)
     Y_p, Y_f = block_hankel(y, 0, s, columns), block_hankel(y, s, s, columns)
     stacked = np.vstack([U_f, U_p, Y_p, Y_f]) / np.sqrt(columns)

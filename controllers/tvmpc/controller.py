@@ -38,16 +38,15 @@ import math
 
 import numpy as np
 import scipy.linalg
-
-from furuta_bench.dynamics import FurutaDynamics
-from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
-
 from furuta_controllers._model import measured_state
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.tvmpc.laguerre import laguerre_generator
 from furuta_controllers.tvmpc.prediction import LaguerreCost
 from furuta_controllers.tvmpc.sdc import decompose, input_matrix
+
+from furuta_bench.dynamics import FurutaDynamics
+from furuta_bench.errors import ConfigError
+from furuta_bench.interfaces import ControllerContext
 
 __all__ = ["TVMPCSettings", "TVMPCCaseASettings", "TVMPCCaseBSettings", "CASE_A", "CASE_B", "TVMPC", "make_tvmpc_case_a", "make_tvmpc_case_b"]
 

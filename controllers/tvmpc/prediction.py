@@ -25,7 +25,9 @@ import scipy.linalg
 __all__ = ["exp_integral", "laguerre_cost_matrices", "LaguerreCost"]
 
 
-def exp_integral(F: np.ndarray, M: np.ndarray, G: np.ndarray, T: float, exp_F: np.ndarray | None = None, exp_G: np.ndarray | None = None) -> np.ndarray:
+def exp_integral(
+    F: np.ndarray, M: np.ndarray, G: np.ndarray, T: float, exp_F: np.ndarray | None = None, exp_G: np.ndarray | None = None
+) -> np.ndarray:
     """``int_0^T e^{F t} M e^{G t} dt``."""
     eig_f = np.linalg.eigvals(F)
     eig_g = np.linalg.eigvals(G)
@@ -78,9 +80,7 @@ class LaguerreCost:
     def _solve(self, T_a, U_a, T_b, U_b, C, isgn: int, transpose_b: bool = False, transpose_a: bool = False) -> np.ndarray:
         """``op(A) X + isgn X op(B) = C`` with ``A = U_a T_a U_a'``, ``B = U_b T_b U_b'`` (real
         Schur forms, ``T`` upper quasi-triangular) and ``op(M) = M'`` when asked."""
-        Y, scale, info = self._trsyl(
-            T_a, T_b, U_a.T @ C @ U_b, trana="T" if transpose_a else "N", tranb="T" if transpose_b else "N", isgn=isgn
-        )
+        Y, scale, info = self._trsyl(T_a, T_b, U_a.T @ C @ U_b, trana="T" if transpose_a else "N", tranb="T" if transpose_b else "N", isgn=isgn)
         if info < 0:
             raise ValueError(f"trsyl failed (info = {info})")
         return U_a @ (Y / scale) @ U_b.T

@@ -66,9 +66,7 @@ class WheelSlipMeter:
             self.rolled += math.hypot(vx, vy) * dt
 
 
-def run_mujoco(
-    params: NXTParams, x0: np.ndarray, u: np.ndarray, duration: float, options: ModelOptions = ModelOptions()
-) -> OpenLoopRun:
+def run_mujoco(params: NXTParams, x0: np.ndarray, u: np.ndarray, duration: float, options: ModelOptions = ModelOptions()) -> OpenLoopRun:
     """Constant voltages ``u = [v_l, v_r]`` from state ``x0`` on the MJCF robot."""
     model = load_nxt_model(params, options)
     data = mujoco.MjData(model)
@@ -87,9 +85,7 @@ def run_mujoco(
     return OpenLoopRun(t=h * np.arange(1, n + 1), x=states, slip=meter.slip, rolled=meter.rolled)
 
 
-def run_analytic(
-    params: NXTParams, x0: np.ndarray, u: np.ndarray, duration: float, step: float = 1e-3, variant: str = "nonlinear"
-) -> OpenLoopRun:
+def run_analytic(params: NXTParams, x0: np.ndarray, u: np.ndarray, duration: float, step: float = 1e-3, variant: str = "nonlinear") -> OpenLoopRun:
     """The same run on the analytic model, fixed-step RK4 (as the analytic plant integrates)."""
     model = NXTDynamics(params, variant)
     u = np.asarray(u, dtype=float)
@@ -111,9 +107,7 @@ LINEARIZATION_OPTIONS = ModelOptions(integrator="Euler", timestep=1e-4)
 error of ``log(lambda) / h`` at ~0.1 % of the 7.4 rad/s pitch pole."""
 
 
-def mujoco_linearization(
-    params: NXTParams, options: ModelOptions = LINEARIZATION_OPTIONS
-) -> tuple[np.ndarray, np.ndarray, float]:
+def mujoco_linearization(params: NXTParams, options: ModelOptions = LINEARIZATION_OPTIONS) -> tuple[np.ndarray, np.ndarray, float]:
     """``(A_d, B_d, h)``: MuJoCo's discrete transition Jacobians at upright rest (``mjd_transitionFD``).
 
     Shapes ``(2 nv, 2 nv)`` and ``(2 nv, 2)`` over MuJoCo's own coordinates (slides, yaw, pitch,

@@ -124,9 +124,7 @@ class NXTParams:
                 f"(V_max = 1.089 V_B - 0.625 must be > 0, i.e. V_B > 0.574 V)"
             )
         if self.wheel_width >= self.W:
-            raise ConfigError(
-                f"NXTParams.wheel_width: the tyres ({self.wheel_width} m) must be narrower than the track W = {self.W} m"
-            )
+            raise ConfigError(f"NXTParams.wheel_width: the tyres ({self.wheel_width} m) must be narrower than the track W = {self.W} m")
 
     # --- derived quantities (never stored) ---------------------------------------------------
     @property
@@ -156,9 +154,7 @@ class NXTParams:
             if key not in names:
                 derived = [n for n in dir(type(self)) if isinstance(getattr(type(self), n), property)]
                 hint = " (a derived quantity; set the parameters it is computed from)" if key in derived else ""
-                raise ConfigError(
-                    f"unknown NXT parameter {key!r}{hint}; known parameters: {', '.join(sorted(names - {'device'}))}"
-                )
+                raise ConfigError(f"unknown NXT parameter {key!r}{hint}; known parameters: {', '.join(sorted(names - {'device'}))}")
         return dataclasses.replace(self, **overrides)
 
     def as_dict(self) -> dict[str, float | str]:

@@ -135,7 +135,6 @@ class NXTSensor:
         return self._held.copy()
 
 
-
 def _next_sample(t: float, rate: float) -> float:
     """The next instant of the sensor's own clock (``k / rate``) after a sample taken at ``t``.
 

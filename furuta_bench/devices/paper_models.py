@@ -189,8 +189,13 @@ class _NonlinearPaperModel:
     def f(self, x: np.ndarray, u: np.ndarray, generalized_forces: np.ndarray) -> np.ndarray:
         theta, alpha, dtheta, dalpha = (float(v) for v in x)
         ddtheta, ddalpha = self.dynamics.accelerations(
-            theta, alpha, dtheta, dalpha, float(u[0]),
-            tau_arm=float(generalized_forces[0]), tau_pendulum=float(generalized_forces[1]),
+            theta,
+            alpha,
+            dtheta,
+            dalpha,
+            float(u[0]),
+            tau_arm=float(generalized_forces[0]),
+            tau_pendulum=float(generalized_forces[1]),
         )
         return np.array([dtheta, dalpha, ddtheta, ddalpha])
 
@@ -205,4 +210,3 @@ def paper_model(variant: str):
         return LinearModel(*seed002_upright_model(), QUBE_SERVO2)
     paper_params(variant)  # raises the ConfigError naming the variants
     raise AssertionError(variant)
-

@@ -130,9 +130,7 @@ class DiskParams:
             if key not in names:
                 derived = [n for n in dir(type(self)) if isinstance(getattr(type(self), n), property)]
                 hint = " (a derived quantity; set the parameters it is computed from)" if key in derived else ""
-                raise ConfigError(
-                    f"unknown parameter {key!r}{hint}; known parameters: {', '.join(sorted(names - {'device'}))}"
-                )
+                raise ConfigError(f"unknown parameter {key!r}{hint}; known parameters: {', '.join(sorted(names - {'device'}))}")
         return dataclasses.replace(self, **overrides)
 
     def as_dict(self) -> dict[str, float | str]:

@@ -91,7 +91,22 @@ class ExcitationSettings:
     """Pendulum damping of the ``calm`` mode, V per rad/s of ``dalpha cos(alpha)``."""
 
     def __post_init__(self) -> None:
-        for name in ("a1", "w1", "a2", "w2", "band", "sample_period", "max_duration", "push_period", "push_duration", "push_energy", "swing_window", "calm_gain", "arm_kp", "arm_kd"):
+        for name in (
+            "a1",
+            "w1",
+            "a2",
+            "w2",
+            "band",
+            "sample_period",
+            "max_duration",
+            "push_period",
+            "push_duration",
+            "push_energy",
+            "swing_window",
+            "calm_gain",
+            "arm_kp",
+            "arm_kd",
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ConfigError(f"gp data {name}: expected a finite number >= 0, got {value!r}")

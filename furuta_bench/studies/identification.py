@@ -17,6 +17,12 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from furuta_controllers.lqr import LQRSettings, design_lqr
+from furuta_controllers.mpc.constrained import ConstrainedMPC
+from furuta_controllers.sysid.deadzone import DeadZoneCalibration
+from furuta_controllers.sysid.greybox import GreyBoxFit
+from furuta_controllers.sysid.identify import StructuredIdentifier, residual_correlations, vaf
+from furuta_controllers.sysid.structured import refine_prediction_error, simulate
 
 from furuta_bench.conventions import wrap_to_pi
 from furuta_bench.dynamics import HANGING, UPRIGHT, FurutaDynamics, discretize_zoh
@@ -26,13 +32,6 @@ from furuta_bench.metrics import episode_metrics
 from furuta_bench.runner import run
 from furuta_bench.scenarios import builtin_scenarios, get_scenario
 from furuta_bench.studies.experiments import chirp, coloured_prbs, prbs, record_open_loop, square_wave
-
-from furuta_controllers.lqr import LQRSettings, design_lqr
-from furuta_controllers.mpc.constrained import ConstrainedMPC
-from furuta_controllers.sysid.deadzone import DeadZoneCalibration
-from furuta_controllers.sysid.greybox import GreyBoxFit
-from furuta_controllers.sysid.identify import StructuredIdentifier, residual_correlations, vaf
-from furuta_controllers.sysid.structured import refine_prediction_error, simulate
 
 __all__ = ["IdentificationSettings", "ModelLQR", "STAGES", "identification_study", "plot_validation", "markdown_report"]
 
@@ -123,8 +122,8 @@ def _closed_loops(plant: str, identified: tuple[np.ndarray, np.ndarray], true: t
     """LQR and the constrained MPC designed from the identified and from the true upright model,
     run on the plant's balance, step (and ramp, where the plant has one) scenarios."""
     designs = {
-        "lqr": lambda A, B: (lambda context: ModelLQR(context, A, B)),
-        "mpc": lambda A, B: (lambda context: ConstrainedMPC(context, model=(A, B))),
+        "lqr": lambda A, B: lambda context: ModelLQR(context, A, B),
+        "mpc": lambda A, B: lambda context: ConstrainedMPC(context, model=(A, B)),
     }
     ramp = f"{plant}/ramp-v1"
     cases = [(f"{plant}/balance-v1", "lqr"), (f"{plant}/step-v1", "lqr"), (f"{plant}/step-v1", "mpc")]
@@ -232,7 +231,11 @@ def identification_study(
             "subspace_singular_values": model.singular_values_[:8].tolist(),
             "refinement_cost": model.refinement_cost_,
         },
-        "identification_data": {"samples": len(u), "max_abs_theta": float(np.abs(y[:, 0]).max()), "max_abs_alpha_from_hanging": float(np.abs(y[:, 1]).max())},
+        "identification_data": {
+            "samples": len(u),
+            "max_abs_theta": float(np.abs(y[:, 0]).max()),
+            "max_abs_alpha_from_hanging": float(np.abs(y[:, 1]).max()),
+        },
         "validation": validation,
         "ground_truth": ground_truth,
         "closed_loop": closed_loop,
@@ -299,17 +302,24 @@ def markdown_report(report: dict) -> str:
         "",
         "| model | max rel. error of A entries | of B entries | max rel. pole error |",
         "|---|---|---|---|",
-        f"| hanging | {g['hanging_A']['max_rel_entry_error']:.2%} | {g['hanging_B']['max_rel_entry_error']:.2%} | {g['hanging_poles']['max_rel_error']:.2%} |",
-        f"| upright (flipped) | {g['upright_A']['max_rel_entry_error']:.2%} | {g['upright_B']['max_rel_entry_error']:.2%} | {g['upright_poles']['max_rel_error']:.2%} |",
+        f"| hanging | {g['hanging_A']['max_rel_entry_error']:.2%} | {g['hanging_B']['max_rel_entry_error']:.2%} | "
+        f"{g['hanging_poles']['max_rel_error']:.2%} |",
+        f"| upright (flipped) | {g['upright_A']['max_rel_entry_error']:.2%} | "
+        f"{g['upright_B']['max_rel_entry_error']:.2%} | {g['upright_poles']['max_rel_error']:.2%} |",
         "",
         "| upright poles, identified | true |",
         "|---|---|",
     ]
     for p_id, p_true in zip(g["upright_poles"]["identified"], g["upright_poles"]["true"]):
         lines.append(f"| {p_id[0]:.3f} {p_id[1]:+.3f}j | {p_true[0]:.3f} {p_true[1]:+.3f}j |")
-    lines += ["", "## Validation on independent data (free-run simulation)", "",
-              "| experiment | VAF arm (%) | VAF pendulum (%) | same, prediction-error model (%) | residual autocorrelation outside 99 % band (arm, pendulum) | input cross-correlation outside band |",
-              "|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "## Validation on independent data (free-run simulation)",
+        "",
+        "| experiment | VAF arm (%) | VAF pendulum (%) | same, prediction-error model (%) | residual autocorrelation "
+        "outside 99 % band (arm, pendulum) | input cross-correlation outside band |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, v in report["validation"].items():
         pe = v["vaf_percent_prediction_error_model"]
         pe_text = "-" if pe is None else f"{pe[0]:.2f}, {pe[1]:.2f}"
@@ -318,7 +328,13 @@ def markdown_report(report: dict) -> str:
             f"{v['residual_autocorrelation_outside_99_band'][0]:.0%}, {v['residual_autocorrelation_outside_99_band'][1]:.0%} | "
             f"{v['input_cross_correlation_outside_99_band'][0]:.0%}, {v['input_cross_correlation_outside_99_band'][1]:.0%} |"
         )
-    lines += ["", "## Closing the loop", "", "| episode | success | RMS theta error (rad) | max abs alpha (rad) | max abs theta (rad) | arm settling (s) |", "|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "## Closing the loop",
+        "",
+        "| episode | success | RMS theta error (rad) | max abs alpha (rad) | max abs theta (rad) | arm settling (s) |",
+        "|---|---|---|---|---|---|",
+    ]
     for name, m in report["closed_loop"].items():
         settle = "-" if m["settling_time_arm"] is None else f"{m['settling_time_arm']:.2f}"
         lines.append(f"| {name} | {m['success']} | {m['rms_theta_error']:.3f} | {m['max_abs_alpha']:.3f} | {m['max_abs_theta']:.3f} | {settle} |")

@@ -243,7 +243,7 @@ def record_result(result: ILCResult, path: pathlib.Path) -> pathlib.Path:
     """A rerun recording: every trial on its own timeline ``trial_NNN``, and ``||e_k||`` on ``trial``."""
     from furuta_bench.viz.recording import require_rerun, write_recording
 
-    rr = require_rerun()
+    require_rerun()
 
     def log(rr, recording) -> None:
         for k, trial in enumerate(result.trials):
@@ -328,9 +328,11 @@ def command(args: argparse.Namespace) -> int:
     for path in write_outputs(result, args.out, plot=not args.no_plot, rerun=not args.no_rerun):
         print(path)
     summary = result.summary()
-    print(f"{scenario.id}: {settings.update} ILC, {settings.trials} trials: ||e_1|| = {summary['error_norms'][0]:.4g} rad, "
-          f"||e_{settings.trials}|| = {summary['error_norms'][-1]:.4g} rad (ratio {summary['final_ratio']:.3g}), "
-          f"{summary['increases']} increase(s)")
+    print(
+        f"{scenario.id}: {settings.update} ILC, {settings.trials} trials: ||e_1|| = {summary['error_norms'][0]:.4g} rad, "
+        f"||e_{settings.trials}|| = {summary['error_norms'][-1]:.4g} rad (ratio {summary['final_ratio']:.3g}), "
+        f"{summary['increases']} increase(s)"
+    )
     return 0
 
 

@@ -66,7 +66,21 @@ from furuta_bench.scenarios import Scenario, get_scenario
 # Contestant modules (furuta_controllers) are imported where they are used, so that building
 # the command line loads none of them.
 
-__all__ = ["PAPERS", "TOLERANCE_FILE", "VERDICTS", "Column", "Experiment", "Row", "build_parser", "command", "judge", "load_tolerances", "main", "reproduce", "write_outputs"]
+__all__ = [
+    "PAPERS",
+    "TOLERANCE_FILE",
+    "VERDICTS",
+    "Column",
+    "Experiment",
+    "Row",
+    "build_parser",
+    "command",
+    "judge",
+    "load_tolerances",
+    "main",
+    "reproduce",
+    "write_outputs",
+]
 
 PAPERS = ("000", "001", "002", "003", "004")
 VERDICTS = (
@@ -80,7 +94,19 @@ VERDICTS = (
 )
 TOLERANCE_FILE = pathlib.Path(__file__).with_name("reproduction_tolerances.toml")
 TOLERANCE_KINDS = ("relative", "absolute", "log10", "at_most", "boolean")
-ROW_FIELDS = ("paper_id", "quantity", "source", "paper", "paper_model", "mujoco_paper_params", "mujoco_cited", "tolerance", "differences", "experiments", "verdict")
+ROW_FIELDS = (
+    "paper_id",
+    "quantity",
+    "source",
+    "paper",
+    "paper_model",
+    "mujoco_paper_params",
+    "mujoco_cited",
+    "tolerance",
+    "differences",
+    "experiments",
+    "verdict",
+)
 
 
 # --- rows -----------------------------------------------------------------------------------------
@@ -221,8 +247,12 @@ def judge(row: Row, tolerances: dict[str, dict]) -> Row:
         verdict = "not_reproducible_as_written"
     else:
         verdict = "differs_unexplained"
-    return dataclasses.replace(row, tolerance={"kind": tolerance["kind"], "value": tolerance["value"], "reason": tolerance["reason"]},
-                               experiments=experiments, verdict=verdict)
+    return dataclasses.replace(
+        row,
+        tolerance={"kind": tolerance["kind"], "value": tolerance["value"], "reason": tolerance["reason"]},
+        experiments=experiments,
+        verdict=verdict,
+    )
 
 
 # --- helpers --------------------------------------------------------------------------------------
@@ -288,8 +318,9 @@ def _design_gains(context, variant: str, design: str, settings):
 
 def _lifted_factory(variant: str, design: str = "zoh"):
     """Seed 001's lifted MPC (``furuta_controllers.mpc.lifted``), its gains from another design model when asked."""
-    from furuta_bench.options import settings_from_options
     from furuta_controllers.mpc.lifted import LiftedMPC, LiftedMPCSettings
+
+    from furuta_bench.options import settings_from_options
 
     def factory(context):
         settings = settings_from_options(LiftedMPCSettings(), context.options, f"lifted_mpc ({variant})")
@@ -345,45 +376,72 @@ def rows_seed001(seed: int = 0, figures: dict | None = None) -> list[Row]:
             add("design model: the printed A/B of eq. (5) (rows 3-4 swapped), ZOH", plant, _seed001_run(scenario, case, sim_weights, "printed", seed))
             add("design model: Euler x+ = (I + A T) x + B T u instead of ZOH", plant, _seed001_run(scenario, case, sim_weights, "euler", seed))
             if exp_weights != sim_weights:  # case (c) states the same weights for both
-                add(f"the paper's EXP weights q1 = {exp_weights[0]:g}, q2 = {exp_weights[1]:g}, R = {exp_weights[2]:g} I", plant,
-                    _seed001_run(scenario, case, exp_weights, seed=seed))
-            add("Quanser's 50 rad/s filtered velocities instead of true rates", plant,
-                _seed001_run(scenario.with_settings({"sensor.velocity": "filtered"}), case, sim_weights, seed=seed))
+                add(
+                    f"the paper's EXP weights q1 = {exp_weights[0]:g}, q2 = {exp_weights[1]:g}, R = {exp_weights[2]:g} I",
+                    plant,
+                    _seed001_run(scenario, case, exp_weights, seed=seed),
+                )
+            add(
+                "Quanser's 50 rad/s filtered velocities instead of true rates",
+                plant,
+                _seed001_run(scenario.with_settings({"sensor.velocity": "filtered"}), case, sim_weights, seed=seed),
+            )
             for angle in (5.0, 20.0):
                 add(f"initial angle {angle:g} deg instead of 10 deg", plant, _seed001_run(_initial(scenario, angle), case, sim_weights, seed=seed))
         # Settling band: post-processing of the cited run (no new run).
         trajectory, alpha, theta = cited_run
         for band in (0.5, 0.1):
             for signal, column in _seed001_cells(trajectory, alpha, theta, {"pendulum": band, "arm": band}).items():
-                experiments[signal].append(Experiment(f"settling band {band:g} deg instead of 2 deg / 1 deg", "mujoco_cited", column.value, column.text))
+                experiments[signal].append(
+                    Experiment(f"settling band {band:g} deg instead of 2 deg / 1 deg", "mujoco_cited", column.value, column.text)
+                )
         # The old explanation (b_p = 0.05 makes the pendulum slow), on our cited plant.
         damped = plants["mujoco_cited"].with_settings({"Dp": SEED001_PAPER.Dp, "prior.Dp": SEED001_PAPER.Dp})
         add("the paper's b_p = 0.05 on our cited plant (plant and prior)", "mujoco_cited", _seed001_run(damped, case, sim_weights, seed=seed))
-        undamped = base.with_settings({"simulator": "analytic:workbook", **{k: v for k, v in _overrides(SEED001_PAPER, QUBE_SERVO2).items() if k != "Dp"},
-                                       **{f"prior.{k}": v for k, v in _overrides(SEED001_PAPER, QUBE_SERVO2).items() if k != "Dp"}})
-        add("the paper's model with our b_p = 6e-5 instead of 0.05 (plant and prior)", "paper_model", _seed001_run(undamped, case, sim_weights, seed=seed))
+        undamped = base.with_settings(
+            {
+                "simulator": "analytic:workbook",
+                **{k: v for k, v in _overrides(SEED001_PAPER, QUBE_SERVO2).items() if k != "Dp"},
+                **{f"prior.{k}": v for k, v in _overrides(SEED001_PAPER, QUBE_SERVO2).items() if k != "Dp"},
+            }
+        )
+        add(
+            "the paper's model with our b_p = 6e-5 instead of 0.05 (plant and prior)",
+            "paper_model",
+            _seed001_run(undamped, case, sim_weights, seed=seed),
+        )
 
         weights_text = f"q1 = {sim_weights[0]:g}, q2 = {sim_weights[1]:g}, R = {sim_weights[2]:g} I (the paper's SIM weights for case {case})"
         common = (
-            "the paper states neither its initial condition nor its settling band: ours start at rest 10 deg from upright, bands 2 deg (pendulum) and 1 deg (arm)",
+            "the paper states neither its initial condition nor its settling band: ours start at rest 10 deg from "
+            "upright, bands 2 deg (pendulum) and 1 deg (arm)",
             f"{weights_text}, T = 0.02 s, N = 50; y = [theta, alpha] with q1 on theta",
             "design model: the prior linearised at upright, ZOH at T (the paper: eq. (5), Euler in its case (c))",
-            "our cited QUBE has b_p = 6e-5 and b_r = 3e-4 (seed 002 Table III), a cable spring, hub and rotor; seed 001: b_p = 0.05, b_r = 0.0015, none of those",
+            "our cited QUBE has b_p = 6e-5 and b_r = 3e-4 (seed 002 Table III), a cable spring, hub and rotor; seed "
+            "001: b_p = 0.05, b_r = 0.0015, none of those",
         )
         if case == "integral":
             common += ("eq. (18) implemented as the increment form (model augmented with u_{k-1}; R then weights du)",)
         if case == "compensated":
             common += ("d estimated by least squares from the full A_c including damping, with x_{k-1} (eq. (13)-(16) read literally need x_k)",)
-        for signal, paper_value, source in (("pendulum", paper_pendulum, "Table 1, settling time for the pendulum (SIM)"),
-                                            ("arm", paper_arm, "Table 1, settling time for the rotary arm (SIM)")):
-            rows.append(Row(
-                paper_id="001", key=f"001.{signal}_settling_{case}",
-                quantity=f"{signal} settling time, {controller} ({case})", source=source,
-                paper=Column(paper_value, f"{paper_value} s"),
-                paper_model=cells["paper_model"][signal], mujoco_paper_params=cells["mujoco_paper_params"][signal],
-                mujoco_cited=cells["mujoco_cited"][signal],
-                differences=common, experiments=tuple(experiments[signal]),
-            ))
+        for signal, paper_value, source in (
+            ("pendulum", paper_pendulum, "Table 1, settling time for the pendulum (SIM)"),
+            ("arm", paper_arm, "Table 1, settling time for the rotary arm (SIM)"),
+        ):
+            rows.append(
+                Row(
+                    paper_id="001",
+                    key=f"001.{signal}_settling_{case}",
+                    quantity=f"{signal} settling time, {controller} ({case})",
+                    source=source,
+                    paper=Column(paper_value, f"{paper_value} s"),
+                    paper_model=cells["paper_model"][signal],
+                    mujoco_paper_params=cells["mujoco_paper_params"][signal],
+                    mujoco_cited=cells["mujoco_cited"][signal],
+                    differences=common,
+                    experiments=tuple(experiments[signal]),
+                )
+            )
     if figures is not None:
         figures["seed001"] = traces
     return rows
@@ -437,45 +495,86 @@ def rows_seed000(seed: int = 0, figures: dict | None = None) -> list[Row]:
         differences = (
             "all states measured (encoder angles, true rates; the paper's Assumption 3.2), h = 10 ms",
             "we decompose our exact EOM (controllers/tvmpc/sdc.py), not eq. (1)-(6), which carry extraction typos",
-            "our cited SRV02: Table 2 with [38]'s motor and gears, B_eq = 0.015 on the arm; the paper's eq. (1) uses Lp/2 = 0.1685 m for the centre of mass, Table 2 0.156 m",
+            "our cited SRV02: Table 2 with [38]'s motor and gears, B_eq = 0.015 on the arm; the paper's eq. (1) uses "
+            "Lp/2 = 0.1685 m for the centre of mass, Table 2 0.156 m",
         )
         if case == "a":
             stated = results["paper_model"]
             differences += (
-                (f"the paper's own model (analytic:seed000) at the stated T_p = 2 s is as ill-conditioned as our plant "
-                f"(median cond {_fmt(stated['condition'])}, {stated['status']}): the gap to the paper is not our plant; "
-                "a shorter horizon is the one setting tried that brings the number to the paper's order"),
+                (
+                    f"the paper's own model (analytic:seed000) at the stated T_p = 2 s is as ill-conditioned as our plant "
+                    f"(median cond {_fmt(stated['condition'])}, {stated['status']}): the gap to the paper is not our plant; "
+                    "a shorter horizon is the one setting tried that brings the number to the paper's order"
+                ),
             )
             horizon = []
             for tp in (0.5,):
                 for plant in ("paper_model", "mujoco_cited"):
                     r = _tvmpc(plants[plant], "a", {"prediction_horizon": tp}, seed)
                     horizon.append((tp, plant, r))
-            rows.append(Row(
-                paper_id="000", key="000.case_a_condition", quantity="Case A: condition number of the Hessian Omega (median over the run)",
-                source="sec. V-A, text after Fig. 8 (Table 3 settings)", paper=Column(2.82e13, "2.82e13"),
-                paper_model=_cells000(results["paper_model"], "condition", ""), mujoco_paper_params=_cells000(results["mujoco_paper_params"], "condition", ""),
-                mujoco_cited=_cells000(results["mujoco_cited"], "condition", ""), differences=differences,
-                experiments=tuple(Experiment(f"prediction horizon T_p = {tp:g} s instead of 2 s", plant, r["condition"], _fmt(r["condition"], "") + f" ({r['status']})")
-                                  for tp, plant, r in horizon),
-            ))
-            rows.append(Row(
-                paper_id="000", key="000.case_a_tracks", quantity="Case A tracks the cubic to t_f without diverging",
-                source="sec. V-A, Fig. 6", paper=Column(True, "yes (0.046 rad error)"),
-                paper_model=_cells000(results["paper_model"], "completed", ""), mujoco_paper_params=_cells000(results["mujoco_paper_params"], "completed", ""),
-                mujoco_cited=_cells000(results["mujoco_cited"], "completed", ""), differences=differences,
-                experiments=tuple(Experiment(f"prediction horizon T_p = {tp:g} s instead of 2 s", plant, r["completed"], r["status"]) for tp, plant, r in horizon),
-            ))
-            rows.append(Row(
-                paper_id="000", key="000.case_a_theta_error", quantity="Case A: max arm-angle error", source="sec. V-A, text after Table 3",
-                paper=Column(0.046, "0.046 rad"),
-                paper_model=_cells000(results["paper_model"], "theta_error", "rad"), mujoco_paper_params=_cells000(results["mujoco_paper_params"], "theta_error", "rad"),
-                mujoco_cited=_cells000(results["mujoco_cited"], "theta_error", "rad"), differences=differences,
-                experiments=tuple(Experiment(f"prediction horizon T_p = {tp:g} s instead of 2 s", plant, r["theta_error"], _fmt(r["theta_error"], "rad") + f" ({r['status']})")
-                                  for tp, plant, r in horizon),
-            ))
+            rows.append(
+                Row(
+                    paper_id="000",
+                    key="000.case_a_condition",
+                    quantity="Case A: condition number of the Hessian Omega (median over the run)",
+                    source="sec. V-A, text after Fig. 8 (Table 3 settings)",
+                    paper=Column(2.82e13, "2.82e13"),
+                    paper_model=_cells000(results["paper_model"], "condition", ""),
+                    mujoco_paper_params=_cells000(results["mujoco_paper_params"], "condition", ""),
+                    mujoco_cited=_cells000(results["mujoco_cited"], "condition", ""),
+                    differences=differences,
+                    experiments=tuple(
+                        Experiment(
+                            f"prediction horizon T_p = {tp:g} s instead of 2 s", plant, r["condition"], _fmt(r["condition"], "") + f" ({r['status']})"
+                        )
+                        for tp, plant, r in horizon
+                    ),
+                )
+            )
+            rows.append(
+                Row(
+                    paper_id="000",
+                    key="000.case_a_tracks",
+                    quantity="Case A tracks the cubic to t_f without diverging",
+                    source="sec. V-A, Fig. 6",
+                    paper=Column(True, "yes (0.046 rad error)"),
+                    paper_model=_cells000(results["paper_model"], "completed", ""),
+                    mujoco_paper_params=_cells000(results["mujoco_paper_params"], "completed", ""),
+                    mujoco_cited=_cells000(results["mujoco_cited"], "completed", ""),
+                    differences=differences,
+                    experiments=tuple(
+                        Experiment(f"prediction horizon T_p = {tp:g} s instead of 2 s", plant, r["completed"], r["status"])
+                        for tp, plant, r in horizon
+                    ),
+                )
+            )
+            rows.append(
+                Row(
+                    paper_id="000",
+                    key="000.case_a_theta_error",
+                    quantity="Case A: max arm-angle error",
+                    source="sec. V-A, text after Table 3",
+                    paper=Column(0.046, "0.046 rad"),
+                    paper_model=_cells000(results["paper_model"], "theta_error", "rad"),
+                    mujoco_paper_params=_cells000(results["mujoco_paper_params"], "theta_error", "rad"),
+                    mujoco_cited=_cells000(results["mujoco_cited"], "theta_error", "rad"),
+                    differences=differences,
+                    experiments=tuple(
+                        Experiment(
+                            f"prediction horizon T_p = {tp:g} s instead of 2 s",
+                            plant,
+                            r["theta_error"],
+                            _fmt(r["theta_error"], "rad") + f" ({r['status']})",
+                        )
+                        for tp, plant, r in horizon
+                    ),
+                )
+            )
         else:
-            exact = {plant: _tvmpc(plants[plant].with_settings({"sensor.arm_counts": 0, "sensor.pendulum_counts": 0}), "b", seed=seed) for plant in ("mujoco_cited",)}
+            exact = {
+                plant: _tvmpc(plants[plant].with_settings({"sensor.arm_counts": 0, "sensor.pendulum_counts": 0}), "b", seed=seed)
+                for plant in ("mujoco_cited",)
+            }
             low_damping = _tvmpc(base.with_settings({"Dr": SEED000_PAPER.Dp, "prior.Dr": SEED000_PAPER.Dp}), "b", seed=seed)
             longer = _tvmpc(_extended(base, 2.0), "b", seed=seed)
             for key, quantity, source, paper, unit in (
@@ -485,18 +584,40 @@ def rows_seed000(seed: int = 0, figures: dict | None = None) -> list[Row]:
                 ("000.case_b_final_angle", "final_angle", "sec. V-B ('+20 deg perfectly attained')", Column(20.0, "+20 deg at t_f = 12 s"), "deg"),
             ):
                 experiments = (
-                    Experiment("exact angles (no encoder quantisation)", "mujoco_cited", exact["mujoco_cited"][quantity], _fmt(exact["mujoco_cited"][quantity], unit)),
-                    Experiment("arm damping B_r = 0.0024 (Table 2's coefficient) instead of B_eq = 0.015, plant and prior", "mujoco_cited",
-                               low_damping[quantity], _fmt(low_damping[quantity], unit)),
+                    Experiment(
+                        "exact angles (no encoder quantisation)",
+                        "mujoco_cited",
+                        exact["mujoco_cited"][quantity],
+                        _fmt(exact["mujoco_cited"][quantity], unit),
+                    ),
+                    Experiment(
+                        "arm damping B_r = 0.0024 (Table 2's coefficient) instead of B_eq = 0.015, plant and prior",
+                        "mujoco_cited",
+                        low_damping[quantity],
+                        _fmt(low_damping[quantity], unit),
+                    ),
                     Experiment("2 s more at the final reference (t_f + 2 s)", "mujoco_cited", longer[quantity], _fmt(longer[quantity], unit)),
                 )
-                label = {"condition": "condition number of Omega (median over the run)", "theta_error": "max arm-angle error",
-                         "rate_error": "max arm-rate error", "final_angle": "arm angle at t_f"}[quantity]
-                rows.append(Row(
-                    paper_id="000", key=key, quantity=f"Case B: {label}", source=source, paper=paper,
-                    paper_model=_cells000(results["paper_model"], quantity, unit), mujoco_paper_params=_cells000(results["mujoco_paper_params"], quantity, unit),
-                    mujoco_cited=_cells000(results["mujoco_cited"], quantity, unit), differences=differences, experiments=experiments,
-                ))
+                label = {
+                    "condition": "condition number of Omega (median over the run)",
+                    "theta_error": "max arm-angle error",
+                    "rate_error": "max arm-rate error",
+                    "final_angle": "arm angle at t_f",
+                }[quantity]
+                rows.append(
+                    Row(
+                        paper_id="000",
+                        key=key,
+                        quantity=f"Case B: {label}",
+                        source=source,
+                        paper=paper,
+                        paper_model=_cells000(results["paper_model"], quantity, unit),
+                        mujoco_paper_params=_cells000(results["mujoco_paper_params"], quantity, unit),
+                        mujoco_cited=_cells000(results["mujoco_cited"], quantity, unit),
+                        differences=differences,
+                        experiments=experiments,
+                    )
+                )
     return rows
 
 
@@ -573,78 +694,156 @@ def rows_seed002(seed: int = 0, figures: dict | None = None) -> list[Row]:
     scaled_run, scaled_rise, scaled_ok = rise(step.with_settings(ideal), _seed002_factory(scale))
     cited_run, cited_rise, _ = rise(step, resolve_controller("lqr").factory)
     if figures is not None:
-        figures["seed002_step"] = {"paper model (Table III, paper LQR)": paper_run, f"MuJoCo, paper LQR, V = {scale:.1f} u": scaled_run, "MuJoCo, project lqr": cited_run}
+        figures["seed002_step"] = {
+            "paper model (Table III, paper LQR)": paper_run,
+            f"MuJoCo, paper LQR, V = {scale:.1f} u": scaled_run,
+            "MuJoCo, project lqr": cited_run,
+        }
 
     balance = get_scenario("qube/balance-v1").with_settings(ideal)
     literal = run(balance, _seed002_factory(1.0), seed)
     scaled = run(balance, _seed002_factory(scale), seed)
-    rows.append(Row(
-        paper_id="002", key="002.input_scale",
-        quantity="the paper's LQR (Table III, Q = diag(10, 0.1, 1e-3, 1e-3), R = 1e-2) balances the QUBE from 10 deg with its u read as volts",
-        source="sec. II-C (input V_m), Table III, sec. VI-A",
-        paper=Column(True, "yes (its input is V_m)"),
-        paper_model=Column(None, f"Table III: B3, B4 = {B_paper[2, 0]:.0f}, {B_paper[3, 0]:.0f} per u; ours {B_volts[2, 0]:.1f}, {B_volts[3, 0]:.1f} per V"),
-        mujoco_cited=Column(_balanced(literal), ("balances" if _balanced(literal) else f"does not balance ({literal.status.value})") + " with V = u"),
-        differences=((f"Table III's B is {B_paper[2, 0] / B_volts[2, 0]:.1f} (B3) and {B_paper[3, 0] / B_volts[3, 0]:.1f} (B4) times our QUBE's B in rad/s^2 per volt; "
-                     f"its A agrees in sign everywhere and within 4 % on the gravity term A42. Documented mapping: V = {scale:.1f} u (least squares over B3, B4), "
-                     "so |u| <= 1 would be +-42 V, beyond the 10 V amplifier; R = 1e-2 per u^2 is 5.7e-6 per V^2"),
-                     "the paper's k_e, dead zone (0.0024) and |u| <= 1 are in the same units and are not carried over unscaled"),
-        experiments=(Experiment(f"the same LQR sent as V = {scale:.1f} u", "mujoco_cited", _balanced(scaled),
-                                "balances" if _balanced(scaled) else f"does not balance ({scaled.status.value})"),),
-    ))
-    rows.append(Row(
-        paper_id="002", key="002.step_rise_time", quantity="pi/4 arm step: rise time (LQR)", source="sec. IX-A, Fig. 31 ('approximately 6 seconds')",
-        paper=Column(6.0, "~6 s, inputs well inside |u| <= 1"),
-        paper_model=Column(paper_rise, balanced_text(paper_run, paper_ok, paper_rise, "u"), not paper_ok),
-        mujoco_paper_params=Column(scaled_rise, balanced_text(scaled_run, scaled_ok, scaled_rise, "V") + f", the paper's LQR as V = {scale:.1f} u", not scaled_ok),
-        mujoco_cited=Column(cited_rise, _fmt(cited_rise, "s") + " (project lqr, Q = diag(5, 20, 0.1, 0.1), R = 1 V^-2, encoders, filtered velocities)"),
-        differences=("the paper's step is on hardware (Fig. 31 is not in the seed text); the paper-model and paper-LQR columns use exact states",
-                     "qube/step-v1: step at 1 s; the MuJoCo amplifier clips at 10 V"),
-        experiments=(Experiment("the paper's model with its |u| <= 1 enforced (amplifier clip)", "paper_model", clipped_rise,
-                                balanced_text(clipped_run, clipped_ok, clipped_rise, "u")),),
-    ))
+    rows.append(
+        Row(
+            paper_id="002",
+            key="002.input_scale",
+            quantity="the paper's LQR (Table III, Q = diag(10, 0.1, 1e-3, 1e-3), R = 1e-2) balances the QUBE from 10 deg with its u read as volts",
+            source="sec. II-C (input V_m), Table III, sec. VI-A",
+            paper=Column(True, "yes (its input is V_m)"),
+            paper_model=Column(
+                None, f"Table III: B3, B4 = {B_paper[2, 0]:.0f}, {B_paper[3, 0]:.0f} per u; ours {B_volts[2, 0]:.1f}, {B_volts[3, 0]:.1f} per V"
+            ),
+            mujoco_cited=Column(
+                _balanced(literal), ("balances" if _balanced(literal) else f"does not balance ({literal.status.value})") + " with V = u"
+            ),
+            differences=(
+                (
+                    f"Table III's B is {B_paper[2, 0] / B_volts[2, 0]:.1f} (B3) and "
+                    f"{B_paper[3, 0] / B_volts[3, 0]:.1f} (B4) times our QUBE's B in rad/s^2 per volt; "
+                    "its A agrees in sign everywhere and within 4 % on the gravity term A42. Documented mapping: V = "
+                    f"{scale:.1f} u (least squares over B3, B4), "
+                    "so |u| <= 1 would be +-42 V, beyond the 10 V amplifier; R = 1e-2 per u^2 is 5.7e-6 per V^2"
+                ),
+                "the paper's k_e, dead zone (0.0024) and |u| <= 1 are in the same units and are not carried over unscaled",
+            ),
+            experiments=(
+                Experiment(
+                    f"the same LQR sent as V = {scale:.1f} u",
+                    "mujoco_cited",
+                    _balanced(scaled),
+                    "balances" if _balanced(scaled) else f"does not balance ({scaled.status.value})",
+                ),
+            ),
+        )
+    )
+    rows.append(
+        Row(
+            paper_id="002",
+            key="002.step_rise_time",
+            quantity="pi/4 arm step: rise time (LQR)",
+            source="sec. IX-A, Fig. 31 ('approximately 6 seconds')",
+            paper=Column(6.0, "~6 s, inputs well inside |u| <= 1"),
+            paper_model=Column(paper_rise, balanced_text(paper_run, paper_ok, paper_rise, "u"), not paper_ok),
+            mujoco_paper_params=Column(
+                scaled_rise, balanced_text(scaled_run, scaled_ok, scaled_rise, "V") + f", the paper's LQR as V = {scale:.1f} u", not scaled_ok
+            ),
+            mujoco_cited=Column(
+                cited_rise, _fmt(cited_rise, "s") + " (project lqr, Q = diag(5, 20, 0.1, 0.1), R = 1 V^-2, encoders, filtered velocities)"
+            ),
+            differences=(
+                "the paper's step is on hardware (Fig. 31 is not in the seed text); the paper-model and paper-LQR columns use exact states",
+                "qube/step-v1: step at 1 s; the MuJoCo amplifier clips at 10 V",
+            ),
+            experiments=(
+                Experiment(
+                    "the paper's model with its |u| <= 1 enforced (amplifier clip)",
+                    "paper_model",
+                    clipped_rise,
+                    balanced_text(clipped_run, clipped_ok, clipped_rise, "u"),
+                ),
+            ),
+        )
+    )
     _, G = seed002_lqr_design()
-    rows.append(Row(
-        paper_id="002", key="002.feedforward_gain", quantity="feed-forward gain G = 1 / dcgain of the closed loop", source="sec. VI-B",
-        paper=Column(0.242, "0.242"),
-        paper_model=Column(abs(G), f"{G:.3f} (Table III, ZOH 10 ms, Q = diag(10, 0.1, 1e-3, 1e-3), R = 1e-2; |G| compared)"),
-        mujoco_cited=Column(None, "not applicable (our LQR's G is in volts, for our weights)"),
-        differences=("the paper does not say which model (continuous, discrete) or which output row its dcgain used",),
-        experiments=(Experiment(f"G in volts (divided by the input scale {scale:.1f})", "paper_model", abs(G) / scale, f"{G / scale:.4f}"),),
-    ))
+    rows.append(
+        Row(
+            paper_id="002",
+            key="002.feedforward_gain",
+            quantity="feed-forward gain G = 1 / dcgain of the closed loop",
+            source="sec. VI-B",
+            paper=Column(0.242, "0.242"),
+            paper_model=Column(abs(G), f"{G:.3f} (Table III, ZOH 10 ms, Q = diag(10, 0.1, 1e-3, 1e-3), R = 1e-2; |G| compared)"),
+            mujoco_cited=Column(None, "not applicable (our LQR's G is in volts, for our weights)"),
+            differences=("the paper does not say which model (continuous, discrete) or which output row its dcgain used",),
+            experiments=(Experiment(f"G in volts (divided by the input scale {scale:.1f})", "paper_model", abs(G) / scale, f"{G / scale:.4f}"),),
+        )
+    )
     exact = step.with_settings({"sensor.arm_counts": 0, "sensor.pendulum_counts": 0, "sensor.velocity": "ideal"})
     mpc = run(exact, resolve_controller("mpc").factory, seed, controller_options={"preview": False})
     lqr = run(exact, resolve_controller("lqr").factory, seed)
     difference = float(np.abs(mpc.x - lqr.x).max())
-    rows.append(Row(
-        paper_id="002", key="002.lqr_equals_mpc", quantity="max |x_MPC - x_LQR| on the pi/4 step, no constraint active", source="sec. IX-A ('near identically')",
-        paper=Column(0.0, "identical (no number)"),
-        mujoco_cited=Column(difference, f"{difference:.1e}"),
-        differences=("our weights (Q = diag(5, 20, 0.1, 0.1), R = 1 V^-2), exact sensors, reference held over the horizon", "a theoretical identity: DARE terminal cost and inactive constraints"),
-    ))
+    rows.append(
+        Row(
+            paper_id="002",
+            key="002.lqr_equals_mpc",
+            quantity="max |x_MPC - x_LQR| on the pi/4 step, no constraint active",
+            source="sec. IX-A ('near identically')",
+            paper=Column(0.0, "identical (no number)"),
+            mujoco_cited=Column(difference, f"{difference:.1e}"),
+            differences=(
+                "our weights (Q = diag(5, 20, 0.1, 0.1), R = 1 V^-2), exact sensors, reference held over the horizon",
+                "a theoretical identity: DARE terminal cost and inactive constraints",
+            ),
+        )
+    )
     ramp = get_scenario("qube/ramp-v1")
     ramp_lqr = run(ramp, resolve_controller("lqr").factory, seed)
     ramp_mpc = run(ramp, resolve_controller("mpc").factory, seed)
     holds = bool(np.abs(ramp_mpc.x[:, 0]).max() <= ramp.theta_limit * 1.02 and np.abs(ramp_lqr.x[:, 0]).max() > ramp.theta_limit)
-    rows.append(Row(
-        paper_id="002", key="002.ramp_holds_limit", quantity="ramp into |arm| <= pi/2: the MPC holds the limit, the LQR does not", source="sec. IX, Fig. 29",
-        paper=Column(True, "yes"),
-        mujoco_cited=Column(holds, f"MPC max |theta| {np.abs(ramp_mpc.x[:, 0]).max():.3f} rad ({ramp_mpc.status.value}); LQR {np.abs(ramp_lqr.x[:, 0]).max():.3f} rad ({ramp_lqr.status.value})"),
-        differences=("our reference is clipped to 0.98 of the limit (a minimal target selection); the paper used none and shows a 'conflicting behaviour' we do not", "our weights, volts"),
-    ))
+    rows.append(
+        Row(
+            paper_id="002",
+            key="002.ramp_holds_limit",
+            quantity="ramp into |arm| <= pi/2: the MPC holds the limit, the LQR does not",
+            source="sec. IX, Fig. 29",
+            paper=Column(True, "yes"),
+            mujoco_cited=Column(
+                holds,
+                f"MPC max |theta| {np.abs(ramp_mpc.x[:, 0]).max():.3f} rad ({ramp_mpc.status.value}); LQR "
+                f"{np.abs(ramp_lqr.x[:, 0]).max():.3f} rad ({ramp_lqr.status.value})",
+            ),
+            differences=(
+                "our reference is clipped to 0.98 of the limit (a minimal target selection); the paper used none and "
+                "shows a 'conflicting behaviour' we do not",
+                "our weights, volts",
+            ),
+        )
+    )
     # Swing-up law (sec. VII): V = (Rm r_h m_r / km) sat(k_e (E_r - E) sgn(...)); the largest |V| the printed law can give.
     p = QUBE_SERVO2
     E_r = p.mp * p.g * p.Lp
     hub_radius = 0.0111  # r_h, the QUBE's module attachment hub, m [Q2] (models/README.md)
     largest = (p.Rm * hub_radius * p.mr / p.km) * 0.15 * E_r  # |E_r - E| <= E_r from hanging at rest
-    rows.append(Row(
-        paper_id="002", key="002.swingup_gain", quantity="energy swing-up with k_e = 0.15: largest voltage the printed law gives on the QUBE", source="sec. VII, eq. (2) and the V_m mapping",
-        paper=Column(True, "swings up (hardware)"),
-        paper_model=Column(bool(largest >= 1.0), f"{largest * 1e3:.2f} mV at most (E_r = m_p g L_p = {E_r:.4f} J)"),
-        mujoco_cited=Column(None, "not run: the project's swingup_lqr uses its own law (mu = 400, accel limit 16 m/s^2)"),
-        differences=("the paper's u, E and k_e units are not stated; in SI the law is three orders of magnitude too weak",),
-        experiments=(Experiment(f"the same law with u in the paper's input units (x {scale:.1f} V)", "paper_model", bool(largest * scale >= 1.0), f"{largest * scale * 1e3:.1f} mV at most"),),
-    ))
+    rows.append(
+        Row(
+            paper_id="002",
+            key="002.swingup_gain",
+            quantity="energy swing-up with k_e = 0.15: largest voltage the printed law gives on the QUBE",
+            source="sec. VII, eq. (2) and the V_m mapping",
+            paper=Column(True, "swings up (hardware)"),
+            paper_model=Column(bool(largest >= 1.0), f"{largest * 1e3:.2f} mV at most (E_r = m_p g L_p = {E_r:.4f} J)"),
+            mujoco_cited=Column(None, "not run: the project's swingup_lqr uses its own law (mu = 400, accel limit 16 m/s^2)"),
+            differences=("the paper's u, E and k_e units are not stated; in SI the law is three orders of magnitude too weak",),
+            experiments=(
+                Experiment(
+                    f"the same law with u in the paper's input units (x {scale:.1f} V)",
+                    "paper_model",
+                    bool(largest * scale >= 1.0),
+                    f"{largest * scale * 1e3:.1f} mV at most",
+                ),
+            ),
+        )
+    )
     return rows
 
 
@@ -684,49 +883,91 @@ def rows_seed003_part_b(seed: int = 0, figures: dict | None = None) -> list[Row]
     rows = []
     stated = {"K_cable": 0.0, "J_hub": 0.0, "Dr": 0.0, "Dp": 0.0}
     K_stated, K_no_emf, K_cited = _seed003_gain(stated), _seed003_gain({**stated, "Jm": 0.0, "km": 1e-12}), _seed003_gain({})
-    rows.append(Row(
-        paper_id="003", key="003.lqr_gain", quantity="pendulum LQR gain K (Q = I, R = 1, continuous ARE): largest relative entry error",
-        source="part B, LQR section (K = [-1, 34.2418, -1.2254, 3.0770])", paper=Column(0.0, "[-1, 34.2418, -1.2254, 3.0770]"),
-        paper_model=Column(_gain_error(K_stated), f"{np.round(K_stated, 4).tolist()} (Fig. 7/9 parameters, workbook model, no cable/hub/damping)"),
-        mujoco_cited=Column(_gain_error(K_cited), f"{np.round(K_cited, 4).tolist()} (our cited QUBE: cable, hub, damping on)"),
-        differences=("a computed gain on the linearised model: no simulation involved",),
-        experiments=(Experiment("no back-EMF damping and no rotor inertia (km -> 0 in the damping, Jm = 0)", "paper_model", _gain_error(K_no_emf),
-                                f"{np.round(K_no_emf, 4).tolist()}"),),
-    ))
+    rows.append(
+        Row(
+            paper_id="003",
+            key="003.lqr_gain",
+            quantity="pendulum LQR gain K (Q = I, R = 1, continuous ARE): largest relative entry error",
+            source="part B, LQR section (K = [-1, 34.2418, -1.2254, 3.0770])",
+            paper=Column(0.0, "[-1, 34.2418, -1.2254, 3.0770]"),
+            paper_model=Column(
+                _gain_error(K_stated), f"{np.round(K_stated, 4).tolist()} (Fig. 7/9 parameters, workbook model, no cable/hub/damping)"
+            ),
+            mujoco_cited=Column(_gain_error(K_cited), f"{np.round(K_cited, 4).tolist()} (our cited QUBE: cable, hub, damping on)"),
+            differences=("a computed gain on the linearised model: no simulation involved",),
+            experiments=(
+                Experiment(
+                    "no back-EMF damping and no rotor inertia (km -> 0 in the damping, Jm = 0)",
+                    "paper_model",
+                    _gain_error(K_no_emf),
+                    f"{np.round(K_no_emf, 4).tolist()}",
+                ),
+            ),
+        )
+    )
     square = get_scenario("qube_disk/disk-square-v1")
     trajectory = run(square, make_disk_mpc_seed003, seed)
     lag = _lag(trajectory.t, trajectory.x[:, 0], trajectory.reference)
     weak = run(square, make_disk_mpc_seed003, seed, controller_options={"q_angle": 1e-3})
     lag_weak = _lag(weak.t, weak.x[:, 0], weak.reference)
-    rows.append(Row(
-        paper_id="003", key="003.disk_mpc_lag", quantity="disk MPC on the 60 deg, 4 s square wave: delay of the angle behind the reference",
-        source="part B, constrained MPC (N = 5, T_s = 0.1 s, +-10 V): 'a delay of 4 s'", paper=Column(4.0, "4 s"),
-        mujoco_cited=Column(lag, f"{lag:.2f} s (disk_mpc_seed003, best-fit shift)"),
-        differences=("the seed's 3-state model is not printed; ours is the disk's first-order motor model with the seed's N, T_s, R, Q = I on the angles",
-                     "4 s is exactly one level (half the period): a half-period offset in the seed's plot would show as a 4 s delay (our reading, not tested: the seed has no figure data)"),
-        experiments=(Experiment("angle weight q_angle = 1e-3 instead of 100", "mujoco_cited", lag_weak, f"{lag_weak:.2f} s"),),
-    ))
+    rows.append(
+        Row(
+            paper_id="003",
+            key="003.disk_mpc_lag",
+            quantity="disk MPC on the 60 deg, 4 s square wave: delay of the angle behind the reference",
+            source="part B, constrained MPC (N = 5, T_s = 0.1 s, +-10 V): 'a delay of 4 s'",
+            paper=Column(4.0, "4 s"),
+            mujoco_cited=Column(lag, f"{lag:.2f} s (disk_mpc_seed003, best-fit shift)"),
+            differences=(
+                "the seed's 3-state model is not printed; ours is the disk's first-order motor model with the seed's N, T_s, R, Q = I on the angles",
+                "4 s is exactly one level (half the period): a half-period offset in the seed's plot would show as a "
+                "4 s delay (our reading, not tested: the seed has no figure data)",
+            ),
+            experiments=(Experiment("angle weight q_angle = 1e-3 instead of 100", "mujoco_cited", lag_weak, f"{lag_weak:.2f} s"),),
+        )
+    )
     result = ilc_trials(get_scenario("qube_disk/ilc-v1"), ILCSettings(trials=100), seed)
     summary = result.summary()
     largest_input = float(max(summary["max_abs_inputs"]))
-    rows.append(Row(
-        paper_id="003", key="003.ilc_monotone", quantity="norm-optimal ILC, 100 trials: ||e_k|| never increases", source="part III, convergence figure",
-        paper=Column(True, "monotone"),
-        mujoco_cited=Column(summary["increases"] == 0, f"{summary['increases']} increases; ||e_1|| = {summary['error_norms'][0]:.3g}, ||e_100|| = {summary['error_norms'][-1]:.3g} rad"),
-        differences=("the seed's sample time and N are not stated: ours 10 ms, N = 400, r = 1 - cos(2 pi t / 4 s), Q = I, R = 0.01 I, the prior's lifted model",),
-    ))
-    rows.append(Row(
-        paper_id="003", key="003.ilc_input_bound", quantity="norm-optimal ILC: largest |u| over the trials", source="part III ('within +-0.051')",
-        paper=Column(0.051, "0.051"),
-        mujoco_cited=Column(largest_input, f"{largest_input:.4f} V"),
-        differences=(("the seed's 0.051 has no unit; its model (A with 10500, -9.88; B = -1.17647) is used as x(t+1) = A x + B u with no sample time: "
-                     "its input unit and horizon are unknown, so the bound is not comparable with volts (not tested)"),
-                     "ours: the MuJoCo disk in volts, 4 s raised cosine of 1 rad"),
-    ))
+    rows.append(
+        Row(
+            paper_id="003",
+            key="003.ilc_monotone",
+            quantity="norm-optimal ILC, 100 trials: ||e_k|| never increases",
+            source="part III, convergence figure",
+            paper=Column(True, "monotone"),
+            mujoco_cited=Column(
+                summary["increases"] == 0,
+                f"{summary['increases']} increases; ||e_1|| = {summary['error_norms'][0]:.3g}, ||e_100|| = {summary['error_norms'][-1]:.3g} rad",
+            ),
+            differences=(
+                "the seed's sample time and N are not stated: ours 10 ms, N = 400, r = 1 - cos(2 pi t / 4 s), Q = I, "
+                "R = 0.01 I, the prior's lifted model",
+            ),
+        )
+    )
+    rows.append(
+        Row(
+            paper_id="003",
+            key="003.ilc_input_bound",
+            quantity="norm-optimal ILC: largest |u| over the trials",
+            source="part III ('within +-0.051')",
+            paper=Column(0.051, "0.051"),
+            mujoco_cited=Column(largest_input, f"{largest_input:.4f} V"),
+            differences=(
+                (
+                    "the seed's 0.051 has no unit; its model (A with 10500, -9.88; B = -1.17647) is used as x(t+1) = A x + B u with no sample time: "
+                    "its input unit and horizon are unknown, so the bound is not comparable with volts (not tested)"
+                ),
+                "ours: the MuJoCo disk in volts, 4 s raised cosine of 1 rad",
+            ),
+        )
+    )
     return rows
 
 
 # --- hooks for the rows other modules provide ---------------------------------------------------
+
 
 def _seed003_part_a_rows(seed: int) -> list[Row]:
     from furuta_bench.studies.reproduce_seed003 import rows_seed003
@@ -754,8 +995,16 @@ def hook_rows(paper_id: str, seed: int = 0) -> list[Row]:
     except ModuleNotFoundError as error:
         if error.name != module_name:
             raise
-        return [Row(paper_id=paper_id, key=f"{paper_id}.hook", quantity=what, source="-", paper=Column(None, "see the seed"),
-                    differences=(f"not_attempted: {module_name} is not importable (its issue has not landed)",))]
+        return [
+            Row(
+                paper_id=paper_id,
+                key=f"{paper_id}.hook",
+                quantity=what,
+                source="-",
+                paper=Column(None, "see the seed"),
+                differences=(f"not_attempted: {module_name} is not importable (its issue has not landed)",),
+            )
+        ]
     for row in rows:
         if not isinstance(row, Row) or row.paper_id != paper_id:
             raise ConfigError(f"reproduce: {module_name} must return Row objects of paper {paper_id}")
@@ -848,40 +1097,58 @@ def markdown(rows: Sequence[Row], figure_names: Sequence[str] = ()) -> str:
     lines = [
         "# Reproducing the seed papers",
         "",
-        ("Generated by `furuta-bench reproduce --out DIR --markdown docs/reproduction.md` "
-        "(`furuta_bench/studies/reproduce.py`); do not edit by hand. Tolerances: "
-        "`furuta_bench/studies/reproduction_tolerances.toml`, committed before the numbers."),
+        (
+            "Generated by `furuta-bench reproduce --out DIR --markdown docs/reproduction.md` "
+            "(`furuta_bench/studies/reproduce.py`); do not edit by hand. Tolerances: "
+            "`furuta_bench/studies/reproduction_tolerances.toml`, committed before the numbers."
+        ),
         "",
-        ("Columns: **paper model** = the paper's experiment on the paper's own model "
-        "(`--set simulator=analytic:seedNNN`, `furuta_bench/devices/paper_models.py`) with its parameters as the "
-        "controller's prior; **MuJoCo, paper params** = the MuJoCo plant with the paper's parameter table; "
-        "**MuJoCo, cited** = our cited plant (`models/README.md`)."),
+        (
+            "Columns: **paper model** = the paper's experiment on the paper's own model "
+            "(`--set simulator=analytic:seedNNN`, `furuta_bench/devices/paper_models.py`) with its parameters as the "
+            "controller's prior; **MuJoCo, paper params** = the MuJoCo plant with the paper's parameter table; "
+            "**MuJoCo, cited** = our cited plant (`models/README.md`)."
+        ),
         "",
-        ("Verdicts: `reproduced` (a yes/no claim or identity holds on our cited plant), `reproduced_within_tolerance`, "
-        "`differs_explained` (an experiment listed under the row, run by this command, moves the number into the "
-        "tolerance), `differs_unexplained`, `contradicted` (a yes/no claim false in every column), "
-        "`not_reproducible_as_written` (the paper's own stated setup does not give its number here), `not_attempted`."),
+        (
+            "Verdicts: `reproduced` (a yes/no claim or identity holds on our cited plant), `reproduced_within_tolerance`, "
+            "`differs_explained` (an experiment listed under the row, run by this command, moves the number into the "
+            "tolerance), `differs_unexplained`, `contradicted` (a yes/no claim false in every column), "
+            "`not_reproducible_as_written` (the paper's own stated setup does not give its number here), `not_attempted`."
+        ),
         "",
-        ("Solve times are machine-dependent and not part of this deterministic report: "
-        "`pytest benchmarks/test_mpc_speed.py benchmarks/test_tvmpc_speed.py` measures them."),
+        (
+            "Solve times are machine-dependent and not part of this deterministic report: "
+            "`pytest benchmarks/test_mpc_speed.py benchmarks/test_tvmpc_speed.py` measures them."
+        ),
         "",
     ]
-    titles = {"000": "Seed 000: TV-MPC with Laguerre functions (SRV02)", "001": "Seed 001: lifted MPC for the QUBE-Servo 2 (Table 1)",
-              "002": "Seed 002: identification, LQR and constrained MPC (QUBE)", "003": "Seed 003: QUBE pendulum LQR, inertia disk MPC and ILC (part B, III); NXT (part A)",
-              "004": "Seed 004: GP model-based control"}
+    titles = {
+        "000": "Seed 000: TV-MPC with Laguerre functions (SRV02)",
+        "001": "Seed 001: lifted MPC for the QUBE-Servo 2 (Table 1)",
+        "002": "Seed 002: identification, LQR and constrained MPC (QUBE)",
+        "003": "Seed 003: QUBE pendulum LQR, inertia disk MPC and ILC (part B, III); NXT (part A)",
+        "004": "Seed 004: GP model-based control",
+    }
     for paper in PAPERS:
         selected = [r for r in rows if r.paper_id == paper]
         if not selected:
             continue
-        lines += [f"## {titles[paper]}", "", "| quantity | source | paper | paper model | MuJoCo, paper params | MuJoCo, cited | tolerance | verdict |",
-                  "|---|---|---|---|---|---|---|---|"]
+        lines += [
+            f"## {titles[paper]}",
+            "",
+            "| quantity | source | paper | paper model | MuJoCo, paper params | MuJoCo, cited | tolerance | verdict |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
         for row in selected:
             d = row.as_dict()
             tol = d["tolerance"]
             tol_text = ("yes/no" if tol["kind"] == "boolean" else f"{tol['kind']} {tol['value']:g}") if tol else "-"
             quantity, source = (text.replace("|", "\\|") for text in (d["quantity"], d["source"]))
-            lines.append(f"| {quantity} | {source} | {_cell(d['paper'])} | {_cell(d['paper_model'])} | {_cell(d['mujoco_paper_params'])} | "
-                         f"{_cell(d['mujoco_cited'])} | {tol_text} | **{d['verdict']}** |")
+            lines.append(
+                f"| {quantity} | {source} | {_cell(d['paper'])} | {_cell(d['paper_model'])} | {_cell(d['mujoco_paper_params'])} | "
+                f"{_cell(d['mujoco_cited'])} | {tol_text} | **{d['verdict']}** |"
+            )
         lines.append("")
         for row in selected:
             d = row.as_dict()
@@ -901,7 +1168,9 @@ def markdown(rows: Sequence[Row], figure_names: Sequence[str] = ()) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
-def write_outputs(rows: Sequence[Row], out_dir: pathlib.Path, markdown_path: pathlib.Path | None = None, figures: dict | None = None) -> list[pathlib.Path]:
+def write_outputs(
+    rows: Sequence[Row], out_dir: pathlib.Path, markdown_path: pathlib.Path | None = None, figures: dict | None = None
+) -> list[pathlib.Path]:
     """``reproduce.json``, the Markdown (default ``out_dir/reproduce.md``) and its ``figures/`` folder."""
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -919,7 +1188,9 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     parser = parser or argparse.ArgumentParser(prog="furuta-bench reproduce", description=__doc__.split("\n\n")[0])
     parser.add_argument("--paper", action="append", default=None, help="seed paper 000, 001, 002, 003 or 004 (repeatable; default: all)")
     parser.add_argument("--out", type=pathlib.Path, required=True, help="output directory (reproduce.json, reproduce.md, figures/)")
-    parser.add_argument("--markdown", type=pathlib.Path, default=None, help="write the Markdown here instead (e.g. docs/reproduction.md; figures/ next to it)")
+    parser.add_argument(
+        "--markdown", type=pathlib.Path, default=None, help="write the Markdown here instead (e.g. docs/reproduction.md; figures/ next to it)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="random seed of the episodes")
     parser.add_argument("--no-plot", action="store_true", help="skip the figures")
     return parser

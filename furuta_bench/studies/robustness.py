@@ -88,7 +88,9 @@ class StudyPlan:
     @classmethod
     def quick(cls, criteria: Sequence[str] = CRITERIA) -> StudyPlan:
         """About a minute for two controllers on 2 cores: 3 levels, 2 repetitions, 3 perturbation episodes, 3 s episodes."""
-        return cls(levels=3, repetitions=2, perturbation_episodes=3, delay_periods=4, duration=3.0, parameters=QUICK_PARAMETERS, criteria=tuple(criteria))
+        return cls(
+            levels=3, repetitions=2, perturbation_episodes=3, delay_periods=4, duration=3.0, parameters=QUICK_PARAMETERS, criteria=tuple(criteria)
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -175,16 +177,30 @@ def variations(scenario, plan: StudyPlan) -> dict[str, list[Variation]]:
             for name, values in model_parameters(device, plan):
                 items += [Variation(criterion, name, v, settings={name: v}) for v in values]
         elif criterion == "velocity_noise":
-            items = [Variation(criterion, "sigma_rad_s", v, seed=r, velocity_noise_std=v) for v in _levels(0.0, 0.5, plan.levels) for r in range(plan.repetitions)]
+            items = [
+                Variation(criterion, "sigma_rad_s", v, seed=r, velocity_noise_std=v)
+                for v in _levels(0.0, 0.5, plan.levels)
+                for r in range(plan.repetitions)
+            ]
         elif criterion == "voltage_noise":
-            items = [Variation(criterion, "sigma_V", v, seed=r, voltage_noise_std=v) for v in _levels(0.0, 1.0, plan.levels) for r in range(plan.repetitions)]
+            items = [
+                Variation(criterion, "sigma_V", v, seed=r, voltage_noise_std=v)
+                for v in _levels(0.0, 1.0, plan.levels)
+                for r in range(plan.repetitions)
+            ]
         elif criterion == "actuator_response":
             items = [Variation(criterion, "k_resp", v, actuator_response=v) for v in _levels(0.1, 2.0, plan.levels)]
         elif criterion == "delay":
             step = max(1, plan.delay_periods // (plan.levels - 1)) if plan.levels <= plan.delay_periods else 1
-            items = [Variation(criterion, "delay_s", d * scenario.control_period, settings={"actuator.delay_periods": d}) for d in range(0, plan.delay_periods + 1, step)]
+            items = [
+                Variation(criterion, "delay_s", d * scenario.control_period, settings={"actuator.delay_periods": d})
+                for d in range(0, plan.delay_periods + 1, step)
+            ]
         elif criterion == "perturbations":
-            items = [Variation(criterion, "episode", float(r), seed=r, pulses=torque_pulses(device, scenario, r)) for r in range(plan.perturbation_episodes)]
+            items = [
+                Variation(criterion, "episode", float(r), seed=r, pulses=torque_pulses(device, scenario, r))
+                for r in range(plan.perturbation_episodes)
+            ]
         out[criterion] = items
     return out
 
@@ -286,7 +302,9 @@ def leaderboard_rows(board: Mapping[str, Mapping]) -> list[Mapping]:
 
 
 def markdown(board: Mapping[str, Mapping]) -> str:
-    columns = [c for c in COLUMNS if c[0] in ("controller", "overall", "cvar_0.5_rms_theta_error", "failure_rate") or any(c[0] in e for e in board.values())]
+    columns = [
+        c for c in COLUMNS if c[0] in ("controller", "overall", "cvar_0.5_rms_theta_error", "failure_rate") or any(c[0] in e for e in board.values())
+    ]
     lines = ["| " + " | ".join(title for _, title, _ in columns) + " |", "|" + "---|" * len(columns)]
     for entry in leaderboard_rows(board):
         lines.append("| " + " | ".join(_cell(entry.get(key), fmt) for key, _, fmt in columns) + " |")
@@ -378,8 +396,12 @@ def run_robustness(
     counts = {c: len(items) for c, items in plan_variations.items()}
     if progress is not None:
         per = ", ".join(f"{c} {n}" for c, n in counts.items())
-        print(f"robustness {scenario.id}: per controller {sum(counts.values())} episodes ({per}); "
-              f"{len(unique)} distinct episodes for {len(dict.fromkeys(controllers))} controller(s)", file=progress, flush=True)
+        print(
+            f"robustness {scenario.id}: per controller {sum(counts.values())} episodes ({per}); "
+            f"{len(unique)} distinct episodes for {len(dict.fromkeys(controllers))} controller(s)",
+            file=progress,
+            flush=True,
+        )
     sweep = run_sweep(unique, out_dir, name=f"robustness:{scenario.id}", executor=executor, workers=workers, address=address, progress=progress)
     results = {e["key"]: e for e in sweep.episodes}
     board = scores(rows, results)
@@ -438,18 +460,31 @@ def command(args: argparse.Namespace) -> int:
         raise ConfigError(f"--scenario {args.scenario}: a {scenario.plant} scenario, not {args.plant}")
     criteria = tuple(args.criterion) if args.criterion else CRITERIA
     base = StudyPlan.quick(criteria) if args.quick else StudyPlan(criteria=criteria)
-    changes = {k: v for k, v in (("levels", args.levels), ("repetitions", args.repetitions), ("perturbation_episodes", args.perturbation_episodes)) if v is not None}
+    changes = {
+        k: v
+        for k, v in (("levels", args.levels), ("repetitions", args.repetitions), ("perturbation_episodes", args.perturbation_episodes))
+        if v is not None
+    }
     plan = dataclasses.replace(base, **changes)
     line = "furuta-bench robustness " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if len(sys.argv) > 1 else None
     try:
         data = run_robustness(
-            scenario, args.controller, plan, args.out, executor=args.executor, workers=args.workers, address=args.address,
-            plot=not args.no_plot, command_line=line,
+            scenario,
+            args.controller,
+            plan,
+            args.out,
+            executor=args.executor,
+            workers=args.workers,
+            address=args.address,
+            plot=not args.no_plot,
+            command_line=line,
         )
     except KeyboardInterrupt:
         print(f"robustness interrupted; run the same command again to resume from {args.out}", file=sys.stderr)
         return 130
     print(markdown(data["controllers"]))
-    print(f"{data['distinct_episodes']} distinct episodes ({data['episodes_run']} run, {data['episodes_resumed']} resumed) in "
-          f"{data['wall_time_s']:.1f} s; results in {pathlib.Path(args.out) / 'robustness.md'}")
+    print(
+        f"{data['distinct_episodes']} distinct episodes ({data['episodes_run']} run, {data['episodes_resumed']} resumed) in "
+        f"{data['wall_time_s']:.1f} s; results in {pathlib.Path(args.out) / 'robustness.md'}"
+    )
     return 0

@@ -69,13 +69,21 @@ def command(args: argparse.Namespace) -> int:
     episodes = build_episodes(definition)
     try:
         result = run_sweep(
-            episodes, args.out, name="sweep", executor=args.executor, workers=args.workers, address=args.address, plot=args.plot,
+            episodes,
+            args.out,
+            name="sweep",
+            executor=args.executor,
+            workers=args.workers,
+            address=args.address,
+            plot=args.plot,
             extra={"command": "furuta-bench sweep " + " ".join(shlex.quote(a) for a in sys.argv[2:])},
         )
     except KeyboardInterrupt:
         print(f"sweep interrupted; the tables in {args.out} cover the finished episodes; run the same command again to resume", file=sys.stderr)
         return 130
     successes = sum(1 for e in result.episodes if e.get("success"))
-    print(f"{len(result.episodes)} episodes ({result.ran} run, {result.resumed} resumed), {successes} successful, "
-          f"{result.wall_time_s:.1f} s; tables in {result.out_dir / 'sweep.md'}")
+    print(
+        f"{len(result.episodes)} episodes ({result.ran} run, {result.resumed} resumed), {successes} successful, "
+        f"{result.wall_time_s:.1f} s; tables in {result.out_dir / 'sweep.md'}"
+    )
     return 0

@@ -139,7 +139,10 @@ def run_sweep(
     import multiprocessing
 
     if multiprocessing.parent_process() is not None:
-        raise ConfigError("run_sweep was called inside a worker process: a script that starts a sweep needs `if __name__ == '__main__':` (spawn re-imports the main module)")
+        raise ConfigError(
+            "run_sweep was called inside a worker process: a script that starts a sweep needs `if __name__ == "
+            "'__main__':` (spawn re-imports the main module)"
+        )
     if not episodes:
         raise ConfigError("sweep: no episodes (an empty grid or no controller/scenario)")
     own = sorted({e.controller for e in episodes if ".py:" in e.controller})

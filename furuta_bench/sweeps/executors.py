@@ -170,8 +170,13 @@ def _dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[
             stack.enter_context(dask.config.set({"distributed.scheduler.allowed-failures": 1, "distributed.worker.daemon": False}))
             cluster = stack.enter_context(
                 LocalCluster(
-                    n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address=None, env=dict(BLAS_ENV), silence_logs=40,
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                    env=dict(BLAS_ENV),
+                    silence_logs=40,
                 )
             )
             client = stack.enter_context(Client(cluster))

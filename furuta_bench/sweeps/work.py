@@ -48,7 +48,6 @@ __all__ = [
 ]
 
 
-
 @dataclasses.dataclass(frozen=True)
 class SignalPerturbation:
     """Measurement and actuation perturbations applied around the controller (see the module docstring)."""
@@ -211,7 +210,8 @@ def _factory(episode: SweepEpisode):
         spec = _CONTROLLERS[episode.controller] = resolve_controller(episode.controller)
     if episode.source_sha256 and spec.source_sha256 != episode.source_sha256:
         raise ConfigError(
-            f"--controller {episode.controller}: the worker's source differs from the client's (sha256 {spec.source_sha256} != {episode.source_sha256})"
+            f"--controller {episode.controller}: the worker's source differs from the client's (sha256 "
+            f"{spec.source_sha256} != {episode.source_sha256})"
         )
     return spec.factory
 
