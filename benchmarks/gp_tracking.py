@@ -26,6 +26,7 @@ import time
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
+from furuta_controllers.gp.controller import make_eic, make_gp_mpc
 
 from furuta_bench.registry import load_controller
 from furuta_bench.runner import run
@@ -35,8 +36,6 @@ from furuta_bench.studies.gp_data import (
     collect_gp_data,
     train_gp_model,
 )
-
-from furuta_controllers.gp.controller import make_eic, make_gp_mpc
 
 
 def episode_row(label: str, scenario, factory, options) -> dict:
@@ -76,7 +75,10 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--gp", default="fitc", choices=["fitc", "exact"])
     parser.add_argument(
-        "--mismatch", default="", metavar="KEY=VALUE", help="also: a true plant the prior gets wrong (e.g. mp=0.036): data, 800-point model, gp_mpc vs eic/lqr/mpc on it"
+        "--mismatch",
+        default="",
+        metavar="KEY=VALUE",
+        help="also: a true plant the prior gets wrong (e.g. mp=0.036): data, 800-point model, gp_mpc vs eic/lqr/mpc on it",
     )
     args = parser.parse_args()
     sizes = [int(s) for s in args.sizes.split(",") if s]

@@ -16,10 +16,7 @@ def main(path: str) -> None:
         info, stats = bench.get("extra_info", {}), bench["stats"]
         p99 = info.get("p99_us")
         unsolved = f"{info['unsolved']} / {info['solves']}" if "unsolved" in info else "-"
-        print(
-            f"| {bench['name']} | {stats['median'] * 1e6:.1f} | {'-' if p99 is None else f'{p99:.1f}'} | "
-            f"{stats['max'] * 1e6:.1f} | {unsolved} |"
-        )
+        print(f"| {bench['name']} | {stats['median'] * 1e6:.1f} | {'-' if p99 is None else f'{p99:.1f}'} | {stats['max'] * 1e6:.1f} | {unsolved} |")
 
 
 if __name__ == "__main__":

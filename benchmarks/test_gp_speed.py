@@ -13,14 +13,13 @@ Run:  pytest benchmarks/test_gp_speed.py --benchmark-json=benchmarks/results/<ma
 
 import numpy as np
 import pytest
+from furuta_controllers.gp.controller import GPMPC, GPMPCSettings, default_model_path
+from furuta_controllers.gp.learned import LearnedModel
+from furuta_controllers.gp.regression import fit_hyperparameters
 
 from furuta_bench.registry import load_controller
 from furuta_bench.runner import controller_context, run
 from furuta_bench.scenarios import get_scenario
-
-from furuta_controllers.gp.controller import GPMPC, GPMPCSettings, default_model_path
-from furuta_controllers.gp.learned import LearnedModel
-from furuta_controllers.gp.regression import fit_hyperparameters
 
 
 @pytest.fixture(scope="module")

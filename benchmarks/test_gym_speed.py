@@ -15,8 +15,10 @@ def _record(benchmark, **extra):
     if benchmark.stats is not None:  # None under --benchmark-disable
         times = np.asarray(benchmark.stats.stats.data) * 1e6
         benchmark.extra_info.update(
-            median_us=float(np.median(times)), p99_us=float(np.percentile(times, 99)),
-            steps_per_s=float(1e6 / np.median(times)), **extra,
+            median_us=float(np.median(times)),
+            p99_us=float(np.percentile(times, 99)),
+            steps_per_s=float(1e6 / np.median(times)),
+            **extra,
         )
 
 

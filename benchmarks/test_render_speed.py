@@ -6,12 +6,9 @@ Target: >= 60 frames/s (a 10 s, 30 fps video renders in under 5 s).
 
 import pytest
 
-from benchmarks.conftest import GL_PROBLEM
 
-
-@pytest.mark.skipif(GL_PROBLEM is not None, reason=GL_PROBLEM or "")
 @pytest.mark.parametrize("plant", ["qube", "srv02"])
-def test_render_frame_640x480(benchmark, plant):
+def test_render_frame_640x480(benchmark, rendering_backend, plant):
     import mujoco
 
     from furuta_bench.mjcf import load_model

@@ -7,11 +7,11 @@ Target: runner <= 1.3x the bare loop for an LQR episode (10 s at 10 ms control, 
 
 import mujoco
 import pytest
+from furuta_controllers.lqr import make_lqr
 
 from furuta_bench.plant import MujocoPlant
 from furuta_bench.runner import run
 from furuta_bench.scenarios import get_scenario
-from furuta_controllers.lqr import make_lqr
 
 SCENARIO = get_scenario("qube/balance-v1")
 

@@ -6,7 +6,6 @@ decomposition, SDRE, Omega and psi, as the controller does). Target: p99 < 2 ms 
 
 import pytest
 
-from benchmarks.test_mpc_speed import solve_each_state
 from furuta_bench.registry import load_controller
 from furuta_bench.runner import controller_context, run
 from furuta_bench.scenarios import get_scenario
@@ -20,7 +19,7 @@ def case_b_states():
 
 @pytest.mark.benchmark(group="TV-MPC Case B per period")
 @pytest.mark.parametrize("n_laguerre", [10, 20, 30, 50])
-def test_tvmpc_case_b_step(benchmark, case_b_states, n_laguerre):
+def test_tvmpc_case_b_step(solve_each_state, case_b_states, n_laguerre):
     scenario, states = case_b_states
     controller = load_controller("tvmpc_case_b")(controller_context(scenario, {"n_laguerre": float(n_laguerre)}))
-    solve_each_state(benchmark, controller, scenario, states)
+    solve_each_state(controller, scenario, states)

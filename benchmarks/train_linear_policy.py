@@ -68,8 +68,20 @@ def rollout(args: tuple[np.ndarray, int]) -> float:
             return total
 
 
-def train(scenario: str, *, iterations: int, directions: int, top: int, step: float, noise: float, seed: int,
-          duration: float | None, workers: int, odd: bool = True, log=print) -> np.ndarray:
+def train(
+    scenario: str,
+    *,
+    iterations: int,
+    directions: int,
+    top: int,
+    step: float,
+    noise: float,
+    seed: int,
+    duration: float | None,
+    workers: int,
+    odd: bool = True,
+    log=print,
+) -> np.ndarray:
     """ARS V1-t; returns the parameters ``[W | c]`` (n_inputs x (n_obs + 1))."""
     probe = FurutaBenchEnv(scenario)
     params = np.zeros((probe.action_space.shape[0], probe.observation_space.shape[0] + 1))
@@ -116,21 +128,48 @@ def main(argv=None) -> int:
     parser.add_argument("--out", required=True, help="policy file to write (.json or .npz)")
     args = parser.parse_args(argv)
     started = time.perf_counter()
-    params = train(args.scenario, iterations=args.iterations, directions=args.directions, top=args.top, step=args.step,
-                   noise=args.noise, seed=args.seed, duration=args.duration, workers=args.workers, odd=args.odd)
+    params = train(
+        args.scenario,
+        iterations=args.iterations,
+        directions=args.directions,
+        top=args.top,
+        step=args.step,
+        noise=args.noise,
+        seed=args.seed,
+        duration=args.duration,
+        workers=args.workers,
+        odd=args.odd,
+    )
     elapsed = time.perf_counter() - started
     env = FurutaBenchEnv(args.scenario)
     scenario = env.scenario
     command = "python benchmarks/train_linear_policy.py " + " ".join(sys.argv[1:] if argv is None else argv)
-    policy = Policy((params[:, :-1],), (params[:, -1],), scenario.plant, env.layout.measurement_labels, env.layout.labels,
-                    info={"algorithm": "ARS V1-t (Mania et al. 2018)", "command": command, "seed": args.seed,
-                          "scenario": scenario.id, "train_seconds": round(elapsed, 1)})
+    policy = Policy(
+        (params[:, :-1],),
+        (params[:, -1],),
+        scenario.plant,
+        env.layout.measurement_labels,
+        env.layout.labels,
+        info={
+            "algorithm": "ARS V1-t (Mania et al. 2018)",
+            "command": command,
+            "seed": args.seed,
+            "scenario": scenario.id,
+            "train_seconds": round(elapsed, 1),
+        },
+    )
     scores = {}
     for name, factory in (("learned", policy_factory(policy)), ("lqr", load_controller("lqr")), ("zero", load_controller("zero"))):
         metrics = episode_metrics(run(scenario, factory, 0, controller_name=name), scenario)
         scores[name] = {key: metrics[key] for key in ("status", "success", "rms_alpha", "rms_theta_error", "control_effort_V2s")}
-    policy = Policy(policy.weights, policy.biases, policy.device, policy.measurement_labels, policy.observation_labels,
-                    info={**policy.info, "scores_seed0": scores})
+    policy = Policy(
+        policy.weights,
+        policy.biases,
+        policy.device,
+        policy.measurement_labels,
+        policy.observation_labels,
+        info={**policy.info, "scores_seed0": scores},
+    )
     save_policy(args.out, policy)
     print(json.dumps({"out": args.out, "train_seconds": round(elapsed, 1), "scores": scores}, indent=1))
     return 0

@@ -39,8 +39,7 @@ def suite_block(suite_dir: pathlib.Path | None) -> str:
     successes = sum(r["success"] for r in results)
     return (
         f"{successes} of {len(results)} episodes meet their criteria "
-        f"(this run: {elapsed:.0f} s wall time without recordings and videos, or read from a finished folder).\n\n"
-        + markdown_table(results)
+        f"(this run: {elapsed:.0f} s wall time without recordings and videos, or read from a finished folder).\n\n" + markdown_table(results)
     )
 
 

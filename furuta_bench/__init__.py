@@ -25,6 +25,10 @@ from furuta_bench._source_guard import check_installed
 
 check_installed()
 
+from furuta_bench.viz.gl import import_mujoco_for_physics  # noqa: E402
+
+import_mujoco_for_physics()  # a MUJOCO_GL that cannot load here must not break physics (only acts when MUJOCO_GL is set)
+
 from furuta_bench.errors import ConfigError  # noqa: E402
 from furuta_bench.params import QUBE_SERVO2, SRV02_ROTPEN, FurutaParams, params_for  # noqa: E402
 

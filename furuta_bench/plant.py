@@ -27,7 +27,10 @@ from furuta_bench.dynamics import FurutaDynamics
 from furuta_bench.errors import ConfigError
 from furuta_bench.events import Event, Status
 from furuta_bench.mjcf import ModelOptions, load_model
+from furuta_bench.mujoco_log import route_mujoco_log_to_logging
 from furuta_bench.params import FurutaParams
+
+route_mujoco_log_to_logging()  # MuJoCo's warnings go to logging, never to MUJOCO_LOG.TXT in the current directory
 
 __all__ = ["Plant", "MujocoPlant", "AnalyticPlant", "OdePlant", "EXPLODED", "divergence", "make_plant"]
 

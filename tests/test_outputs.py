@@ -3,17 +3,32 @@
 import json
 import os
 import pathlib
+import re
+import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
+from furuta_controllers.swingup import make_swingup_lqr
 
 from furuta_bench.cli import main
 from furuta_bench.mjcf import load_model
 from furuta_bench.runner import run
 from furuta_bench.scenarios import get_scenario
 from furuta_bench.trajectory import Trajectory
-from furuta_bench.viz.gl import RenderingUnavailable, choose_backend
-from furuta_controllers.swingup import make_swingup_lqr
+from furuta_bench.viz.gl import (
+    RenderingUnavailable,
+    choose_backend,
+    requested_backend_problem,
+)
+
+
+def episode_folder(out: pathlib.Path, readable: str) -> pathlib.Path:
+    """The one episode folder under ``out`` whose name starts with ``readable`` (a key hash may follow)."""
+    found = [p for p in out.iterdir() if p.is_dir() and p.name.startswith(readable)]
+    assert len(found) == 1, sorted(p.name for p in out.iterdir())
+    return found[0]
 
 
 @pytest.fixture(scope="module")
@@ -45,8 +60,31 @@ def test_run_recording_is_readable_and_has_moving_bodies(short_swingup, tmp_path
     path = write_run_recording(tmp_path / "run.rrd", trajectory, model, recording_id="test")
     reader = rr.chunk.RrdReader(str(path))
     paths = {chunk.entity_path for chunk in reader.stream()}
-    assert {"/world/pendulum", "/world/arm", "/signals/theta/true", "/signals/voltage/applied", "/signals/internals/energy"} <= paths
+    expected = {"/world/pendulum", "/world/arm", "/signals/theta/true", "/signals/internals/energy"}
+    assert expected | {"/signals/voltage/applied_motor", "/signals/voltage/commanded_motor"} <= paths  # one pair per input
     assert "/world/pendulum/pendulum_rod" in paths
+
+
+def _threads() -> int:
+    with open("/proc/self/status") as status:
+        return next(int(line.split()[1]) for line in status if line.startswith("Threads:"))
+
+
+def test_writing_many_recordings_leaves_no_thread_or_stream_behind(short_swingup, tmp_path):
+    # rerun-sdk 0.41's save(default_blueprint=...) kept two threads and ~0.9 MB per recording.
+    rr = pytest.importorskip("rerun")
+    from furuta_bench.viz.recording import write_run_recording
+
+    scenario, trajectory, _ = short_swingup
+    model, _ = load_model("qube", scenario.true_params())
+    write_run_recording(tmp_path / "warm.rrd", trajectory, model, recording_id="warm")
+    before = _threads()
+    for k in range(4):
+        write_run_recording(tmp_path / f"run{k}.rrd", trajectory, model, recording_id=f"run{k}")
+    assert _threads() <= before
+    reader = rr.chunk.RrdReader(str(tmp_path / "run3.rrd"))
+    assert [store.kind for store in reader.blueprints()] == ["blueprint"]  # the layout is still in the file
+    assert [store.recording_id for store in reader.recordings()] == ["run3"]
 
 
 def test_rendered_video_frames_are_not_blank(short_swingup, tmp_path):
@@ -84,11 +122,11 @@ def test_cli_run_writes_results_and_reports_success(tmp_path, capsys):
     code = main(["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--out", str(tmp_path), "--rerun"])
     assert code == 0
     out = capsys.readouterr().out
-    directory = tmp_path / "qube__balance-v1__lqr__seed0"
+    directory = episode_folder(tmp_path, "qube__balance-v1__lqr__seed0")
     metrics = json.loads((directory / "metrics.json").read_text())
     assert metrics["success"] is True and metrics["status"] == "completed"
     assert (directory / "run.rrd").is_file() and (directory / "plot.png").is_file()
-    assert "| qube/balance-v1 | lqr | True |" in out and "run.rrd" in out
+    assert re.search(r"\| qube/balance-v1 \| lqr \| (.* \| )?True \|", out) and "run.rrd" in out
 
 
 @pytest.mark.parametrize(
@@ -99,13 +137,17 @@ def test_cli_run_writes_results_and_reports_success(tmp_path, capsys):
         (["run", "--controller", "lqr", "--scenario", "balance-v1"], "give --plant too"),
         (["run", "--plant", "srv02", "--controller", "lqr", "--scenario", "qube/balance-v1"], "is for plant qube"),
         (["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--set", "mp"], "expected key=value"),
-        (["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--set", "mp=heavy"], "FurutaParams.mp: expected a real number"),
+        (
+            ["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--set", "mp=heavy"],
+            "FurutaParams.mp: expected a real number",
+        ),
         (["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--set", "ctrl.q=1"], "unknown option(s) ctrl.q"),
         (["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--out", "/proc/x/y"], "output directory"),
         (["suite", "--set", "sensor.colour=1", "--no-rerun", "--out", "/tmp/never"], "sensor.colour: unknown field"),
     ],
 )
-def test_cli_bad_input_gives_one_line_and_exit_code_2(argv, message, capsys):
+def test_cli_bad_input_gives_one_line_and_exit_code_2(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a default --out lands here, never in the checkout
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
@@ -125,4 +167,57 @@ def test_suite_resumes_without_rerunning_finished_episodes(tmp_path):
     assert [r["success"] for r in second] == [r["success"] for r in first] == [True, False]
     assert (tmp_path / "suite.csv").read_text().count("\n") == 3
     table = (tmp_path / "suite.md").read_text()
-    assert "| qube/balance-v1 | zero | False |" in table
+    assert re.search(r"\| qube/balance-v1 \| zero \| (.* \| )?False \|", table)
+
+
+# MUJOCO_GL values whose backend cannot load on this machine: an unknown value always, and
+# osmesa / egl where their libraries are missing (OSMesa is not installed on the dev machine).
+UNUSABLE_GL = ["no-such-backend", *(b for b in ("osmesa", "egl") if requested_backend_problem(b) is not None)]
+
+
+@pytest.mark.parametrize("backend", UNUSABLE_GL)
+def test_an_unusable_mujoco_gl_breaks_a_bare_mujoco_import(backend, tmp_path):
+    # The control: this is the 30-line traceback the guard below exists for (mujoco 4.0.1).
+    env = dict(os.environ, MUJOCO_GL=backend)
+    result = subprocess.run([sys.executable, "-c", "import mujoco"], env=env, cwd=tmp_path, capture_output=True, text=True, check=False, timeout=120)
+    assert result.returncode != 0 and "Traceback" in result.stderr
+
+
+@pytest.mark.parametrize("backend", UNUSABLE_GL)
+def test_an_unusable_mujoco_gl_still_runs_and_says_why_the_video_is_skipped(backend, tmp_path):
+    # What furuta_bench/__init__.py does first (import_mujoco_for_physics), then the CLI's run.
+    script = textwrap.dedent(
+        f"""
+        import sys
+        from furuta_bench.viz.gl import import_mujoco_for_physics
+        import_mujoco_for_physics()
+        from furuta_bench.cli import main
+        sys.exit(main(["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--video", "--out", {str(tmp_path)!r}]))
+        """
+    )
+    env = dict(os.environ, MUJOCO_GL=backend)
+    result = subprocess.run([sys.executable, "-c", script], env=env, cwd=tmp_path, capture_output=True, text=True, check=False, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "Traceback" not in result.stderr
+    skipped = [line for line in result.stderr.splitlines() if "video skipped" in line]
+    assert len(skipped) == 1 and f"MUJOCO_GL={backend}" in skipped[0] and "unset MUJOCO_GL" in skipped[0]
+    directory = episode_folder(tmp_path, "qube__balance-v1__lqr__seed0")
+    metrics = json.loads((directory / "metrics.json").read_text())
+    assert metrics["success"] is True and f"MUJOCO_GL={backend}" in metrics["output_errors"]["video"]
+    assert not (directory / "video.mp4").exists()
+
+
+def test_render_video_with_an_unusable_mujoco_gl_is_one_line_naming_the_package(short_swingup, tmp_path, monkeypatch):
+    from furuta_bench.viz.video import render_video
+
+    _, _, directory = short_swingup
+    monkeypatch.setattr("furuta_bench.viz.gl._osmesa_problem", lambda: "libOSMesa (Debian: libosmesa6)")
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    with pytest.raises(RenderingUnavailable) as raised:
+        render_video(directory, tmp_path / "video.mp4")
+    message = str(raised.value)
+    assert message.startswith("MUJOCO_GL=osmesa but this machine lacks libOSMesa") and "apt-get install -y libosmesa6" in message
+    assert "\n" not in message and not (tmp_path / "video.mp4").exists()
+    monkeypatch.setenv("MUJOCO_GL", "off")
+    with pytest.raises(RenderingUnavailable, match="MUJOCO_GL=off turns rendering off: unset it to render videos"):
+        render_video(directory, tmp_path / "video.mp4")

@@ -33,6 +33,8 @@ __all__ = [
 ]
 
 RERUN_INSTALL_HINT = 'rerun recordings need rerun-sdk: pip install "furuta-bench[viz]"  (or pass --no-rerun)'
+
+
 def _moving_bodies(model) -> tuple[str, ...]:
     """Every named body but the world: each gets its own moving frame in the recording."""
     import mujoco
@@ -127,9 +129,7 @@ def write_timeseries_recording(
     require_rerun()
     import rerun.blueprint as rrb
 
-    blueprint = rrb.Blueprint(
-        rrb.Vertical(*(rrb.TimeSeriesView(origin=origin, name=title) for title, origin in views)), collapse_panels=True
-    )
+    blueprint = rrb.Blueprint(rrb.Vertical(*(rrb.TimeSeriesView(origin=origin, name=title) for title, origin in views)), collapse_panels=True)
     return write_recording(
         path,
         application_id=application_id,
@@ -206,9 +206,7 @@ def _geometry(rr, recording, model) -> None:
         color = [int(255 * c) for c in rgba]
         w, qx, qy, qz = model.geom_quat[g]
         entity = f"world/{body_name if body_name in _moving_bodies(model) else 'base'}/{name}"
-        recording.log(
-            entity, rr.Transform3D(translation=model.geom_pos[g], quaternion=rr.Quaternion(xyzw=[qx, qy, qz, w])), static=True
-        )
+        recording.log(entity, rr.Transform3D(translation=model.geom_pos[g], quaternion=rr.Quaternion(xyzw=[qx, qy, qz, w])), static=True)
         if kind == mujoco.mjtGeom.mjGEOM_BOX:
             shape = rr.Boxes3D(half_sizes=[size], colors=[color], fill_mode="solid")
         elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:

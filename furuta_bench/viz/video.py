@@ -46,8 +46,20 @@ def render_video(
     # -P: do not put the working directory on sys.path, so the child imports the installed
     # package even when started from a source checkout.
     command = [
-        sys.executable, "-P", "-m", "furuta_bench.viz.video", str(trajectory_dir), str(out_path),
-        "--camera", camera, "--fps", str(fps), "--width", str(width), "--height", str(height),
+        sys.executable,
+        "-P",
+        "-m",
+        "furuta_bench.viz.video",
+        str(trajectory_dir),
+        str(out_path),
+        "--camera",
+        camera,
+        "--fps",
+        str(fps),
+        "--width",
+        str(width),
+        "--height",
+        str(height),
     ]
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=timeout)
     if result.returncode != 0:
