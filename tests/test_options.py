@@ -219,7 +219,12 @@ def test_every_registered_factory_rejects_an_unknown_option_by_name(name):
 
 @pytest.mark.parametrize("name", [n for n in REGISTERED if n != "zero"])
 def test_every_registered_factory_rejects_a_badly_typed_option_by_name(name):
-    first = describe_settings(load_controller(name).settings_type)[0]
+    infos = describe_settings(load_controller(name).settings_type)
+    if not infos:  # no options: any option is unknown
+        with pytest.raises(ConfigError, match=rf"^controller {name}: unknown option"):
+            load_controller(name)(dataclasses.replace(default_context(), options={"anything": 1.0}))
+        return
+    first = infos[0]
     context = dataclasses.replace(default_context(), options={first.name: "abc"})
     with pytest.raises(ConfigError, match=rf"^controller {name}: ctrl.{first.name}: expected .*, got 'abc'$"):
         load_controller(name)(context)

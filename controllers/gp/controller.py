@@ -166,3 +166,7 @@ def make_eic(context: ControllerContext) -> GPMPC:
     settings = settings_from_options(EICSettings(), context.options, "eic")
     dynamics = FurutaDynamics(context.prior)
     return GPMPC(context, PriorModel(dynamics, "theta"), PriorModel(dynamics, "alpha"), settings)
+
+
+make_gp_mpc.settings_type = GPMPCSettings
+make_eic.settings_type = EICSettings

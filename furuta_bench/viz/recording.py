@@ -81,12 +81,15 @@ def write_recording(path: str | os.PathLike, *, application_id: str, recording_i
     def write(temp: pathlib.Path) -> None:
         recording = rr.RecordingStream(application_id, recording_id=recording_id, make_default=False, make_thread_default=False)
         try:
-            blueprint_stream = _blueprint_stream(rr, rerun_bindings, application_id, blueprint)
-            try:
-                storage = blueprint_stream.memory_recording().storage
-                rerun_bindings.save(path=str(temp), default_blueprint=storage, recording=recording.to_native(), write_footer=True)
-            finally:
-                blueprint_stream.disconnect()  # the file sink has copied the blueprint; this breaks the cycle
+            if blueprint is None:  # the viewer's default layout
+                rerun_bindings.save(path=str(temp), default_blueprint=None, recording=recording.to_native(), write_footer=True)
+            else:
+                blueprint_stream = _blueprint_stream(rr, rerun_bindings, application_id, blueprint)
+                try:
+                    storage = blueprint_stream.memory_recording().storage
+                    rerun_bindings.save(path=str(temp), default_blueprint=storage, recording=recording.to_native(), write_footer=True)
+                finally:
+                    blueprint_stream.disconnect()  # the file sink has copied the blueprint; this breaks the cycle
             log(rr, recording)
             recording.flush()
         finally:
