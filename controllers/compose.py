@@ -47,14 +47,21 @@ class Switch:
         elif not self._balancing and alpha < self.catch_angle:
             self._balancing = True
             self.balance.reset()
-        return self.balance.step(y, t) if self._balancing else self.swing_up.step(y, t)
+        if self._balancing:
+            observe = getattr(self.swing_up, "observe", None)
+            if observe is not None:  # keep the swing-up's logged quantities (energy) defined while balancing
+                observe(y)
+            return self.balance.step(y, t)
+        return self.swing_up.step(y, t)
 
     def internals(self) -> dict[str, float]:
-        active = self.balance if self._balancing else self.swing_up
+        """``mode`` (0 swing-up, 1 balance) and both parts' internals (the swing-up's stay current
+        through its ``observe`` while the balance controller acts)."""
         values = {"mode": 1.0 if self._balancing else 0.0}
-        method = getattr(active, "internals", None)
-        if method is not None:
-            values.update(method())
+        for part in (self.swing_up, self.balance):
+            method = getattr(part, "internals", None)
+            if method is not None:
+                values.update(method())
         return values
 
 

@@ -76,11 +76,17 @@ class EnergySwingUp:
     def reset(self) -> None:
         self._energy = 0.0
 
+    def observe(self, y) -> float:
+        """Update (and return) the pendulum energy of measurement ``y`` without computing a command:
+        a hybrid controller calls it while another controller is active, so the logged energy has
+        no gaps."""
+        self._energy = self._dynamics.pendulum_energy((0.0, float(y[1]), 0.0, float(y[3])))
+        return self._energy
+
     def step(self, y, t: float) -> float:
         s = self.settings
         alpha, dtheta, dalpha = float(y[1]), float(y[2]), float(y[3])
-        energy = self._dynamics.pendulum_energy((0.0, alpha, 0.0, dalpha))
-        self._energy = energy
+        energy = self.observe(y)
         direction = 1.0 if dalpha * math.cos(alpha) >= 0.0 else -1.0
         accel = s.mu * (self._target - energy) * direction - self._lr * (s.arm_stiffness * float(y[0]) + s.arm_damping * dtheta)
         accel = min(max(accel, -s.accel_limit), s.accel_limit)
