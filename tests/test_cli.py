@@ -57,7 +57,7 @@ def test_bad_input_gives_one_line_and_exit_code_2(argv, message, capsys):
 
 
 def test_unknown_plant_exits_2():
-    result = subprocess.run([sys.executable, "-m", "furuta_bench.cli", "fidelity", "--plant", "furuta"], capture_output=True, text=True)
+    result = subprocess.run([sys.executable, "-P", "-m", "furuta_bench.cli", "fidelity", "--plant", "furuta"], capture_output=True, text=True)
     assert result.returncode == 2 and "invalid choice: 'furuta'" in result.stderr
 
 

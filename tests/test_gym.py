@@ -314,7 +314,7 @@ def test_render_gives_frames_or_names_what_is_missing(tmp_path):
     except RenderingUnavailable:
         backend = "disable"
     result = subprocess.run(
-        [sys.executable, "-c", script],
+        [sys.executable, "-P", "-c", script],
         env=dict(os.environ, MUJOCO_GL=backend),
         capture_output=True,
         text=True,

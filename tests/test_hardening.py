@@ -198,7 +198,7 @@ def test_a_real_ctrl_c_stops_the_suite_cleanly_and_it_resumes(tmp_path):
                        "--out", {str(tmp_path)!r}]))
         """
     )
-    process = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen([sys.executable, "-P", "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not any(p.name.startswith("qube__") for p in tmp_path.iterdir()):
         time.sleep(0.05)
@@ -310,5 +310,5 @@ def test_the_python_api_is_at_the_package_root(tmp_path):
 
 def test_import_furuta_bench_stays_light():
     code = "import sys, furuta_bench; print('mujoco' in sys.modules, 'furuta_controllers' in sys.modules, 'rerun' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env={**os.environ}).stdout
+    out = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, check=True, env={**os.environ}).stdout
     assert out.split() == ["False", "False", "False"]

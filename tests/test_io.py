@@ -114,7 +114,7 @@ def test_a_killed_writer_leaves_a_temporary_that_a_reused_folder_removes(tmp_pat
         write_atomic(pathlib.Path({str(tmp_path)!r}) / "metrics.json", write_then_die)
         """
     )
-    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False, timeout=120)
+    result = subprocess.run([sys.executable, "-P", "-c", script], capture_output=True, text=True, check=False, timeout=120)
     assert result.returncode == -9
     left = hidden_temporaries(tmp_path)
     assert len(left) == 1 and left[0].startswith(".metrics.json.")

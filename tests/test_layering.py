@@ -270,7 +270,9 @@ def test_no_dynamic_import_hides_a_dependency():
 def test_import_furuta_bench_loads_no_contestant_module():
     def contestant_modules_after(statement: str) -> list[str]:
         listing = "print(sorted(m for m in sys.modules if m.split('.')[0] == 'furuta_controllers' or m.startswith('furuta_bench.studies')))"
-        result = subprocess.run([sys.executable, "-c", f"import sys; {statement}; {listing}"], capture_output=True, text=True, check=True, cwd=ROOT)
+        result = subprocess.run(
+            [sys.executable, "-P", "-c", f"import sys; {statement}; {listing}"], capture_output=True, text=True, check=True, cwd=ROOT
+        )
         return ast.literal_eval(result.stdout.strip())
 
     assert contestant_modules_after("import furuta_bench") == []
@@ -287,7 +289,7 @@ def test_importing_every_contestant_module_loads_no_plant_runner_or_study():
         "    importlib.import_module(m.name)\n"
         "print('\\n'.join(sorted(m for m in sys.modules if m.startswith('furuta'))))\n"
     )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    result = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     loaded = result.stdout.split()
     assert "furuta_controllers.sysid.identify" in loaded and "furuta_controllers.lqr" in loaded, loaded
     problems = [module for module in loaded if matches(module, CONTESTANTS_MAY_NOT_IMPORT)]

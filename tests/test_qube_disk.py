@@ -467,4 +467,4 @@ def test_ilc_command_line_can_be_built_without_loading_the_contestants():
         "import argparse, sys; from furuta_bench.studies.ilc_trials import build_parser; build_parser(argparse.ArgumentParser()); "
         "print(sorted(m for m in sys.modules if m.startswith('furuta_controllers')))"
     )
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "[]"
+    assert subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "[]"

@@ -213,20 +213,19 @@ def test_bad_input_exits_2(tmp_path, capsys):
     assert rp.main(["--seed", "-1", "--out", str(tmp_path)]) == 2
 
 
-def test_hooked_papers_without_their_module_are_not_attempted(tmp_path):
+def _module_missing(seed):
+    raise ModuleNotFoundError("No module named 'furuta_bench.studies.reproduce_seed004'", name="furuta_bench.studies.reproduce_seed004")
+
+
+def test_hooked_papers_without_their_module_are_not_attempted(tmp_path, monkeypatch):
+    module_name, _, what = rp.HOOKS["004"]
+    monkeypatch.setitem(rp.HOOKS, "004", (module_name, _module_missing, what))  # as before the module existed (its rows take ~2 min)
     assert rp.main(["--paper", "004", "--out", str(tmp_path), "--no-plot"]) == 0
     rows = json.loads((tmp_path / "reproduce.json").read_text())["rows"]
     assert rows and all(tuple(r) == rp.ROW_FIELDS for r in rows)
-    if not _importable("furuta_bench.studies.reproduce_seed004"):
-        assert [r["verdict"] for r in rows] == ["not_attempted"]
-        assert "not importable" in rows[0]["differences"][0]
+    assert [r["verdict"] for r in rows] == ["not_attempted"]
+    assert "not importable" in rows[0]["differences"][0]
     assert (tmp_path / "reproduce.md").read_text().startswith("# Reproducing the seed papers")
-
-
-def _importable(name: str) -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec(name) is not None
 
 
 @pytest.mark.slow

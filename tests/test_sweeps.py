@@ -195,7 +195,7 @@ run_sweep(episodes, pathlib.Path(sys.argv[1]), executor="serial", progress=None)
 
 def test_a_killed_sweep_resumes_without_running_finished_episodes(tmp_path):
     out = tmp_path / "out"
-    process = subprocess.Popen([sys.executable, "-c", KILLED_SWEEP, str(out)])
+    process = subprocess.Popen([sys.executable, "-P", "-c", KILLED_SWEEP, str(out)])
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and process.poll() is None:
@@ -235,7 +235,8 @@ def test_dask_local_cluster_gives_the_serial_results(tmp_path, serial_reference)
         assert arrays(tmp_path / e.directory_name) == arrays(serial_out / e.directory_name)
 
 
-def test_local_ray_gives_the_serial_results(tmp_path, serial_reference):
+def test_local_ray_gives_the_serial_results(tmp_path, serial_reference, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # Ray puts the driver's working directory on the workers' sys.path: not the source tree
     episodes, serial_out, _ = serial_reference
     result = run_sweep(episodes, tmp_path, executor="ray", workers=2, progress=None)
     assert result.ran == 2 and [r["status"] for r in result.episodes] == ["completed", "completed"]

@@ -1231,4 +1231,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from furuta_bench.studies.reproduce import main as _main  # the package's module: hooked rows use this module's Row
+
+    raise SystemExit(_main())
