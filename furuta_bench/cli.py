@@ -177,15 +177,16 @@ def _fidelity(args: argparse.Namespace) -> int:
     from furuta_bench.fidelity import run_fidelity
     from furuta_bench.io import ensure_output_dir, write_json_atomic
 
+    from furuta_bench.devices import get_device
+    from furuta_bench.params import FurutaParams
+
     overrides = parse_set_arguments(args.set)
-    out_dir = ensure_output_dir(args.out if args.out is not None else pathlib.Path("out") / f"fidelity-{args.plant}")
+    get_device(args.plant).params.replace(overrides)  # a bad parameter fails before anything is written
     if not args.no_rerun:
         from furuta_bench.viz.recording import require_rerun
 
         require_rerun()  # fail before the work, not after
-    from furuta_bench.devices import get_device
-    from furuta_bench.params import FurutaParams
-
+    out_dir = ensure_output_dir(args.out if args.out is not None else pathlib.Path("out") / f"fidelity-{args.plant}")
     if isinstance(get_device(args.plant).params, FurutaParams):
         report = run_fidelity(args.plant, overrides=overrides)
     else:  # any other device: its analytic variants against MuJoCo through the Plant protocol

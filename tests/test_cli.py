@@ -50,10 +50,12 @@ def test_recording_reads_back_with_overlaid_models(fidelity_run):
         (["fidelity", "--plant", "qube", "--out", "/proc/no/such/dir"], "output directory"),
     ],
 )
-def test_bad_input_gives_one_line_and_exit_code_2(argv, message, capsys):
+def test_bad_input_gives_one_line_and_exit_code_2(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
+    assert not any(tmp_path.iterdir())  # a rejected command writes nothing (no default out/ folder)
 
 
 def test_unknown_plant_exits_2():
