@@ -174,10 +174,9 @@ def _folder_table(out_dir: pathlib.Path) -> list[dict]:
 
 
 def _fidelity(args: argparse.Namespace) -> int:
+    from furuta_bench.devices import get_device
     from furuta_bench.fidelity import run_fidelity
     from furuta_bench.io import ensure_output_dir, write_json_atomic
-
-    from furuta_bench.devices import get_device
     from furuta_bench.params import FurutaParams
 
     overrides = parse_set_arguments(args.set)

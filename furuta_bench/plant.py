@@ -70,19 +70,23 @@ def _check_state(x0, n: int) -> np.ndarray:
     return x
 
 
-_INSTABILITY_WARNINGS = np.array(
-    [
-        int(mujoco.mjtWarning.mjWARN_BADQACC),
-        int(mujoco.mjtWarning.mjWARN_BADQVEL),
-        int(mujoco.mjtWarning.mjWARN_BADQPOS),
-        int(mujoco.mjtWarning.mjWARN_BADCTRL),
-    ]
+_INSTABILITY_WARNINGS = sorted(
+    int(w)
+    for w in (
+        mujoco.mjtWarning.mjWARN_BADQACC,
+        mujoco.mjtWarning.mjWARN_BADQVEL,
+        mujoco.mjtWarning.mjWARN_BADQPOS,
+        mujoco.mjtWarning.mjWARN_BADCTRL,
+    )
 )
+# The four are neighbours in MuJoCo's enum (3..6 in 4.0.1): one slice of the counter array.
+_WARNING_SLICE = slice(_INSTABILITY_WARNINGS[0], _INSTABILITY_WARNINGS[-1] + 1)
+assert _INSTABILITY_WARNINGS == list(range(_WARNING_SLICE.start, _WARNING_SLICE.stop)), "MuJoCo's warning enum changed"
 
 
 def _instability_warnings(data: mujoco.MjData) -> int:
     """How often MuJoCo warned of an unstable simulation (``data.warning.number`` is a live view)."""
-    return int(data.warning.number[_INSTABILITY_WARNINGS].sum())
+    return int(data.warning.number[_WARNING_SLICE].sum())
 
 
 class MujocoPlant:
@@ -105,6 +109,7 @@ class MujocoPlant:
         self.plant = plant
         self._codec = self.device.mujoco_state.bind(self.model)
         self._cached: tuple[float, np.ndarray] | None = None
+        self._warnings_seen = 0
         self._actuators = np.array([self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, name) for name in self.device.inputs], dtype=int)
         self._single_actuator = self.model.nu == 1 and len(self._actuators) == 1
         self._torque_dofs = np.array(
@@ -123,6 +128,7 @@ class MujocoPlant:
         self._codec.write(self.data, x)
         mujoco.mj_forward(self.model, self.data)
         self._cached = None
+        self._warnings_seen = _instability_warnings(self.data)
 
     def state(self) -> np.ndarray:
         """The state vector, a new array. The first call after ``advance`` returns the state that
@@ -140,9 +146,10 @@ class MujocoPlant:
             data.ctrl[self._actuators] = inputs
         data.qfrc_applied[self._torque_dofs] = 0.0 if torques is None else torques
         t_start = data.time
-        warnings_before = _instability_warnings(data)
         mujoco.mj_step(self.model, data, nstep=n_steps)
-        if _instability_warnings(data) != warnings_before:
+        warnings = _instability_warnings(data)
+        if warnings != self._warnings_seen:  # counted once per advance: the count after the last one is kept
+            self._warnings_seen = warnings
             self._cached = None
             return Event(t_start, Status.DIVERGED, "MuJoCo warned of a bad acceleration")
         x = self._codec.read(data)

@@ -118,6 +118,8 @@ def command_error(u, n_inputs: int) -> str | None:
     Booleans, strings and non-finite values are refused: ``"7.5"`` or ``True`` is not a voltage.
     """
     if n_inputs == 1:
+        if type(u) is float and -math.inf < u < math.inf:  # the common case, without the ABC check
+            return None
         if isinstance(u, (bool, np.bool_)) or not isinstance(u, numbers.Real):
             return f"step() must return a real number of volts, got {type(u).__name__}: {u!r}"
         if not math.isfinite(u):
@@ -274,11 +276,11 @@ class EpisodeLoop:
         y = self.Y[k] = self.sensor.measure(x)
         return y
 
-    def apply(self, k: int, u, fault: str | None = None) -> bool:
+    def apply(self, k: int, u, fault: str | None = None, *, checked: bool = False) -> bool:
         """Tick ``k``'s second half for command ``u``: the guard (an invalid command or a ``fault``
         ends the episode with 0 V), saturation, delay, disturbances, the plant's substeps.
-        False when the episode has ended."""
-        if fault is None:
+        False when the episode has ended. ``checked``: ``u`` already passed :func:`command_error`."""
+        if fault is None and not checked:
             fault = command_error(u, self.n_inputs)
         self.U_cmd[k] = np.nan if fault is not None else u
         if fault is None:
@@ -305,7 +307,7 @@ class EpisodeLoop:
             missed = math.ceil(self.C[k] / self.T) - 1
             self.late, self.busy_until = (k + missed, u), k + missed + 1
             return self._apply_held(k)
-        return self.apply(k, u, fault)
+        return self.apply(k, u, fault, checked=True)
 
     def _apply_held(self, k: int) -> bool:
         """deadline = "hold": the late command if its tick has come, else the previous voltage."""
