@@ -15,15 +15,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
 
 from furuta_bench.errors import ConfigError
+from furuta_bench.param_record import ParamsRecord
 
 __all__ = ["FurutaParams", "QUBE_SERVO2", "SRV02_ROTPEN", "params_for"]
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class FurutaParams:
+class FurutaParams(ParamsRecord):
     """Parameters of a rotary (Furuta) pendulum driven by a DC motor through a gearbox.
 
     Motor torque on the arm (seed 000 eq. (2); for the QUBE ``Kg = eta_g = eta_m = 1``)::
@@ -160,25 +160,6 @@ class FurutaParams:
     def electrical_time_constant(self) -> float:
         """Lm / Rm, s."""
         return self.Lm / self.Rm
-
-    # --- overrides --------------------------------------------------------------------------------
-    def replace(self, overrides: Mapping[str, object]) -> FurutaParams:
-        """Return a copy with some fields changed; unknown names and bad values raise ConfigError.
-
-        Derived quantities (``J_arm``, ``motor_gain``...) cannot be overridden: change the
-        physical parameters they are computed from.
-        """
-        names = {f.name for f in dataclasses.fields(self)}
-        for key in overrides:
-            if key not in names:
-                derived = [n for n in dir(type(self)) if isinstance(getattr(type(self), n), property)]
-                hint = " (a derived quantity; set the parameters it is computed from)" if key in derived else ""
-                raise ConfigError(f"unknown parameter {key!r}{hint}; known parameters: {', '.join(sorted(names - {'device'}))}")
-        return dataclasses.replace(self, **overrides)
-
-    def as_dict(self) -> dict[str, float | str]:
-        """All stored fields, for metadata and JSON output."""
-        return dataclasses.asdict(self)
 
 
 # Sources, abbreviated (full references in models/README.md):

@@ -23,7 +23,7 @@ import numpy as np
 
 from furuta_bench.errors import ConfigError
 
-__all__ = ["VELOCITY_MODES", "SensorSpec", "EncoderSensor", "Sensor"]
+__all__ = ["VELOCITY_MODES", "SensorSpec", "validate_encoder_spec", "EncoderSensor", "Sensor"]
 
 VELOCITY_MODES = ("filtered", "ideal", "none")
 
@@ -47,20 +47,7 @@ class SensorSpec:
     angle_noise_std: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("velocity_cutoff", "angle_noise_std"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ConfigError(f"sensor.{name}: expected a finite number, got {value!r}")
-        for name in ("arm_counts", "pendulum_counts"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise ConfigError(f"sensor.{name}: expected a whole number of counts >= 0, got {value!r}")
-        if self.velocity not in VELOCITY_MODES:
-            raise ConfigError(f"sensor.velocity: expected one of {', '.join(VELOCITY_MODES)}, got {self.velocity!r}")
-        if not self.velocity_cutoff > 0.0:
-            raise ConfigError(f"sensor.velocity_cutoff: must be > 0 rad/s, got {self.velocity_cutoff!r}")
-        if not self.angle_noise_std >= 0.0:
-            raise ConfigError(f"sensor.angle_noise_std: must be >= 0, got {self.angle_noise_std!r}")
+        validate_encoder_spec(self, ("arm_counts", "pendulum_counts"))
 
     @property
     def arm_resolution(self) -> float:
@@ -70,6 +57,26 @@ class SensorSpec:
     @property
     def pendulum_resolution(self) -> float:
         return 2.0 * math.pi / self.pendulum_counts if self.pendulum_counts else 0.0
+
+
+def validate_encoder_spec(spec, counts_fields: tuple[str, ...]) -> None:
+    """ConfigError naming the field unless ``spec`` has whole counts >= 0 in ``counts_fields``, a
+    known ``velocity`` mode, ``velocity_cutoff > 0`` and ``angle_noise_std >= 0`` (every encoder
+    sensor spec: the Furuta plants', the inertia disk's)."""
+    for name in ("velocity_cutoff", "angle_noise_std"):
+        value = getattr(spec, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"sensor.{name}: expected a finite number, got {value!r}")
+    for name in counts_fields:
+        value = getattr(spec, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ConfigError(f"sensor.{name}: expected a whole number of counts >= 0, got {value!r}")
+    if spec.velocity not in VELOCITY_MODES:
+        raise ConfigError(f"sensor.velocity: expected one of {', '.join(VELOCITY_MODES)}, got {spec.velocity!r}")
+    if not spec.velocity_cutoff > 0.0:
+        raise ConfigError(f"sensor.velocity_cutoff: must be > 0 rad/s, got {spec.velocity_cutoff!r}")
+    if not spec.angle_noise_std >= 0.0:
+        raise ConfigError(f"sensor.angle_noise_std: must be >= 0, got {spec.angle_noise_std!r}")
 
 
 def _quantise(angle: float, resolution: float) -> float:

@@ -51,7 +51,7 @@ def test_preset_holds_the_document_values():
 
 
 def test_params_validate_and_replace():
-    with pytest.raises(ConfigError, match="unknown NXT parameter 'mass'"):
+    with pytest.raises(ConfigError, match="unknown parameter 'mass'"):
         P.replace({"mass": 1.0})
     with pytest.raises(ConfigError, match="derived quantity"):
         P.replace({"V_max": 7.0})

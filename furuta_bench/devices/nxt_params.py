@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
 
 from furuta_bench.errors import ConfigError
+from furuta_bench.param_record import ParamsRecord
 
 __all__ = ["NXTParams", "NXTWAY_GS", "PWM_FULL_SCALE"]
 
@@ -28,7 +28,7 @@ the generated code's ``(int8_T)`` cast of a duty saturated to +-100)."""
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class NXTParams:
+class NXTParams(ParamsRecord):
     """Parameters of a two-wheeled inverted pendulum driven by two DC motors ([NXT] sec. 3.1).
 
     Frames: x forward, y to the left along the wheel axle, z up. ``theta`` is the mean wheel
@@ -145,21 +145,6 @@ class NXTParams:
         the wheel gives ``n^2``. The two agree for the document's ``n = 1``.
         """
         return self.n**2 * self.Kt * self.Kb / self.Rm + self.fm
-
-    # --- overrides ---------------------------------------------------------------------------
-    def replace(self, overrides: Mapping[str, object]) -> NXTParams:
-        """Return a copy with some fields changed; unknown names and bad values raise ConfigError."""
-        names = {f.name for f in dataclasses.fields(self)}
-        for key in overrides:
-            if key not in names:
-                derived = [n for n in dir(type(self)) if isinstance(getattr(type(self), n), property)]
-                hint = " (a derived quantity; set the parameters it is computed from)" if key in derived else ""
-                raise ConfigError(f"unknown NXT parameter {key!r}{hint}; known parameters: {', '.join(sorted(names - {'device'}))}")
-        return dataclasses.replace(self, **overrides)
-
-    def as_dict(self) -> dict[str, float | str]:
-        """All stored fields, for metadata and JSON output."""
-        return dataclasses.asdict(self)
 
 
 # Sources (full references and the table in docs/nxt.md):

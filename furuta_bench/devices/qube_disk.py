@@ -19,8 +19,7 @@ from furuta_bench.devices.base import Channel, Device, DisturbanceChannel, Joint
 from furuta_bench.devices.qube_disk_dynamics import VARIANTS, analytic_model
 from furuta_bench.devices.qube_disk_mjcf import apply_params
 from furuta_bench.devices.qube_disk_params import QUBE_DISK
-from furuta_bench.errors import ConfigError
-from furuta_bench.sensors import VELOCITY_MODES, EncoderSensor
+from furuta_bench.sensors import EncoderSensor, validate_encoder_spec
 
 __all__ = ["DiskSensorSpec", "make_disk_sensor", "DEVICE"]
 
@@ -42,18 +41,7 @@ class DiskSensorSpec:
     angle_noise_std: float = 0.0
 
     def __post_init__(self) -> None:
-        if isinstance(self.counts, bool) or not isinstance(self.counts, int) or self.counts < 0:
-            raise ConfigError(f"sensor.counts: expected a whole number of counts >= 0, got {self.counts!r}")
-        for name in ("velocity_cutoff", "angle_noise_std"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ConfigError(f"sensor.{name}: expected a finite number, got {value!r}")
-        if self.velocity not in VELOCITY_MODES:
-            raise ConfigError(f"sensor.velocity: expected one of {', '.join(VELOCITY_MODES)}, got {self.velocity!r}")
-        if not self.velocity_cutoff > 0.0:
-            raise ConfigError(f"sensor.velocity_cutoff: must be > 0 rad/s, got {self.velocity_cutoff!r}")
-        if not self.angle_noise_std >= 0.0:
-            raise ConfigError(f"sensor.angle_noise_std: must be >= 0, got {self.angle_noise_std!r}")
+        validate_encoder_spec(self, ("counts",))
 
     @property
     def resolution(self) -> float:

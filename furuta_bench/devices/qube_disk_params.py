@@ -19,16 +19,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
 
 from furuta_bench.errors import ConfigError
+from furuta_bench.param_record import ParamsRecord
 from furuta_bench.params import QUBE_SERVO2
 
 __all__ = ["DiskParams", "QUBE_DISK"]
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class DiskParams:
+class DiskParams(ParamsRecord):
     """A direct-drive DC motor turning an inertia disk about a vertical axis (SI units)."""
 
     device: str
@@ -117,25 +117,6 @@ class DiskParams:
     def electrical_time_constant(self) -> float:
         """Lm / Rm, s."""
         return self.Lm / self.Rm
-
-    # --- overrides --------------------------------------------------------------------------------
-    def replace(self, overrides: Mapping[str, object]) -> DiskParams:
-        """Return a copy with some fields changed; unknown names and bad values raise ConfigError.
-
-        Derived quantities (``J_total``, ``K``, ``tau`` ...) cannot be overridden: change the
-        physical parameters they are computed from.
-        """
-        names = {f.name for f in dataclasses.fields(self)}
-        for key in overrides:
-            if key not in names:
-                derived = [n for n in dir(type(self)) if isinstance(getattr(type(self), n), property)]
-                hint = " (a derived quantity; set the parameters it is computed from)" if key in derived else ""
-                raise ConfigError(f"unknown parameter {key!r}{hint}; known parameters: {', '.join(sorted(names - {'device'}))}")
-        return dataclasses.replace(self, **overrides)
-
-    def as_dict(self) -> dict[str, float | str]:
-        """All stored fields, for metadata and JSON output."""
-        return dataclasses.asdict(self)
 
 
 # Sources (full references in models/README.md, section "QUBE-Servo 2 inertia disk"):
