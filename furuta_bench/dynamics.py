@@ -37,7 +37,7 @@ import scipy.signal
 from furuta_bench.errors import ConfigError
 from furuta_bench.params import FurutaParams
 
-__all__ = ["FurutaDynamics", "VARIANTS", "UPRIGHT", "HANGING", "discretize_zoh"]
+__all__ = ["FurutaDynamics", "FurutaAnalyticModel", "VARIANTS", "UPRIGHT", "HANGING", "discretize_zoh"]
 
 VARIANTS = ("exact", "workbook")
 UPRIGHT = np.zeros(4)
@@ -178,6 +178,30 @@ class FurutaDynamics:
         """Zero-order-hold discretisation of :meth:`linearize` with period ``dt`` seconds."""
         A, B = self.linearize(x0, u0)
         return discretize_zoh(A, B, dt)
+
+
+class FurutaAnalyticModel:
+    """:class:`~furuta_bench.dynamics.FurutaDynamics` behind the analytic-plant protocol.
+
+    ``u = [V]``; ``generalized_forces = [tau_arm, tau_pendulum]`` are added to the joints'
+    torques (the same ``qfrc_applied`` MuJoCo receives).
+    """
+
+    def __init__(self, params: FurutaParams, variant: str) -> None:
+        self.dynamics = FurutaDynamics(params, variant)
+
+    def f(self, x: np.ndarray, u: np.ndarray, generalized_forces: np.ndarray) -> np.ndarray:
+        theta, alpha, dtheta, dalpha = (float(v) for v in x)
+        ddtheta, ddalpha = self.dynamics.accelerations(
+            theta,
+            alpha,
+            dtheta,
+            dalpha,
+            float(u[0]),
+            tau_arm=float(generalized_forces[0]),
+            tau_pendulum=float(generalized_forces[1]),
+        )
+        return np.array([dtheta, dalpha, ddtheta, ddalpha])
 
 
 def discretize_zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

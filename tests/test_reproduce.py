@@ -12,7 +12,6 @@ import pytest
 
 from furuta_bench.controller_specs import resolve_controller
 from furuta_bench.devices import get_device
-from furuta_bench.devices.furuta import FurutaAnalyticModel
 from furuta_bench.devices.paper_models import (
     SEED001_PAPER,
     paper_model,
@@ -21,7 +20,7 @@ from furuta_bench.devices.paper_models import (
     seed002_input_scale,
     seed002_upright_model,
 )
-from furuta_bench.dynamics import FurutaDynamics, discretize_zoh
+from furuta_bench.dynamics import FurutaAnalyticModel, FurutaDynamics, discretize_zoh
 from furuta_bench.errors import ConfigError
 from furuta_bench.plant import AnalyticPlant
 from furuta_bench.runner import run

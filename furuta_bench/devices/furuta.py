@@ -16,13 +16,13 @@ import numpy as np
 
 from furuta_bench.devices.base import Channel, Device, DisturbanceChannel, JointCodec, Watchdog
 from furuta_bench.devices.paper_models import PAPER_VARIANTS, paper_model
-from furuta_bench.dynamics import VARIANTS, FurutaDynamics
+from furuta_bench.dynamics import VARIANTS, FurutaAnalyticModel
 from furuta_bench.events import Status
 from furuta_bench.mjcf import ModelOptions, apply_simulation_options
 from furuta_bench.params import FurutaParams
 from furuta_bench.sensors import Sensor, SensorSpec
 
-__all__ = ["FURUTA_STATE", "apply_furuta_params", "FurutaAnalyticModel", "furuta_device"]
+__all__ = ["FURUTA_STATE", "apply_furuta_params", "furuta_device"]
 
 FURUTA_STATE = (
     Channel("theta", "rad", angle=True),
@@ -72,30 +72,6 @@ def apply_furuta_params(spec: mujoco.MjSpec, params: FurutaParams, options: Mode
     motor.armature = p.Jm
     motor.ctrlrange = [-p.V_max, p.V_max]
     motor.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-
-
-class FurutaAnalyticModel:
-    """:class:`~furuta_bench.dynamics.FurutaDynamics` behind the analytic-plant protocol.
-
-    ``u = [V]``; ``generalized_forces = [tau_arm, tau_pendulum]`` are added to the joints'
-    torques (the same ``qfrc_applied`` MuJoCo receives).
-    """
-
-    def __init__(self, params: FurutaParams, variant: str) -> None:
-        self.dynamics = FurutaDynamics(params, variant)
-
-    def f(self, x: np.ndarray, u: np.ndarray, generalized_forces: np.ndarray) -> np.ndarray:
-        theta, alpha, dtheta, dalpha = (float(v) for v in x)
-        ddtheta, ddalpha = self.dynamics.accelerations(
-            theta,
-            alpha,
-            dtheta,
-            dalpha,
-            float(u[0]),
-            tau_arm=float(generalized_forces[0]),
-            tau_pendulum=float(generalized_forces[1]),
-        )
-        return np.array([dtheta, dalpha, ddtheta, ddalpha])
 
 
 def _analytic_model(params: FurutaParams, variant: str):

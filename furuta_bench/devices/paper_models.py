@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from furuta_bench.dynamics import UPRIGHT, FurutaDynamics
+from furuta_bench.dynamics import UPRIGHT, FurutaAnalyticModel, FurutaDynamics
 from furuta_bench.errors import ConfigError
 from furuta_bench.params import QUBE_SERVO2, SRV02_ROTPEN, FurutaParams
 
@@ -180,30 +180,10 @@ class LinearModel:
         return xdot
 
 
-class _NonlinearPaperModel:
-    """A paper's parameter table in the workbook EOM (seed 000 eq. (1), seed 001 eq. (2))."""
-
-    def __init__(self, params: FurutaParams) -> None:
-        self.dynamics = FurutaDynamics(params, "workbook")
-
-    def f(self, x: np.ndarray, u: np.ndarray, generalized_forces: np.ndarray) -> np.ndarray:
-        theta, alpha, dtheta, dalpha = (float(v) for v in x)
-        ddtheta, ddalpha = self.dynamics.accelerations(
-            theta,
-            alpha,
-            dtheta,
-            dalpha,
-            float(u[0]),
-            tau_arm=float(generalized_forces[0]),
-            tau_pendulum=float(generalized_forces[1]),
-        )
-        return np.array([dtheta, dalpha, ddtheta, ddalpha])
-
-
 def paper_model(variant: str):
     """The analytic model of a paper variant (see the module docstring); the scenario's parameters are not used."""
     if variant in ("seed000", "seed001"):
-        return _NonlinearPaperModel(paper_params(variant))
+        return FurutaAnalyticModel(paper_params(variant), "workbook")  # the workbook EOM (seed 000 eq. (1), seed 001 eq. (2))
     if variant == "seed001_printed":
         return LinearModel(*seed001_printed_model(), SEED001_PAPER)
     if variant == "seed002":
