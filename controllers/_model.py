@@ -6,9 +6,16 @@ import numpy as np
 
 from furuta_bench.conventions import wrap_to_pi
 from furuta_bench.dynamics import UPRIGHT, FurutaDynamics
+from furuta_bench.interfaces import Supports
 from furuta_bench.params import FurutaParams
 
-__all__ = ["upright_model", "wrap", "measured_state"]
+__all__ = ["FURUTA_DEVICES", "FURUTA", "upright_model", "wrap", "measured_state"]
+
+FURUTA_DEVICES = ("qube", "srv02")
+"""The rotary-pendulum devices: every controller designed on :class:`FurutaParams` runs on both."""
+
+FURUTA = Supports(devices=FURUTA_DEVICES)
+"""``factory.supports`` of a Furuta balance/tracking controller."""
 
 
 def upright_model(prior: FurutaParams, period: float, variant: str = "exact") -> tuple[np.ndarray, np.ndarray]:

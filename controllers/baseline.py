@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 from furuta_controllers._settings import settings_from_options
 
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.interfaces import ControllerContext, Supports
 
 __all__ = ["ZeroSettings", "ZeroVoltage", "make_zero"]
 
@@ -37,3 +37,4 @@ def make_zero(context: ControllerContext) -> ZeroVoltage:
 
 
 make_zero.settings_type = ZeroSettings
+make_zero.supports = Supports(devices=None, tasks=("balance", "swingup"))

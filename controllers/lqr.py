@@ -15,7 +15,7 @@ import dataclasses
 
 import numpy as np
 import scipy.linalg
-from furuta_controllers._model import measured_state, upright_model
+from furuta_controllers._model import FURUTA, measured_state, upright_model
 from furuta_controllers._settings import option, settings_from_options
 
 from furuta_bench.errors import ConfigError
@@ -126,4 +126,5 @@ def make_lqr_integral(context: ControllerContext) -> LQR:
 
 
 make_lqr.settings_type = LQRSettings
+make_lqr.supports = make_lqr_integral.supports = FURUTA
 make_lqr_integral.settings_type = LQRIntegralSettings

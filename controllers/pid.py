@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from furuta_controllers._model import measured_state, upright_model
+from furuta_controllers._model import FURUTA, measured_state, upright_model
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.lqr import LQRSettings, design_lqr
 
@@ -84,3 +84,4 @@ def make_cascade_pid(context: ControllerContext) -> CascadePID:
 
 
 make_cascade_pid.settings_type = CascadePIDSettings
+make_cascade_pid.supports = FURUTA

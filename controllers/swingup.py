@@ -23,13 +23,14 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from furuta_controllers._model import FURUTA_DEVICES
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.compose import Switch
 from furuta_controllers.lqr import LQR, LQRSettings
 
 from furuta_bench.dynamics import FurutaDynamics
 from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.interfaces import ControllerContext, Supports
 
 __all__ = ["SwingUpSettings", "EnergySwingUp", "make_energy_swingup", "make_swingup_lqr"]
 
@@ -127,3 +128,5 @@ def make_swingup_lqr(context: ControllerContext) -> Switch:
 
 make_energy_swingup.settings_type = SwingUpSettings
 make_swingup_lqr.settings_type = SwingUpSettings
+make_energy_swingup.supports = Supports(devices=FURUTA_DEVICES, tasks=("swingup",))
+make_swingup_lqr.supports = Supports(devices=FURUTA_DEVICES, tasks=("swingup", "balance"))

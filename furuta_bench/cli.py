@@ -70,11 +70,13 @@ def _has_noise(sensor) -> bool:
 
 def _describe_controller(name: str) -> int:
     from furuta_bench.controller_specs import resolve_controller
+    from furuta_bench.interfaces import supports_of
     from furuta_bench.options import describe_settings, format_options
 
     spec = resolve_controller(name)
     doc = (spec.factory.__doc__ or "").strip()
     print(f"{spec.name}: {doc.splitlines()[0] if doc else '(no description)'}")
+    print(f"  supports: {supports_of(spec.factory).describe()}")
     settings_type = getattr(spec.factory, "settings_type", None)
     if settings_type is None:
         print("  options: not declared (the factory checks --set ctrl.X itself)")

@@ -15,10 +15,10 @@ import pathlib
 import sys
 
 from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerFactory
+from furuta_bench.interfaces import ControllerFactory, supports_of
 from furuta_bench.registry import controller_names, load_controller
 
-__all__ = ["ControllerSpec", "resolve_controller"]
+__all__ = ["ControllerSpec", "resolve_controller", "check_supports"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,3 +78,18 @@ def resolve_controller(spec: str) -> ControllerSpec:
     if not callable(factory):
         raise ConfigError(f"--controller {spec}: {attribute!r} is not callable (expected a factory(context) -> controller)")
     return ControllerSpec(spec, factory, digest)
+
+
+def check_supports(spec: ControllerSpec, device: str) -> None:
+    """Refuse a controller on a device it does not declare (``factory.supports``, :class:`~furuta_bench.interfaces.Supports`).
+
+    Run anyway, a Furuta controller on the NXT would only crash on its first tick and be scored
+    as a ``controller_fault``: a non-result. The task is not checked here (LQR on a swing-up
+    scenario is a legitimate, failing, experiment); the robustness study checks it.
+
+    Raises:
+        ConfigError: the device is not one the controller supports (the message lists them).
+    """
+    supports = supports_of(spec.factory)
+    if not supports.accepts_device(device):
+        raise ConfigError(f"controller {spec.name}: written for device(s) {', '.join(supports.devices)}, not {device}")

@@ -9,7 +9,11 @@ the command back: a real number of volts for a one-input device, a finite real
 Anything else (a string, a bool, a list, a wrong shape, NaN) is a controller fault.
 
 A factory may carry ``settings_type`` (its settings dataclass, see :mod:`furuta_bench.options`)
-so ``furuta-bench list --controller NAME`` can describe its options.
+so ``furuta-bench list --controller NAME`` can describe its options, and ``supports`` (a
+:class:`Supports`: the devices it is written for and the tasks it attempts). The judge refuses
+to run a controller on a device it does not declare (one line, exit 2) instead of scoring the
+crash, and the robustness leaderboard picks each controller's scenarios by its tasks. A factory
+without ``supports`` is taken to accept every device and the ``balance`` task.
 
 Controllers are found through the ``furuta_bench.controllers`` entry-point group, so a package
 of your own can register controllers without touching this one::
@@ -26,7 +30,9 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Reference", "ControllerContext", "Controller", "ControllerFactory", "DIAGNOSTICS"]
+from furuta_bench.errors import ConfigError
+
+__all__ = ["Reference", "ControllerContext", "Controller", "ControllerFactory", "DIAGNOSTICS", "TASKS", "Supports", "supports_of"]
 
 DIAGNOSTICS = {
     "solver_failures": "count: solves that did not return a usable solution this tick (0 or 1, summed in the metrics)",
@@ -37,6 +43,57 @@ DIAGNOSTICS = {
 """The ``internals()`` keys the judge reads and what they mean. Any other key is only recorded.
 
 The metrics sum ``solver_failures`` and ``fallback_steps`` over the episode; every MPC reports both."""
+
+
+TASKS = {
+    "balance": "start near the balanced point and stay there: balance, track a reference, reject disturbances",
+    "swingup": "start far from the balanced point (the pendulum hanging) and bring it there first",
+}
+"""A scenario's ``task`` and what a controller declaring it attempts (see :class:`Supports`)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Supports:
+    """What a controller is written for: ``factory.supports = Supports(devices=("qube", "srv02"))``.
+
+    Attributes:
+        devices: device names (``qube``, ``srv02``, ``qube_disk``, ``nxt``); None: any device
+            (a controller that reads nothing device-specific, like ``zero``).
+        tasks: the scenario tasks it attempts (keys of :data:`TASKS`).
+    """
+
+    devices: tuple[str, ...] | None = None
+    tasks: tuple[str, ...] = ("balance",)
+
+    def __post_init__(self) -> None:
+        if self.devices is not None and (not self.devices or not all(isinstance(d, str) and d for d in self.devices)):
+            raise ValueError(f"Supports.devices: expected None or a non-empty tuple of device names, got {self.devices!r}")
+        unknown = [t for t in self.tasks if t not in TASKS]
+        if not self.tasks or unknown:
+            raise ValueError(f"Supports.tasks: expected a non-empty tuple of {', '.join(TASKS)}, got {self.tasks!r}")
+
+    def accepts_device(self, device: str) -> bool:
+        return self.devices is None or device in self.devices
+
+    def describe(self) -> str:
+        """One line for ``furuta-bench list``: ``devices qube, srv02; tasks balance, swingup``."""
+        devices = "any" if self.devices is None else ", ".join(self.devices)
+        return f"devices {devices}; tasks {', '.join(self.tasks)}"
+
+
+def supports_of(factory: object) -> Supports:
+    """The factory's declaration, or the default (any device, balance) when it has none.
+
+    Raises:
+        ConfigError: ``supports`` is set to something that is not a :class:`Supports`.
+    """
+    declared = getattr(factory, "supports", None)
+    if declared is None:
+        return Supports()
+    if not isinstance(declared, Supports):
+        name = getattr(factory, "__qualname__", repr(factory))
+        raise ConfigError(f"controller factory {name}: supports must be a furuta_bench.interfaces.Supports, got {type(declared).__name__}")
+    return declared
 
 
 @runtime_checkable

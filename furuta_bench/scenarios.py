@@ -24,6 +24,7 @@ from collections.abc import Mapping
 from furuta_bench.devices import Device, device_names, get_device
 from furuta_bench.errors import ConfigError
 from furuta_bench.frozen import FrozenMap
+from furuta_bench.interfaces import TASKS
 from furuta_bench.references import make_reference
 
 __all__ = [
@@ -163,6 +164,9 @@ class Scenario:
     deadline: str = "ideal"
     """``ideal``: compute time never reaches the plant (bit-identical on any machine); ``hold``: a late
     ``step`` leaves the previous voltage on for the periods it overran (machine-dependent)."""
+    task: str = "balance"
+    """What the controller must do (:data:`furuta_bench.interfaces.TASKS`): ``balance`` or ``swingup``.
+    It changes nothing in the episode; it tells the judge which controllers attempt it."""
 
     def __post_init__(self) -> None:
         where = f"scenario {self.id}"
@@ -203,6 +207,8 @@ class Scenario:
             if d.kind not in kinds:
                 raise ConfigError(f"{where}: disturbance.kind: expected one of {', '.join(kinds)}, got {d.kind!r}")
         _check_simulator(self.simulator, device, where)
+        if self.task not in TASKS:
+            raise ConfigError(f"{where}: task: expected one of {', '.join(TASKS)}, got {self.task!r}")
         if self.deadline not in DEADLINE_MODES:
             raise ConfigError(f"{where}: deadline: expected one of {', '.join(DEADLINE_MODES)}, got {self.deadline!r}")
         self.true_params()  # validate both parameter sets now, not mid-run
@@ -309,6 +315,7 @@ class Scenario:
     def spec_hash(self) -> str:
         """sha256 of the scenario's data (with the resolved parameters), for result keys."""
         data = self.to_dict()
+        del data["task"]  # metadata for choosing controllers: it changes no result, so no result key
         data["true_params"] = self.true_params().as_dict()
         data["prior_params"] = self.prior_params().as_dict()
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
@@ -363,6 +370,7 @@ _TOP_KEYS = {
     "physics_timestep",
     "simulator",
     "deadline",
+    "task",
 }
 
 
@@ -459,6 +467,7 @@ def _parse_scenario(scenario_id: str, plant: str, table: Mapping[str, object], w
             physics_timestep=_number(table["physics_timestep"], f"{where}.physics_timestep") if "physics_timestep" in table else None,
             simulator=simulator,
             deadline=str(table.get("deadline", "ideal")),
+            task=str(table.get("task", "balance")),
         )
     except ConfigError as error:
         message = str(error)

@@ -20,7 +20,7 @@ import scipy.linalg
 from furuta_controllers.disk._model import discrete_model
 
 from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.interfaces import ControllerContext, Supports
 from furuta_bench.options import option, settings_from_options
 
 __all__ = ["DiskLQRSettings", "design_disk_lqr", "DiskLQR", "make_disk_lqr"]
@@ -90,3 +90,4 @@ def make_disk_lqr(context: ControllerContext) -> DiskLQR:
 
 
 make_disk_lqr.settings_type = DiskLQRSettings
+make_disk_lqr.supports = Supports(devices=("qube_disk",))

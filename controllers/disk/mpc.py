@@ -35,7 +35,7 @@ from furuta_controllers.mpc.prediction import state_prediction
 from furuta_controllers.mpc.qp import make_qp
 
 from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.interfaces import ControllerContext, Supports
 from furuta_bench.options import option, settings_from_options
 
 __all__ = ["DiskMPCSettings", "DiskMPCSeed003Settings", "DiskMPC", "make_disk_mpc", "make_disk_mpc_seed003"]
@@ -181,3 +181,4 @@ def make_disk_mpc_seed003(context: ControllerContext) -> DiskMPC:
 
 make_disk_mpc.settings_type = DiskMPCSettings
 make_disk_mpc_seed003.settings_type = DiskMPCSeed003Settings
+make_disk_mpc.supports = make_disk_mpc_seed003.supports = Supports(devices=("qube_disk",))

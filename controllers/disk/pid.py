@@ -29,7 +29,7 @@ import scipy.optimize
 from furuta_controllers.disk._model import discrete_model
 
 from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.interfaces import ControllerContext, Supports
 from furuta_bench.options import option, settings_from_options
 
 __all__ = ["UltimateGain", "ultimate_gain", "ziegler_nichols", "DiskPIDSettings", "DiskPID", "make_disk_pid"]
@@ -114,3 +114,4 @@ def make_disk_pid(context: ControllerContext) -> DiskPID:
 
 
 make_disk_pid.settings_type = DiskPIDSettings
+make_disk_pid.supports = Supports(devices=("qube_disk",))

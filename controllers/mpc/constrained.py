@@ -33,7 +33,7 @@ import functools
 import numpy as np
 import scipy.linalg
 import scipy.sparse
-from furuta_controllers._model import measured_state, upright_model, wrap
+from furuta_controllers._model import FURUTA, measured_state, upright_model, wrap
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.lqr import design_lqr
 from furuta_controllers.mpc._common import TrackingMPCSettings, arm_limit, clipped_references, lqr_fallback, reference_bound
@@ -348,5 +348,7 @@ def make_mpc_disturbance(context: ControllerContext) -> ConstrainedMPC:
 
 for _factory in (make_mpc, make_mpc_osqp, make_mpc_osqp_sparse):
     _factory.settings_type = ConstrainedMPCSettings
+    _factory.supports = FURUTA
 make_mpc_disturbance.settings_type = DisturbanceMPCSettings
+make_mpc_disturbance.supports = FURUTA
 del _factory

@@ -37,7 +37,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from furuta_controllers._model import measured_state, upright_model
+from furuta_controllers._model import FURUTA, measured_state, upright_model
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.mpc._common import MAX_HORIZON
 from furuta_controllers.mpc.prediction import output_prediction
@@ -158,4 +158,5 @@ def make_lifted_mpc_compensated(context: ControllerContext) -> LiftedMPC:
 
 for _factory in (make_lifted_mpc, make_lifted_mpc_integral, make_lifted_mpc_compensated):
     _factory.settings_type = LiftedMPCSettings
+    _factory.supports = FURUTA
 del _factory

@@ -25,7 +25,7 @@ import dataclasses
 import math
 
 import numpy as np
-from furuta_controllers._model import measured_state, upright_model
+from furuta_controllers._model import FURUTA, measured_state, upright_model
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.lqr import design_lqr
 from furuta_controllers.mpc._common import MAX_HORIZON, TrackingMPCSettings, arm_limit, clipped_references, lqr_fallback
@@ -272,3 +272,4 @@ def make_nmpc_ipopt(context: ControllerContext) -> NonlinearMPC:
 
 make_nmpc.settings_type = NonlinearMPCSettings
 make_nmpc_ipopt.settings_type = NonlinearMPCSettings
+make_nmpc.supports = make_nmpc_ipopt.supports = FURUTA

@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 import scipy.linalg
-from furuta_controllers._model import measured_state
+from furuta_controllers._model import FURUTA, measured_state
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.tvmpc.laguerre import laguerre_generator
 from furuta_controllers.tvmpc.prediction import LaguerreCost
@@ -361,3 +361,4 @@ def make_tvmpc_case_b(context: ControllerContext) -> TVMPC:
 
 make_tvmpc_case_a.settings_type = TVMPCCaseASettings
 make_tvmpc_case_b.settings_type = TVMPCCaseBSettings
+make_tvmpc_case_a.supports = make_tvmpc_case_b.supports = FURUTA
