@@ -1,0 +1,177 @@
+"""The committed robustness leaderboard (issue 13): every registered QUBE controller, one study each.
+
+Run (each controller has its own folder and its own saved result in ``docs/leaderboard/``: a
+controller with a saved result is not run again unless ``--only`` names it):
+
+    python benchmarks/robustness_leaderboard.py --work /tmp/leaderboard [--workers 2] [--only NAME ...]
+
+Which controllers and scenarios: every registered controller whose ``supports`` declares the
+``qube`` (a controller written for the QUBE and the SRV02 runs on the QUBE: one board, one plant);
+``balance`` controllers on ``qube/balance-v1``, ``swingup`` controllers on ``qube/swingup-v1``
+(a controller declaring both appears on both boards). Controllers whose ticks take milliseconds
+(:data:`REDUCED`) run the stated reduced level set, as the issue allows; the table says so.
+
+Each study is one ``furuta-bench robustness`` command (its folder keeps ``robustness.json`` with
+the command and its wall time). The script then writes ``docs/leaderboard.md`` (the tables,
+sorted by overall score, with the commands and wall times) and ``docs/leaderboard/*.json`` (each
+study's ``robustness.json`` without its episode folders), all regenerated, never hand-edited.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import platform
+import subprocess
+import sys
+import time
+
+from furuta_bench.interfaces import supports_of
+from furuta_bench.registry import controller_statuses
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+DOC = ROOT / "docs" / "leaderboard.md"
+DATA = ROOT / "docs" / "leaderboard"
+PLANT = "qube"
+SCENARIOS = {"balance": "balance-v1", "swingup": "swingup-v1"}
+
+REDUCED_ARGS = ("--levels", "6", "--repetitions", "4", "--perturbation-episodes", "10")
+"""The reduced level set: 6 levels per criterion (delay: the 5 whole-period levels), 4 repetitions per noise level, 10 pulse episodes."""
+REDUCED = {"nmpc", "nmpc_ipopt", "tvmpc_case_a", "tvmpc_case_b", "gp_mpc", "eic"}
+"""Controllers of 1 ms or more per tick (README suite table, `compute p99`): 748 ten-second episodes would take an hour each here."""
+
+CRITERIA = ("model", "velocity_noise", "voltage_noise", "actuator_response", "delay", "perturbations")
+
+
+def studies() -> list[tuple[str, str]]:
+    """(task, controller) for every registered controller that declares the QUBE, sorted."""
+    out = []
+    for name, status in controller_statuses().items():
+        if status.factory is None:
+            continue
+        supports = supports_of(status.factory)
+        if supports.devices is None or PLANT not in supports.devices:
+            continue  # written for another device, or for any (the zero baseline is added below)
+        out.extend((task, name) for task in supports.tasks if task in SCENARIOS)
+    out.extend((task, "zero") for task in SCENARIOS)  # the 0 V baseline on both boards
+    return sorted(out)
+
+
+def run_study(task: str, controller: str, work: pathlib.Path, workers: int) -> dict:
+    """One ``furuta-bench robustness`` command (resumes a finished or interrupted folder)."""
+    out = work / f"{task}__{controller}"
+    command = [
+        "furuta-bench",
+        "robustness",
+        "--plant",
+        PLANT,
+        "--scenario",
+        SCENARIOS[task],
+        "--controller",
+        controller,
+        "--workers",
+        str(workers),
+        "--no-plot",
+        *(REDUCED_ARGS if controller in REDUCED else ()),
+        "--out",
+        str(out),
+    ]
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, "-P", "-m", "furuta_bench.cli", *command[1:]], check=False)
+    wall = time.perf_counter() - start
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(command)}: exit {done.returncode}")
+    result = json.loads((out / "robustness.json").read_text())
+    result["leaderboard_command"] = " ".join(command).replace(str(work), "DIR")
+    result["leaderboard_wall_time_s"] = wall
+    return result
+
+
+def _percent(value) -> str:
+    return "-" if value is None else f"{100.0 * value:.1f}"
+
+
+def board(task: str, results: list[dict]) -> list[str]:
+    rows = []
+    for result in results:
+        ((name, scores),) = result["controllers"].items()
+        reduced = result["plan"]["levels"] != 21
+        rows.append((scores["overall"], name, scores, reduced, result))
+    rows.sort(key=lambda r: (-r[0], r[1]))
+    head = "| Controller | " + " | ".join(c.replace("_", " ").title() + " [%]" for c in CRITERIA)
+    lines = [
+        head + " | Overall | CVaR0.5 RMS theta err (rad) | Failure rate [%] | Episodes | Level set | Study wall time (s) * |",
+        "|" + "---|" * (len(CRITERIA) + 7),
+    ]
+    for overall, name, scores, reduced, result in rows:
+        cells = [_percent(scores[c]) for c in CRITERIA]
+        cvar = scores["cvar_0.5_rms_theta_error"]
+        lines.append(
+            f"| {name} | "
+            + " | ".join(cells)
+            + f" | {overall:.3f} | {'-' if cvar is None else f'{cvar:.4f}'} | {_percent(scores['failure_rate'])} | "
+            + f"{sum(scores['episodes'].values())} | {'reduced' if reduced else 'full'} | {result['leaderboard_wall_time_s']:.0f} |"
+        )
+    return lines
+
+
+def write_docs(results: dict[str, list[dict]], workers: int) -> None:
+    DATA.mkdir(parents=True, exist_ok=True)
+    lines = [
+        "# Robustness leaderboard (QUBE-Servo 2)",
+        "",
+        "Regenerated by `python benchmarks/robustness_leaderboard.py --work DIR` (never hand-edited); the",
+        "criteria, levels and scores are defined in [robustness.md](robustness.md) (RealAIGym's robustness",
+        "benchmark mapped onto the Furuta plants). Every registered controller that declares the QUBE",
+        "(`furuta-bench list --controller NAME` prints `supports`) is on the board of each task it declares,",
+        "with the 0 V `zero` baseline on both. Full level set: 21 levels, 10 repetitions per noise level,",
+        "50 pulse episodes (748 balance episodes). Reduced (controllers of a millisecond or more per tick,",
+        f"`{' '.join(REDUCED_ARGS)}`): 6 levels, 4 repetitions, 10 pulse episodes. Scores of the two level",
+        "sets are fractions of different level grids: compare a reduced row with a full one only roughly.",
+        "",
+        f"Machine: {platform.node() or 'unknown'} ({os.cpu_count()} cores, Python {platform.python_version()}), "
+        f"{workers} workers; `*` wall times are machine- and load-dependent (a shared 2-core machine here).",
+        "",
+    ]
+    for task, scenario in SCENARIOS.items():
+        if not results.get(task):
+            continue
+        lines += [f"## `{task}`: `{PLANT}/{scenario}`", ""]
+        lines += board(task, results[task])
+        lines += ["", "Commands (each resumable):", "", "```"]
+        lines += sorted(r["leaderboard_command"] for r in results[task])
+        lines += ["```", ""]
+        for result in results[task]:
+            (name,) = result["controllers"]
+            (DATA / f"{task}__{name}.json").write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+    DOC.write_text("\n".join(lines))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--work", type=pathlib.Path, required=True, help="folder for the studies' episode folders (resumable)")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--only", action="append", default=[], help="(re)run only these controllers; the board keeps the others' saved studies")
+    args = parser.parse_args(argv)
+    results: dict[str, list[dict]] = {}
+    for task, controller in studies():
+        saved = DATA / f"{task}__{controller}.json"
+        if saved.is_file() and controller not in args.only:
+            result = json.loads(saved.read_text())  # a finished study: keep its numbers and the wall time it took
+        elif args.only and controller not in args.only:
+            continue
+        else:
+            print(f"== {task}: {controller}", flush=True)
+            result = run_study(task, controller, args.work, args.workers)
+            if result["episodes_resumed"]:
+                print(f"   note: {result['episodes_resumed']} episodes resumed: the wall time covers the rest only", flush=True)
+        results.setdefault(task, []).append(result)
+    write_docs(results, args.workers)
+    print(f"wrote {DOC.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
