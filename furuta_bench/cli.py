@@ -107,9 +107,12 @@ def _run(args: argparse.Namespace) -> int:
 
         require_rerun()
     episode, spec = prepare_episode(scenario, args.controller[0], args.seed, options=options, settings=settings)
+    from furuta_bench.perturb_option import with_perturbation
+
+    episode, factory = with_perturbation(episode, spec.factory, args.perturb)
     out = ensure_output_dir(args.out)  # everything is validated: only now is the disk touched
     print(f"running {scenario.id} x {spec.name} ({scenario.duration:g} s simulated) ...", file=sys.stderr, flush=True)
-    metrics = run_episode(episode, out, rerun=args.rerun, video=args.video, factory=spec.factory, log=lambda m: print(m, file=sys.stderr, flush=True))
+    metrics = run_episode(episode, out, rerun=args.rerun, video=args.video, factory=factory, log=lambda m: print(m, file=sys.stderr, flush=True))
     print(markdown_table([metrics]))
     if metrics["failure_reasons"]:
         print("not a success: " + "; ".join(metrics["failure_reasons"]))
@@ -281,6 +284,9 @@ def build_parser() -> argparse.ArgumentParser:
     run_cmd.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/runs"), help="output directory")
     run_cmd.add_argument("--video", action="store_true", help="also render an MP4 (needs EGL or OSMesa)")
     run_cmd.add_argument("--rerun", action="store_true", help="also write a rerun recording (.rrd)")
+    from furuta_bench.perturb_option import PERTURB_HELP
+
+    run_cmd.add_argument("--perturb", action="append", default=[], metavar="KEY=VALUE", help=PERTURB_HELP)
     run_cmd.set_defaults(handler=_run)
 
     suite = commands.add_parser(
@@ -359,7 +365,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     robustness.build_parser(robust)
     robust.set_defaults(handler=robustness.command)
-    report = commands.add_parser("report", help="a robustness, sweep or suite folder as a static web page (DIR/index.html)")
+    report = commands.add_parser(
+        "report",
+        help="a robustness, sweep or suite folder as static web pages (DIR/index.html, a page per episode), or two folders compared",
+        description=leaderboard.__doc__.split("\n\n")[0],
+    )
     leaderboard.build_parser(report)
     report.set_defaults(handler=leaderboard.command)
 

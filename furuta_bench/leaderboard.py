@@ -1,31 +1,36 @@
-"""The results as a web page: ``DIR/index.html`` + ``DIR/leaderboard.json`` from a saved results folder.
+"""The results as web pages: ``DIR/index.html``, one page per episode, and two folders compared.
 
 Made from saved files only (``robustness.json``, else ``sweep.json``, else ``suite.json``); nothing
-is run. The page is one self-contained HTML file: the table's data is embedded as JSON and the
-sorting and filtering script and the styles are inline, so it opens from the disk (``file://``)
-with no server and no network. ``leaderboard.json`` beside it holds the same data for programs.
+is run. Every page opens from the disk (``file://``) with no server and no network: the table's
+data is embedded as JSON, the script and the styles are inline (:mod:`furuta_bench.report_html`),
+other files are relative links. ``leaderboard.json`` beside the index holds its data for programs.
 
 * a robustness folder: one row per controller (the six criterion scores in %, the overall score,
-  CVaR0.5 of the RMS tracking error, the failure rate), sorted by overall score, best first;
+  CVaR0.5 of the RMS tracking error, the failure rate), sorted by overall score, best first, and
+  a link to ``episodes/index.html``, the table of its episodes;
 * a sweep or suite folder: one row per episode (its deterministic metrics; the machine-dependent
-  ones are left out), with a link to the episode's ``plot.png`` where one was saved.
+  ones are left out), linked to the episode's page ``episodes/<episode-folder>.html``
+  (:mod:`furuta_bench.report_episodes`: metrics, plot, video, reproducing command, rerun link).
 
 Click a column header to sort by it (again to reverse); type in the filter box to keep the rows
-that contain the text. ``furuta-bench report DIR`` is :func:`command`.
+that contain the text. ``furuta-bench report DIR`` is :func:`command`; ``furuta-bench report DIR_A
+DIR_B [--out DIR]`` compares two folders (:mod:`furuta_bench.report_compare`).
 """
 
 from __future__ import annotations
 
 import argparse
-import html
 import json
 import pathlib
 from collections.abc import Mapping, Sequence
 
 from furuta_bench.errors import ConfigError
-from furuta_bench.io import json_safe, write_atomic, write_json_atomic
+from furuta_bench.io import write_atomic, write_json_atomic
+from furuta_bench.report_compare import DEFAULT_ATOL, DEFAULT_OVERLAYS, DEFAULT_RTOL, write_comparison
+from furuta_bench.report_episodes import EPISODE_PAGES, results_table, saved_episodes, write_episode_pages
+from furuta_bench.report_html import escape, page, table_section
 
-__all__ = ["leaderboard_data", "render_html", "write_leaderboard", "build_parser", "command"]
+__all__ = ["leaderboard_data", "episode_rows", "render_html", "write_leaderboard", "build_parser", "command"]
 
 _ROBUSTNESS_COLUMNS = (
     ("controller", "Controller", "text"),
@@ -69,8 +74,39 @@ def _settings_text(entry: Mapping) -> str:
     return " ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in sorted(parts.items())) or "-"
 
 
+def episode_rows(directory: pathlib.Path, entries: Sequence[Mapping], link_prefix: str) -> list[dict]:
+    """One table row per episode entry (deterministic metrics only); ``link`` to its page where its folder is complete."""
+    complete = {e.name for e in saved_episodes(directory, entries)}
+    rows = []
+    for entry in entries:
+        row = {key: entry.get(key) for key, _, _ in _EPISODE_COLUMNS}
+        row["settings"] = _settings_text(entry)
+        row["success"] = "yes" if entry.get("success") else "no"
+        folder = pathlib.Path(str(entry.get("output_dir") or "")).name
+        if folder in complete:
+            row["link"] = f"{link_prefix}{folder}.html"
+        rows.append(row)
+    return rows
+
+
+def _episode_table(title: str, rows: list[dict], command: object) -> dict:
+    return {
+        "title": title,
+        "kind": "episodes",
+        "columns": [dict(key=k, title=t, type=ty) for k, t, ty in _EPISODE_COLUMNS],
+        "rows": rows,
+        "sort": {"key": "scenario", "descending": False},
+        "command": command,
+    }
+
+
 def leaderboard_data(directory: pathlib.Path) -> dict:
-    """The page's table from the folder's saved results: ``{"title", "kind", "columns", "rows", "sort"}``."""
+    """The page's table from the folder's saved results: ``{"title", "kind", "columns", "rows", "sort"}``.
+
+    Episode rows link to their pages (``episodes/<episode-folder>.html``, written by
+    :func:`write_leaderboard`); a robustness folder's page links to ``episodes/index.html``, the
+    table of its episodes.
+    """
     directory = pathlib.Path(directory)
     if (directory / "robustness.json").is_file():
         data = _load(directory / "robustness.json")
@@ -83,7 +119,7 @@ def leaderboard_data(directory: pathlib.Path) -> dict:
             if c[0] in ("controller", "overall", "cvar_0.5_rms_theta_error", "failure_rate") or any(r.get(c[0]) is not None for r in rows)
         ]
         title = f"Robustness leaderboard: {data.get('scenario')} ({data.get('distinct_episodes')} episodes)"
-        return {
+        result = {
             "title": title,
             "kind": "robustness",
             "columns": [dict(key=k, title=t, type=ty) for k, t, ty in columns],
@@ -91,148 +127,89 @@ def leaderboard_data(directory: pathlib.Path) -> dict:
             "sort": {"key": "overall", "descending": True},
             "command": data.get("command"),
         }
-    for name in ("sweep.json", "suite.json"):
-        if (directory / name).is_file():
-            data = _load(directory / name)
-            rows = []
-            for entry in data.get("episodes") or []:
-                row = {key: entry.get(key) for key, _, _ in _EPISODE_COLUMNS}
-                row["settings"] = _settings_text(entry)
-                row["success"] = "yes" if entry.get("success") else "no"
-                folder = pathlib.Path(str(entry.get("output_dir") or ""))
-                if folder.name and (directory / folder.name / "plot.png").is_file():
-                    row["link"] = f"{folder.name}/plot.png"
-                rows.append(row)
-            return {
-                "title": f"{name.split('.')[0].title()}: {len(rows)} episodes",
-                "kind": "episodes",
-                "columns": [dict(key=k, title=t, type=ty) for k, t, ty in _EPISODE_COLUMNS],
-                "rows": rows,
-                "sort": {"key": "scenario", "descending": False},
-                "command": data.get("command"),
-            }
-    raise ConfigError(f"report {directory}: no robustness.json, sweep.json or suite.json there (run furuta-bench robustness, sweep or suite first)")
-
-
-_STYLE = """
-body { font-family: system-ui, sans-serif; margin: 1.5em; color: #222; }
-h1 { font-size: 1.3em; }
-table { border-collapse: collapse; font-size: 0.9em; }
-th, td { border: 1px solid #ccc; padding: 0.3em 0.6em; text-align: right; }
-th { background: #eef; cursor: pointer; user-select: none; }
-th.sorted-asc::after { content: " \\25B2"; } th.sorted-desc::after { content: " \\25BC"; }
-td.text { text-align: left; }
-tr:nth-child(even) td { background: #f7f7fb; }
-#filter { margin: 0.6em 0; padding: 0.3em; width: 20em; }
-code { background: #f3f3f3; padding: 0.1em 0.3em; }
-"""
-
-_SCRIPT = """
-(function () {
-  const data = JSON.parse(document.getElementById("leaderboard-data").textContent);
-  const head = document.querySelector("#board thead tr");
-  const body = document.querySelector("#board tbody");
-  const count = document.getElementById("count");
-  let sortKey = data.sort.key, descending = data.sort.descending;
-  function cell(row, column) {
-    const value = row[column.key];
-    if (value === null || value === undefined) return "-";
-    if (column.type === "percent") return (100 * value).toFixed(1);
-    if (column.type === "score") return value.toFixed(3);
-    if (column.type === "number") return Number(value).toPrecision(4);
-    return String(value);
-  }
-  function compare(a, b) {
-    const x = a[sortKey], y = b[sortKey];
-    if (x === y) return 0;
-    if (x === null || x === undefined) return 1;
-    if (y === null || y === undefined) return -1;
-    const order = (typeof x === "number" && typeof y === "number") ? x - y : String(x).localeCompare(String(y));
-    return descending ? -order : order;
-  }
-  function draw() {
-    const needle = document.getElementById("filter").value.toLowerCase();
-    const rows = data.rows.filter(r => data.columns.some(c => cell(r, c).toLowerCase().includes(needle)));
-    rows.sort(compare);
-    body.replaceChildren(...rows.map(r => {
-      const tr = document.createElement("tr");
-      for (const c of data.columns) {
-        const td = document.createElement("td");
-        td.className = c.type === "text" ? "text" : "num";
-        td.dataset.key = c.key;
-        if (c.key === data.columns[0].key && r.link) {
-          const a = document.createElement("a"); a.href = r.link; a.textContent = cell(r, c); td.appendChild(a);
-        } else { td.textContent = cell(r, c); }
-        tr.appendChild(td);
-      }
-      return tr;
-    }));
-    for (const th of head.children) {
-      th.classList.toggle("sorted-asc", th.dataset.key === sortKey && !descending);
-      th.classList.toggle("sorted-desc", th.dataset.key === sortKey && descending);
-    }
-    count.textContent = rows.length + " of " + data.rows.length + " rows";
-  }
-  for (const c of data.columns) {
-    const th = document.createElement("th");
-    th.textContent = c.title; th.dataset.key = c.key;
-    th.addEventListener("click", () => {
-      if (sortKey === c.key) descending = !descending; else { sortKey = c.key; descending = c.type !== "text"; }
-      draw();
-    });
-    head.appendChild(th);
-  }
-  document.getElementById("filter").addEventListener("input", draw);
-  draw();
-})();
-"""
+        if (directory / "sweep.json").is_file():
+            result["episodes_page"] = f"{EPISODE_PAGES}/index.html"
+        return result
+    try:
+        name, data = results_table(directory)
+    except ConfigError:
+        raise ConfigError(
+            f"report {directory}: no robustness.json, sweep.json or suite.json there (run furuta-bench robustness, sweep or suite first)"
+        ) from None
+    rows = episode_rows(directory, data["episodes"], f"{EPISODE_PAGES}/")
+    return _episode_table(f"{name.split('.')[0].title()}: {len(rows)} episodes", rows, data.get("command"))
 
 
 def render_html(data: Mapping) -> str:
     """The self-contained page for :func:`leaderboard_data`'s ``data``."""
-    embedded = json.dumps(json_safe(data), sort_keys=True, allow_nan=False).replace("</", "<\\/")
-    command_line = f"<p>Made by <code>{html.escape(str(data['command']))}</code></p>" if data.get("command") else ""
-    return f"""<!DOCTYPE html>
-<html lang="en">
-<head>
-<meta charset="utf-8">
-<title>{html.escape(data["title"])}</title>
-<style>{_STYLE}</style>
-</head>
-<body>
-<h1>{html.escape(data["title"])}</h1>
-{command_line}
-<input id="filter" type="search" placeholder="filter rows" aria-label="filter rows">
-<span id="count"></span>
-<table id="board"><thead><tr></tr></thead><tbody></tbody></table>
-<script id="leaderboard-data" type="application/json">{embedded}</script>
-<script>{_SCRIPT}</script>
-</body>
-</html>
-"""
+    command_line = f"<p>Made by <code>{escape(data['command'])}</code></p>" if data.get("command") else ""
+    episodes = (
+        f'<p><a id="episodes-link" href="{escape(data["episodes_page"])}">Every episode</a> (a page each)</p>' if data.get("episodes_page") else ""
+    )
+    up = f'<p><a href="{escape(data["up"])}">&larr; back</a></p>' if data.get("up") else ""
+    return page(data["title"], f"{up}<h1>{escape(data['title'])}</h1>\n{command_line}\n{episodes}\n{table_section(data)}")
 
 
-def write_leaderboard(directory: pathlib.Path) -> pathlib.Path:
-    """Write ``index.html`` and ``leaderboard.json`` into ``directory``; returns the page's path."""
+def write_leaderboard(directory: pathlib.Path, *, draw: bool = True) -> pathlib.Path:
+    """Write ``index.html``, ``leaderboard.json`` and the episode pages into ``directory``; returns the page's path.
+
+    ``draw``: draw a plot from ``trajectory.npz`` for an episode without ``plot.png`` (cached in ``episodes/``).
+    """
     directory = pathlib.Path(directory)
     data = leaderboard_data(directory)
+    tables = results_table(directory) if data["kind"] == "robustness" and data.get("episodes_page") else None
+    entries = tables[1]["episodes"] if tables else results_table(directory)[1]["episodes"]
+    write_episode_pages(directory, saved_episodes(directory, entries), draw=draw)
+    if tables:
+        rows = episode_rows(directory, entries, "")
+        listing = _episode_table(f"{data['title']}: every episode", rows, tables[1].get("command"))
+        listing["up"] = "../index.html"
+        text = render_html(listing)
+        write_atomic(directory / EPISODE_PAGES / "index.html", lambda temp: temp.write_text(text, encoding="utf-8"))
     write_json_atomic(directory / "leaderboard.json", data)
-    page = directory / "index.html"
+    index = directory / "index.html"
     text = render_html(data)
-    write_atomic(page, lambda temp: temp.write_text(text, encoding="utf-8"))
-    return page
+    write_atomic(index, lambda temp: temp.write_text(text, encoding="utf-8"))
+    return index
 
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     """The arguments of ``furuta-bench report`` (on ``parser``, e.g. a CLI sub-command's)."""
     parser = parser or argparse.ArgumentParser(prog="furuta-bench report", description=__doc__.split("\n\n")[0])
-    parser.add_argument("directories", nargs="+", type=pathlib.Path, metavar="DIR", help="a robustness, sweep or suite results folder")
+    parser.add_argument(
+        "directories",
+        nargs="+",
+        type=pathlib.Path,
+        metavar="DIR",
+        help="one robustness, sweep or suite results folder (its pages), or two (their comparison)",
+    )
+    parser.add_argument(
+        "--out",
+        type=pathlib.Path,
+        default=None,
+        help="comparison only: its folder (default: compare-A-vs-B beside DIR_A; never DIR_A or DIR_B themselves)",
+    )
+    parser.add_argument("--rtol", type=float, default=DEFAULT_RTOL, help=f"comparison: relative tolerance of a metric (default {DEFAULT_RTOL:g})")
+    parser.add_argument("--atol", type=float, default=DEFAULT_ATOL, help=f"comparison: absolute tolerance of a metric (default {DEFAULT_ATOL:g})")
+    parser.add_argument(
+        "--overlays",
+        type=int,
+        default=DEFAULT_OVERLAYS,
+        help=f"comparison: at most this many overlay plots, differing first (default {DEFAULT_OVERLAYS})",
+    )
+    parser.add_argument("--no-draw", action="store_true", help="do not draw plots from trajectory.npz for episodes saved without plot.png")
     return parser
 
 
 def command(args: argparse.Namespace) -> int:
-    """Write each folder's page; ConfigError propagates (the caller prints it, exit 2)."""
-    pages: Sequence[pathlib.Path] = [write_leaderboard(d) for d in args.directories]
-    for page in pages:
-        print(page)
+    """One folder: its pages. Two: their comparison. ConfigError propagates (the caller prints it, exit 2)."""
+    directories: Sequence[pathlib.Path] = args.directories
+    if len(directories) == 1:
+        if args.out is not None:
+            raise ConfigError("report --out: only for a comparison of two folders (the pages of one folder go into it)")
+        print(write_leaderboard(directories[0], draw=not args.no_draw))
+        return 0
+    if len(directories) != 2:
+        raise ConfigError(f"report: give one results folder (its pages) or two (their comparison), not {len(directories)}")
+    print(write_comparison(directories[0], directories[1], args.out, rtol=args.rtol, atol=args.atol, overlays=args.overlays))
     return 0

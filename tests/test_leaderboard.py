@@ -50,9 +50,10 @@ def column(page, index):
 
 def test_page_data_come_from_the_saved_results(robustness_dir):
     saved = json.loads((robustness_dir / "robustness.json").read_text())
-    page = write_leaderboard(robustness_dir)
+    page = write_leaderboard(robustness_dir, draw=False)
     data = json.loads((robustness_dir / "leaderboard.json").read_text())
     assert page.name == "index.html" and data["kind"] == "robustness"
+    assert data["episodes_page"] == "episodes/index.html" and (robustness_dir / data["episodes_page"]).is_file()
     assert [r["controller"] for r in data["rows"]] == saved["leaderboard"] == ["lqr", "zero"]
     assert [r["overall"] for r in data["rows"]] == [saved["controllers"][c]["overall"] for c in ("lqr", "zero")]
     text = page.read_text()
@@ -61,7 +62,7 @@ def test_page_data_come_from_the_saved_results(robustness_dir):
 
 def test_the_table_loads_sorts_and_filters_in_a_real_browser(robustness_dir):
     saved = json.loads((robustness_dir / "robustness.json").read_text())
-    page_path = write_leaderboard(robustness_dir)
+    page_path = write_leaderboard(robustness_dir, draw=False)
 
     def actions(page):
         seen = {"headers": page.locator("#board thead th").all_inner_texts(), "initial": column(page, 1)}
@@ -100,8 +101,9 @@ def test_a_sweep_folder_gives_one_row_per_episode(tmp_path):
     data = leaderboard_data(tmp_path)
     assert data["kind"] == "episodes" and len(data["rows"]) == 2
     assert [r["settings"] for r in data["rows"]] == [f"duration=1 mp={v:g} success.final_window=0.5" for v in (0.022, 0.026)]
-    assert all((tmp_path / r["link"]).is_file() for r in data["rows"])
+    assert [r["link"] for r in data["rows"]] == [f"episodes/{e.directory_name}.html" for e in episodes]
     page_path = write_leaderboard(tmp_path)
+    assert all((tmp_path / r["link"]).is_file() for r in data["rows"])  # the episode pages (tests/test_report_pages.py)
 
     def actions(page):
         page.locator("#board thead th", has_text="RMS theta").click()

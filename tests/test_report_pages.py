@@ -1,0 +1,413 @@
+"""Episode pages and folder comparisons of ``furuta-bench report``, checked in a real headless browser.
+
+Debian's chromium driven by Playwright (``executable_path`` the system browser, never a download).
+The folders are real, tiny sweeps and suites (2 s or shorter episodes). The planted difference is
+a real one: version 2 of a contestant's controller file gives up (a NaN command) after 1 s, so
+its episode ends with ``controller_fault`` while version 1's completes.
+"""
+
+import json
+import os
+import pathlib
+import shlex
+import shutil
+
+import pytest
+
+from furuta_bench import cli
+from furuta_bench.errors import ConfigError
+from furuta_bench.leaderboard import build_parser, command, write_leaderboard
+from furuta_bench.perturb_option import parse_perturbation, with_perturbation
+from furuta_bench.report_compare import compare_folders, default_out, metric_differences, write_comparison
+from furuta_bench.report_episodes import deterministic_metrics, reproduction, run_takes_perturb, saved_episodes
+from furuta_bench.scenarios import get_scenario
+from furuta_bench.studies.robustness import StudyPlan, run_robustness
+from furuta_bench.suite import prepare_episode, run_episode, run_suite
+from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+VERSION_1 = '''"""Version 1: the registered LQR."""
+from furuta_bench.controller_specs import resolve_controller
+
+
+def make(context):
+    return resolve_controller("lqr").factory(context)
+'''
+VERSION_2 = '''"""Version 2: the LQR, but it gives up (a NaN command) after 1 s."""
+from furuta_bench.controller_specs import resolve_controller
+
+
+class GivesUp:
+    def __init__(self, inner):
+        self.inner = inner
+
+    def reset(self):
+        self.inner.reset()
+
+    def step(self, y, t):
+        return float("nan") if t >= 1.0 else self.inner.step(y, t)
+
+
+def make(context):
+    return GivesUp(resolve_controller("lqr").factory(context))
+'''
+SHORT = {"duration": 2.0, "success.final_window": 0.5}
+
+
+def browse(page_path, actions):
+    """Open ``page_path`` from the disk, run ``actions(page)``; also return every console error,
+    page error, request that is not a local file, and failed request (a broken relative link)."""
+    from playwright.sync_api import sync_playwright
+
+    assert CHROMIUM, "no chromium on PATH (apt-get install chromium)"
+    problems = []
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        try:
+            page = browser.new_page(viewport={"width": 1200, "height": 800})
+            page.on("console", lambda message: problems.append(message.text) if message.type == "error" else None)
+            page.on("pageerror", lambda error: problems.append(str(error)))
+            page.on("request", lambda request: problems.append(f"network request {request.url}") if not request.url.startswith("file:") else None)
+            page.on("requestfailed", lambda request: problems.append(f"failed request {request.url}"))
+            page.goto(pathlib.Path(page_path).as_uri())
+            page.wait_for_load_state("load")
+            result = actions(page)
+        finally:
+            browser.close()
+    return result, problems
+
+
+def image_widths(page, selector):
+    return page.eval_on_selector_all(selector, "images => images.map(i => i.complete ? i.naturalWidth : 0)")
+
+
+def sweep(out, controller_file, values):
+    definition = SweepDefinition(("qube/balance-v1",), ("lqr", f"{controller_file}:make"), parse_grid([f"mp={values}"]), settings=SHORT)
+    run_sweep(build_episodes(definition), out, executor="serial", plot=False, progress=None)
+    return out
+
+
+@pytest.fixture(scope="module")
+def folders(tmp_path_factory):
+    """Two sweeps: lqr and a controller file on mp in {0.024, 0.026} (A, version 1) and {0.024, 0.028} (B, version 2)."""
+    root = tmp_path_factory.mktemp("compare")
+    for version, text in (("v1", VERSION_1), ("v2", VERSION_2)):
+        (root / version).mkdir()
+        (root / version / "mine.py").write_text(text)
+    a = sweep(root / "sweep_a", root / "v1" / "mine.py", "0.024,0.026")
+    b = sweep(root / "sweep_b", root / "v2" / "mine.py", "0.024,0.028")
+    return a, b
+
+
+@pytest.fixture(scope="module")
+def robustness_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("robustness")
+    plan = StudyPlan(levels=2, repetitions=1, criteria=("delay", "actuator_response"), duration=2.0)
+    run_robustness(get_scenario("qube/balance-v1"), ["lqr"], plan, out, executor="serial", plot=False, progress=None)
+    return out
+
+
+def test_episode_page_shows_metrics_plot_and_the_checked_command(folders):
+    a, _ = folders
+    write_leaderboard(a)
+    episode = next(e for e in saved_episodes(a) if e.metrics["controller"] == "lqr")
+    assert not (episode.folder / "plot.png").exists()  # the sweep saved no plot: the page draws one from trajectory.npz
+    page_path = a / "episodes" / f"{episode.name}.html"
+
+    def actions(page):
+        return {
+            "title": page.inner_text("h1"),
+            "command": page.inner_text("#command"),
+            "check": page.get_attribute("#command-check", "class"),
+            "plot": image_widths(page, "#plot"),
+            "metrics": dict(zip(page.locator("#metrics th").all_inner_texts(), page.locator("#metrics td").all_inner_texts(), strict=True)),
+            "videos": page.locator("video").count(),
+        }
+
+    seen, problems = browse(page_path, actions)
+    assert problems == []
+    assert seen["title"] == "qube/balance-v1 x lqr, seed 0"
+    assert seen["command"] == reproduction(episode).text
+    assert seen["command"].startswith(
+        "furuta-bench run --plant qube --scenario balance-v1 --controller lqr --seed 0 --set duration=2.0 --set mp=0.024"
+    )
+    assert seen["check"] == "ok"
+    assert seen["plot"][0] > 0 and (a / "episodes" / f"{episode.name}.png").is_file()
+    assert float(seen["metrics"]["rms_theta_error"]) == pytest.approx(episode.metrics["rms_theta_error"], rel=1e-5)
+    assert "compute_p99_us" not in seen["metrics"]  # machine-dependent: in its own table
+    assert seen["videos"] == 0  # no video.mp4 was saved
+
+
+def test_the_summary_table_links_reach_every_episode_page(folders):
+    a, _ = folders
+    index = write_leaderboard(a)
+    expected = {e.name for e in saved_episodes(a)}
+
+    def actions(page):
+        hrefs = page.eval_on_selector_all("#board tbody a", "links => links.map(a => a.href)")
+        titles = []
+        for href in hrefs:
+            page.goto(href)
+            titles.append((page.inner_text("h1"), image_widths(page, "#plot")[0]))
+            page.click("text=all results")  # and back to the table
+            assert page.url == index.as_uri()
+        return hrefs, titles
+
+    (hrefs, titles), problems = browse(index, actions)
+    assert problems == []
+    assert {pathlib.Path(h.removeprefix("file://")).stem for h in hrefs} == expected and len(hrefs) == 4
+    assert all(width > 0 for _, width in titles)
+    assert sorted(t for t, _ in titles) == sorted(f"qube/balance-v1 x {e.metrics['controller']}, seed 0" for e in saved_episodes(a))
+
+
+@pytest.mark.parametrize("source", ["sweep", "robustness"])
+def test_the_printed_command_reproduces_the_episode(source, folders, robustness_dir, tmp_path):
+    if source == "sweep":
+        episode = next(e for e in saved_episodes(folders[0]) if e.metrics["controller"] == "lqr" and e.metrics["settings"]["mp"] == 0.026)
+    else:  # a delay episode: the study set its duration (2 s) without a --set entry; the command must carry it
+        episode = next(e for e in saved_episodes(robustness_dir) if e.metrics["settings"].get("actuator.delay_periods"))
+    made = reproduction(episode)
+    assert made.verified and made.notes == ()
+    argv = shlex.split(made.text)
+    assert argv[0] == "furuta-bench" and "--set" in argv and ("duration=2.0" in argv)
+    code = cli.main([*argv[1:], "--out", str(tmp_path)])
+    assert code == (0 if episode.metrics["success"] else 1)
+    (again,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    rerun = json.loads((again / "metrics.json").read_text())
+    assert again.name == episode.name and rerun["key"] == episode.metrics["key"]
+    assert deterministic_metrics(rerun) == deterministic_metrics(episode.metrics)
+
+
+def test_a_suite_command_passes_each_controller_only_its_own_options(tmp_path):
+    settings = {"duration": 0.5, "success.final_window": 0.25, "ctrl.r": 2.0}  # the suite hands ctrl.r to both; only lqr declares it
+    run_suite(
+        [("qube/balance-v1", "lqr"), ("qube/balance-v1", "pid")], tmp_path / "suite", settings=settings, rerun=False, videos="none", progress=None
+    )
+    made = {e.metrics["controller"]: (e, reproduction(e)) for e in saved_episodes(tmp_path / "suite")}
+    assert all(r.verified for _, r in made.values())
+    assert "ctrl.r=2.0" in made["lqr"][1].argv and not any(a.startswith("ctrl.") for a in made["pid"][1].argv)
+    episode, command_line = made["pid"]
+    assert cli.main([*shlex.split(command_line.text)[1:], "--out", str(tmp_path / "again")]) in (0, 1)
+    rerun = json.loads((tmp_path / "again" / episode.name / "metrics.json").read_text())
+    assert deterministic_metrics(rerun) == deterministic_metrics(episode.metrics)
+
+
+def test_a_whole_number_grid_value_is_named_when_the_command_cannot_match_it(tmp_path):
+    definition = SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["Kg=1"]), settings={"duration": 0.3, "success.final_window": 0.1})
+    run_sweep(build_episodes(definition), tmp_path, executor="serial", plot=False, progress=None)
+    (episode,) = saved_episodes(tmp_path)
+    made = reproduction(episode)
+    assert episode.metrics["settings"]["Kg"] == 1 and "Kg=1" in made.argv
+    assert not made.verified and len(made.notes) == 1 and "Kg as whole numbers" in made.notes[0]
+
+
+def test_a_perturbed_robustness_episode_command(robustness_dir, tmp_path):
+    write_leaderboard(robustness_dir)
+    episode = next(e for e in saved_episodes(robustness_dir) if e.metrics["perturbation"])
+    made = reproduction(episode)
+    if run_takes_perturb():  # cli.py wired furuta-bench run --perturb: the command is checked and reproduces the episode
+        assert made.verified and "--perturb" in made.argv
+        assert cli.main([*made.argv, "--out", str(tmp_path / "again")]) in (0, 1)
+        rerun = json.loads((tmp_path / "again" / episode.name / "metrics.json").read_text())
+        assert deterministic_metrics(rerun) == deterministic_metrics(episode.metrics)
+    else:  # the page says why the command is not the same episode
+        assert not made.verified and any("actuator_response" in note and "--perturb" in note for note in made.notes)
+
+    def actions(page):
+        return page.get_attribute("#command-check", "class"), page.inner_text("#command-check"), image_widths(page, "#plot")
+
+    (kind, text, widths), problems = browse(robustness_dir / "episodes" / f"{episode.name}.html", actions)
+    assert problems == [] and widths[0] > 0
+    if made.verified:
+        assert kind == "ok" and text.startswith("Checked")
+    else:
+        assert kind == "note" and "actuator_response" in text
+
+
+def test_run_perturb_builds_the_robustness_episode_exactly(robustness_dir, tmp_path):
+    """What ``furuta-bench run ... --perturb K=V`` does (furuta_bench.perturb_option, wired in cli.py's run):
+    the study's own episode key and folder, and the same deterministic metrics."""
+    episode = next(e for e in saved_episodes(robustness_dir) if e.metrics["perturbation"])
+    made = reproduction(episode)
+    scenario = get_scenario(episode.metrics["scenario"]).with_settings(made.settings)
+    base, spec = prepare_episode(scenario, "lqr", episode.metrics["seed"], options={}, settings=made.settings)
+    items = [f"{k}={v!r}" for k, v in episode.metrics["perturbation"].items()]
+    again, factory = with_perturbation(base, spec.factory, items)
+    assert again.key == episode.metrics["key"] and again.directory_name == episode.name
+    metrics = run_episode(again, tmp_path, plot=False, factory=factory)
+    assert deterministic_metrics(metrics) == deterministic_metrics(episode.metrics)
+    assert with_perturbation(base, spec.factory, []) == (base, spec.factory)
+    for bad, message in (("k_resp=1", "KEY one of"), ("actuator_response=fast", "not a number"), ("actuator_response=3", r"\(0, 2\]")):
+        with pytest.raises(ConfigError, match=message):
+            parse_perturbation([bad])
+
+
+def test_the_robustness_page_links_to_a_table_of_its_episodes(robustness_dir):
+    index = write_leaderboard(robustness_dir)
+    count = len(saved_episodes(robustness_dir))
+
+    def actions(page):
+        page.click("#episodes-link")
+        rows = page.locator("#board tbody tr").count()
+        page.locator("#board tbody a").first.click()
+        return rows, page.inner_text("h1")
+
+    (rows, title), problems = browse(index, actions)
+    assert problems == [] and rows == count == 4 and title == "qube/balance-v1 x lqr, seed 0"
+
+
+def test_a_suite_episode_page_links_its_rerun_recording(tmp_path):
+    run_suite(
+        [("qube/balance-v1", "lqr")], tmp_path, settings={"duration": 0.5, "success.final_window": 0.25}, rerun=True, videos="none", progress=None
+    )
+    write_leaderboard(tmp_path)
+    (episode,) = saved_episodes(tmp_path)
+    recording = episode.folder / "run.rrd"
+    assert recording.is_file()
+
+    def actions(page):
+        href = page.get_attribute("#rerun-file", "href")
+        return page.inner_text("#rerun-command"), href, image_widths(page, "#plot")
+
+    (text, href, widths), problems = browse(tmp_path / "episodes" / f"{episode.name}.html", actions)
+    assert problems == [] and widths[0] > 0  # the suite saved plot.png; the page shows it
+    assert shlex.split(text)[1:] == [str(recording.resolve())] and shlex.split(text)[0].endswith("rerun")
+    assert (tmp_path / "episodes" / href).resolve() == recording.resolve()
+
+
+@pytest.mark.slow
+def test_a_suite_episode_page_plays_its_video(tmp_path):
+    run_suite(
+        [("qube/balance-v1", "lqr")], tmp_path, settings={"duration": 0.5, "success.final_window": 0.25}, rerun=False, videos="all", progress=None
+    )
+    write_leaderboard(tmp_path)
+    (episode,) = saved_episodes(tmp_path)
+    assert (episode.folder / "video.mp4").is_file()
+
+    def actions(page):
+        page.wait_for_function("document.getElementById('video').readyState >= 1 || document.getElementById('video').error !== null")
+        return page.evaluate("(() => { const v = document.getElementById('video'); return [v.error && v.error.code, v.duration, v.videoWidth]; })()")
+
+    (error, duration, width), problems = browse(tmp_path / "episodes" / f"{episode.name}.html", actions)
+    assert problems == [] and error is None and width > 0 and duration == pytest.approx(0.5, abs=0.1)
+
+
+def test_the_comparison_matches_episodes_and_highlights_the_planted_difference(folders, tmp_path):
+    a, b = folders
+    comparison = compare_folders(a, b)
+    assert [(p.a.metrics["controller"].rpartition("/")[2], p.differs) for p in comparison.pairs] == [("lqr", False), ("mine.py:make", True)]
+    planted = comparison.pairs[1]
+    assert planted.differences["status"] == ("completed", "controller_fault")
+    assert [e.metrics["settings"]["mp"] for e in comparison.only_a] == [0.026, 0.026]
+    assert [e.metrics["settings"]["mp"] for e in comparison.only_b] == [0.028, 0.028]
+    write_leaderboard(b, draw=False)  # so the status links reach B's episode pages
+    page_path = write_comparison(a, b, tmp_path / "cmp")
+
+    def actions(page):
+        seen = {
+            "rows": page.locator("#board tbody tr").count(),
+            "differs": page.locator("#board tbody tr.differs td[data-key=controller]").all_inner_texts(),
+            "changed": page.locator("#board tbody tr.differs td.changed").evaluate_all("cells => cells.map(c => c.dataset.key)"),
+            "status_b": page.locator("#board tbody tr.differs td[data-key=status_b]").inner_text(),
+            "only_a": page.locator("#only-a li").count(),
+            "only_b": page.locator("#only-b li").count(),
+            "overlays": image_widths(page, "img.overlay"),
+            "summary": page.inner_text("#summary"),
+        }
+        page.check("#differs-only")
+        seen["differs_only"] = page.locator("#board tbody tr").count()
+        page.locator("#board tbody tr.differs td[data-key=status_b] a").click()
+        seen["b_page"] = page.inner_text("#verdict")
+        return seen
+
+    seen, problems = browse(page_path, actions)
+    assert problems == []
+    assert seen["rows"] == 2 and seen["differs"] == [str(b.parent / "v1" / "mine.py") + ":make"]
+    assert {"status_a", "status_b", "rms_theta_error_a", "rms_theta_error_b", "differences"} <= set(seen["changed"])
+    assert seen["status_b"] == "controller_fault" and seen["only_a"] == 2 and seen["only_b"] == 2
+    assert len(seen["overlays"]) == 2 and all(w > 0 for w in seen["overlays"])
+    assert seen["summary"].startswith("2 episodes in both, 1 differ; 2 only in A, 2 only in B")
+    assert seen["differs_only"] == 1
+    assert "controller_fault" in seen["b_page"]  # the link opened B's episode page
+
+
+def test_an_episode_whose_worker_crashed_is_matched_by_its_key(folders, tmp_path):
+    """B is A again, except that one episode's worker died twice: the engine then keeps no folder and
+    writes the entry below into sweep.json (furuta_bench/sweeps/engine.py, ``_failure``)."""
+    a, _ = folders
+    b = tmp_path / "crashed"
+    shutil.copytree(a, b, ignore=shutil.ignore_patterns("episodes", "index.html", "leaderboard.json"))
+    table = json.loads((b / "sweep.json").read_text())
+    lost = next(e for e in table["episodes"] if e["controller"] == "lqr" and e["settings"]["mp"] == 0.024)
+    shutil.rmtree(b / pathlib.Path(lost["output_dir"]).name)
+    keep = ("scenario", "controller", "seed", "settings", "perturbation", "key", "schema_version")
+    crash = {**{k: lost[k] for k in keep}, "status": "worker_crash", "success": False, "failure_reasons": ["the worker died twice"]}
+    table["episodes"] = [crash if e is lost else e for e in table["episodes"]]
+    (b / "sweep.json").write_text(json.dumps(table))
+    comparison = compare_folders(a, b)
+    assert [p.differs for p in comparison.pairs] == [True, False, False, False] and not comparison.only_a and not comparison.only_b
+    crashed = comparison.pairs[0]
+    assert crashed.b.folder is None and crashed.differences["status"] == ("completed", "worker_crash") and crashed.same_key
+    page_path = write_comparison(a, b, tmp_path / "cmp")
+
+    def actions(page):
+        row = page.locator("#board tbody tr.differs")
+        return (
+            row.count(),
+            row.locator("td[data-key=status_b]").inner_text(),
+            row.locator("td[data-key=status_b] a").count(),
+            image_widths(page, "img.overlay"),
+        )
+
+    (rows, status, links, overlays), problems = browse(page_path, actions)
+    assert problems == [] and (rows, status, links) == (1, "worker_crash", 0)
+    assert len(overlays) == 3 and all(w > 0 for w in overlays)  # no overlay for the episode without a trajectory
+
+
+def test_the_comparison_never_changes_either_folder(folders):
+    a, b = folders
+
+    def snapshot(folder):
+        return {p: (p.stat().st_size, p.stat().st_mtime_ns) for p in folder.rglob("*")}
+
+    before = snapshot(a), snapshot(b)
+    args = build_parser().parse_args([str(a), str(b)])
+    assert command(args) == 0
+    assert (snapshot(a), snapshot(b)) == before
+    out = default_out(a, b)
+    assert out.parent == a.parent and out.name == "compare-sweep_a-vs-sweep_b" and (out / "index.html").is_file()
+    saved = json.loads((out / "compare.json").read_text())
+    assert [p["differs"] for p in saved["pairs"]] == [False, True] and len(saved["only_a"]) == len(saved["only_b"]) == 2
+
+
+def test_metric_tolerances():
+    a = {"rms_theta_error": 1.0, "status": "completed", "max_abs_voltage": 2.0, "overshoot_percent": None, "compute_p99_us": 10.0}
+    b = {"rms_theta_error": 1.0 + 1e-9, "status": "completed", "max_abs_voltage": 2.1, "overshoot_percent": 3.0, "compute_p99_us": 99.0}
+    assert metric_differences(a, b, rtol=1e-6, atol=0.0) == {"max_abs_voltage": (2.0, 2.1), "overshoot_percent": (None, 3.0)}
+    assert metric_differences(a, b, rtol=0.1, atol=0.0) == {"overshoot_percent": (None, 3.0)}  # timing metrics are never compared
+    assert "rms_theta_error" in metric_differences(a, b, rtol=0.0, atol=0.0)
+
+
+def test_bad_folders_are_one_line_and_exit_2(folders, tmp_path, capsys):
+    a, b = folders
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    cases = [
+        ([str(a), str(tmp_path / "missing")], "DIR_B"),
+        ([str(a), str(empty)], "no sweep.json or suite.json"),
+        ([str(a), str(a)], "the same folder"),
+        ([str(a), str(b), "--out", str(b)], "that is DIR_B"),
+        ([str(a), str(b), "--out", str(next(p for p in a.iterdir() if (p / "metrics.json").is_file()))], "inside the episode folder"),
+        ([str(a), str(b), "--out", str(a.parent / "sweep_a")], "that is DIR_A"),
+        ([str(a), str(b), str(a)], "one results folder"),
+        ([str(a), "--out", str(tmp_path / "x")], "only for a comparison"),
+        ([str(empty)], "no robustness.json, sweep.json or suite.json"),
+    ]
+    for argv, message in cases:
+        with pytest.raises(ConfigError, match=message):
+            command(build_parser().parse_args(argv))
+        assert cli.main(["report", *argv]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, argv
+    assert sorted(os.listdir(tmp_path)) == ["empty"] and os.listdir(empty) == []  # nothing was written
