@@ -10,28 +10,19 @@ from furuta_controllers.compose import Switch
 from furuta_controllers.lqr import LQR, LQRSettings
 from furuta_controllers.observers import SteadyStateKalman
 
+from furuta_bench.devices import device_names
 from furuta_bench.errors import ConfigError
+from furuta_bench.interfaces import supports_of
 from furuta_bench.references import Constant
 from furuta_bench.registry import controller_names, load_controller
 from furuta_bench.testing import check_controller, default_context
 
 REGISTERED = controller_names()
 
-# Controllers of the other device families, by package (a factory may instead declare its
-# devices itself as ``factory.devices = ("qube_disk",)``); everything else is a Furuta controller.
-_PACKAGE_DEVICES = {"furuta_controllers.disk": ("qube_disk",), "furuta_controllers.nxt": ("nxt",)}
-
-
 def devices_for(name: str) -> tuple[str, ...]:
-    """The devices the registered controller ``name`` is built for."""
-    factory = load_controller(name)
-    declared = getattr(factory, "devices", None)
-    if declared:
-        return tuple(declared)
-    for package, devices in _PACKAGE_DEVICES.items():
-        if factory.__module__.startswith(package + "."):
-            return devices
-    return ("qube", "srv02")
+    """The devices the registered controller ``name`` declares (``factory.supports``; None: every device)."""
+    declared = supports_of(load_controller(name)).devices
+    return tuple(declared) if declared is not None else tuple(device_names())
 
 
 CONFORMANCE_CASES = [(name, device) for name in REGISTERED for device in devices_for(name)]
@@ -39,7 +30,8 @@ CONFORMANCE_CASES = [(name, device) for name in REGISTERED for device in devices
 
 def test_the_builtin_controllers_are_registered():
     assert {"lqr", "lqr_integral", "lqr_kalman", "pid", "energy_swingup", "swingup_lqr", "zero"} <= set(REGISTERED)
-    assert all(devices_for(name) == ("qube", "srv02") for name in ("lqr", "mpc", "tvmpc_case_b", "zero"))
+    assert all(devices_for(name) == ("qube", "srv02") for name in ("lqr", "mpc", "tvmpc_case_b"))
+    assert set(devices_for("zero")) == set(device_names())
 
 
 @pytest.mark.parametrize(("name", "plant"), CONFORMANCE_CASES)

@@ -8,6 +8,8 @@ controller in ``run``. Episodes are shortened with the ``duration`` override to 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import multiprocessing
 import os
 import subprocess
 import sys
@@ -19,6 +21,7 @@ import pytest
 from furuta_controllers.learned import (
     ObservationEncoder,
     Policy,
+    ProductFeatures,
     load_policy,
     make_learned,
     policy_factory,
@@ -414,3 +417,114 @@ def test_the_committed_ars_policy_balances_the_qube_and_passes_the_conformance_c
     assert trajectory.status == "completed" and metrics["max_abs_alpha"] < np.deg2rad(10.5) and metrics["rms_alpha"] < 0.05
     with pytest.raises(ConfigError, match="ctrl"):
         make_ars_balance(dataclasses.replace(default_context("qube"), options={"policy": "x"}))
+
+
+def test_async_vector_env_gives_each_copy_the_single_envs_episodes_bit_for_bit():
+    """AsyncVectorEnv (worker processes): steps, seeded resets and autoresets per copy are the single env's.
+
+    Forked workers start at once; spawned ones import gymnasium, MuJoCo and the benchmark again (1.8 s of
+    CPU each, measured), so ``fork`` keeps the test short where the platform has it."""
+    overrides = {"duration": 0.08, "sensor.angle_noise_std": 1e-3}  # 8 steps; noise, so the seed matters
+    make = functools.partial(gymnasium.make, "furuta_bench.gym:FurutaBench/QubeBalance-v1", overrides=overrides)
+    singles = [FurutaBenchEnv("qube/balance-v1", overrides=overrides) for _ in range(2)]
+    actions = np.random.default_rng(5).uniform(-0.3, 0.3, (9, 2, 1)).astype(np.float32)
+    context = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    vector = gymnasium.vector.AsyncVectorEnv([make, make], context=context)
+    try:
+        for seeds in ([7, 8], [8, 7]):
+            observations, infos = vector.reset(seed=seeds)
+            for i, (env, seed) in enumerate(zip(singles, seeds)):
+                expected, info = env.reset(seed=seed)
+                assert observations[i].tobytes() == expected.tobytes() and np.array_equal(infos["state"][i], info["state"])
+            states = [[], []]
+            for k, action in enumerate(actions):
+                observations, rewards, terminated, truncated, infos = vector.step(action)
+                for i, env in enumerate(singles):
+                    if k < 8:  # the episode: 8 steps, the last one truncated
+                        expected, reward, term, trunc, info = env.step(action[i])
+                        states[i].append(infos["state"][i].copy())
+                        assert np.array_equal(info["state"], states[i][-1])
+                    else:  # the next step autoresets the copy, as env.reset() without a seed does
+                        (expected, info), reward, term, trunc = env.reset(), 0.0, False, False
+                    assert observations[i].tobytes() == expected.tobytes(), (seeds, k, i)
+                    assert (rewards[i], terminated[i], truncated[i]) == (reward, term, trunc), (seeds, k, i)
+                assert truncated.all() == (k == 7)
+            assert not np.array_equal(states[0], states[1])  # the two copies ran different episodes
+    finally:
+        vector.close()
+
+
+# --- feature policies: ars_swingup -----------------------------------------------------------
+QUBE_LABELS = ("cos(theta)", "sin(theta)", "cos(alpha)", "sin(alpha)", "dtheta", "dalpha")
+
+
+def test_product_features_are_the_pendulum_energy_the_gate_and_products():
+    from furuta_bench.dynamics import FurutaDynamics
+
+    prior = get_scenario("qube/swingup-v1").prior_params()
+    coefficient = prior.Jp_pivot / (2.0 * prior.mp * prior.g * prior.lp)
+    products = (("energy",), ("gate",), ("1-gate",), ("1-gate", "energy", "dalpha", "cos(alpha)"), ("sin(theta)", "dtheta"))
+    features = ProductFeatures(products, angle="alpha", energy_coefficient=coefficient, gate_power=40.0)
+    phi = features.compile(QUBE_LABELS)
+    assert features.labels[3] == "1-gate*energy*dalpha*cos(alpha)"
+    dynamics = FurutaDynamics(prior)
+    for x in np.random.default_rng(0).uniform([-1, -4, -5, -20], [1, 4, 5, 20], (20, 4)):
+        obs = np.array([np.cos(x[0]), np.sin(x[0]), np.cos(x[1]), np.sin(x[1]), x[2], x[3]])
+        energy, gate, ungate, pump, arm = phi(obs)
+        assert energy == pytest.approx(dynamics.pendulum_energy(x) / (prior.mp * prior.g * prior.lp), rel=1e-12, abs=1e-12)
+        assert gate == pytest.approx(((1 + np.cos(x[1])) / 2) ** 40) and ungate == 1 - gate
+        assert pump == pytest.approx(ungate * energy * x[3] * np.cos(x[1])) and arm == pytest.approx(np.sin(x[0]) * x[2])
+    upright, hanging = np.array([1, 0, 1, 0, 0, 0.0]), np.array([1, 0, -1, 0, 0, 0.0])
+    assert tuple(phi(upright)[:3]) == (0.0, 1.0, 0.0) and tuple(phi(hanging)[:3]) == (-2.0, 0.0, 1.0)
+    assert ((1 + np.cos(np.deg2rad(5))) / 2) ** 40 > 0.9 > 0.1 > ((1 + np.cos(np.deg2rad(30))) / 2) ** 40  # the catch region
+
+
+def test_feature_policies_refuse_bad_factors_and_round_trip_through_files(tmp_path):
+    with pytest.raises(ConfigError, match="unknown factor 'speed'"):
+        ProductFeatures((("gate", "speed"),), energy_coefficient=0.004).compile(QUBE_LABELS)
+    with pytest.raises(ConfigError, match="cos\\(alpha\\)"):
+        ProductFeatures((("energy",),), energy_coefficient=0.004).compile(("cos(disk)", "sin(disk)", "ddisk"))
+    with pytest.raises(ConfigError, match="gate_power"):
+        ProductFeatures((("gate",),), gate_power=0.0)
+    features = ProductFeatures((("gate", "sin(alpha)"), ("1-gate", "energy", "dalpha", "cos(alpha)")), energy_coefficient=0.004, gate_power=40.0)
+    policy = Policy((np.array([[-2.5, -1.0]]),), (np.zeros(1),), "qube", ("theta", "alpha", "dtheta", "dalpha"), QUBE_LABELS, {"seed": 1}, features)
+    with pytest.raises(ConfigError, match="do not fit"):
+        Policy((np.zeros((1, 6)),), (np.zeros(1),), "qube", policy.measurement_labels, QUBE_LABELS, {}, features)
+    observations = np.random.default_rng(1).uniform(-3, 3, (10, 6)).astype(np.float32)
+    for suffix in (".json", ".npz"):
+        loaded = load_policy(save_policy(tmp_path / f"features{suffix}", policy))
+        assert loaded.features == features and loaded.info == {"seed": 1}
+        assert all(loaded.act(o).tobytes() == policy.act(o).tobytes() for o in observations)
+    (tmp_path / "bad.json").write_text((tmp_path / "features.json").read_text().replace('"gate_power"', '"gate_exponent"'))
+    with pytest.raises(ConfigError, match="gate_exponent"):
+        load_policy(tmp_path / "bad.json")
+
+
+def test_the_committed_ars_swingup_policy_swings_up_and_catches_as_in_the_env():
+    """The ARS feature policy succeeds on the full qube/swingup-v1, and the runner reproduces the env's episode bit for bit."""
+    import importlib.resources
+
+    from furuta_controllers.learned import make_ars_swingup
+
+    from furuta_bench.testing import check_controller, default_context
+
+    check_controller(make_ars_swingup, default_context("qube"))
+    assert make_ars_swingup.supports.tasks == ("swingup",) and make_ars_swingup.supports.devices == ("qube",)
+    with pytest.raises(ConfigError, match="ctrl"):
+        make_ars_swingup(dataclasses.replace(default_context("qube"), options={"policy": "x"}))
+    with importlib.resources.as_file(importlib.resources.files("furuta_controllers") / "policies/ars_swingup.json") as path:
+        policy = load_policy(path)
+    assert policy.features is not None and policy.info["seed"] == 0
+    assert policy.info["command"].startswith("python benchmarks/train_linear_policy.py --scenario qube/swingup-v1 --features swingup")
+    env = FurutaBenchEnv("qube/swingup-v1")
+    obs, _ = env.reset(seed=0)
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy.act(obs))
+        if terminated or truncated:
+            break
+    assert info["status"] == "completed" and info["metrics"]["success"] is True
+    trajectory = run(env.scenario, make_ars_swingup, 0, controller_name="ars_swingup")
+    for name in ("x", "y", "u_cmd", "u_applied"):
+        assert np.array_equal(getattr(env.trajectory, name), getattr(trajectory, name)), name
+    metrics = episode_metrics(trajectory, env.scenario)
+    assert metrics["success"] is True and metrics["max_abs_theta"] < 2.0
