@@ -6,12 +6,16 @@ experiment), each fitted by scikit-learn. Each model then tracks ``0.6 sin t + 0
 (``qube/sinusoid-v1``, 20 s, |V| <= 5 V, T = 20 ms) with the FITC posterior; the rho study
 (Fig. 4b) uses the 200-point model. The model-based ``lqr`` and ``mpc`` on the same scenario
 and ``eic`` (seed 004's baseline: the same EIC structure on the prior) are the baselines;
-``--mismatch mp=0.036`` adds the paper's claim: a true plant the prior gets wrong, a model
-learned on it, gp_mpc against the prior-based controllers there. Prints a markdown table: RMS of
+``--mismatch Dr=0.0015`` (repeatable) adds the paper's claim: a true plant the prior gets wrong,
+an experiment and an 800-point model learned on it
+(``furuta_bench.studies.reproduce_seed004.mismatch_study``), gp_mpc against the prior-based
+controllers there, and each model's prediction error (along the runs against the true physics,
+and on 200 held-out points of that plant's experiment). Prints a markdown table: RMS of
 ``e_theta`` and of ``alpha`` over the run, max |alpha|, mean Sigma_d (the paper's Fig. 4b
-number), p99 compute time and the episode status.
+number), p99 compute time (wall clock: machine- and load-dependent) and the episode status.
 
-Run:  python benchmarks/gp_tracking.py [--sizes 200,400,600,800] [--rhos 0,1,10,40,60,100] [--duration 20] [--mismatch mp=0.036]
+Run:  python benchmarks/gp_tracking.py [--sizes 200,400,600,800] [--rhos 0,1,10,40,60,100] [--duration 20] [--restarts 4]
+                                       [--mismatch Dr=0.0015 ...]
 """
 
 from __future__ import annotations
@@ -36,11 +40,10 @@ from furuta_bench.studies.gp_data import (
     collect_gp_data,
     train_gp_model,
 )
+from furuta_bench.studies.reproduce_seed004 import mismatch_study
 
 
-def episode_row(label: str, scenario, factory, options) -> dict:
-    started = time.perf_counter()
-    trajectory = run(scenario, factory, 0, controller_name=label, controller_options=options)
+def trajectory_row(label: str, trajectory, wall_s: float = math.nan) -> dict:
     alpha = (trajectory.x[:, 1] + math.pi) % (2.0 * math.pi) - math.pi
     sigma = trajectory.internals.get("sigma_d")
     return {
@@ -51,8 +54,14 @@ def episode_row(label: str, scenario, factory, options) -> dict:
         "max_alpha": float(np.abs(alpha).max()),
         "mean_sigma_d": float(np.mean(sigma)) if sigma is not None else float("nan"),
         "p99_ms": float(np.percentile(trajectory.compute_time, 99) * 1e3),
-        "wall_s": time.perf_counter() - started,
+        "wall_s": wall_s,
     }
+
+
+def episode_row(label: str, scenario, factory, options) -> dict:
+    started = time.perf_counter()
+    trajectory = run(scenario, factory, 0, controller_name=label, controller_options=options)
+    return trajectory_row(label, trajectory, time.perf_counter() - started)
 
 
 def markdown(rows) -> str:
@@ -74,11 +83,13 @@ def main() -> None:
     parser.add_argument("--rhos", default="0,1,10,40,60,100")
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--gp", default="fitc", choices=["fitc", "exact"])
+    parser.add_argument("--restarts", type=int, default=0, help="extra starts of the hyperparameter fit (0: as the shipped model)")
     parser.add_argument(
         "--mismatch",
-        default="",
+        action="append",
+        default=[],
         metavar="KEY=VALUE",
-        help="also: a true plant the prior gets wrong (e.g. mp=0.036): data, 800-point model, gp_mpc vs eic/lqr/mpc on it",
+        help="also: a true plant the prior gets wrong (e.g. Dr=0.0015): data, 800-point model, gp_mpc vs eic/lqr/mpc on it, prediction errors",
     )
     args = parser.parse_args()
     sizes = [int(s) for s in args.sizes.split(",") if s]
@@ -91,7 +102,7 @@ def main() -> None:
         paths = {}
         for n in sizes:
             started = time.perf_counter()
-            model = train_gp_model(data.first(n), seed=0)
+            model = train_gp_model(data.first(n), seed=0, restarts=args.restarts)
             paths[n] = str(model.save(pathlib.Path(tmp) / f"gp_{n}.npz"))
             print(f"fit {n} points: {time.perf_counter() - started:.1f} s", flush=True)
             rows.append(episode_row(f"gp_mpc, {n} points, rho = 1", scenario, make_gp_mpc, {"model": paths[n], "gp": args.gp}))
@@ -105,21 +116,30 @@ def main() -> None:
     for name, factory in (("eic", make_eic), ("lqr", load_controller("lqr")), ("mpc", load_controller("mpc"))):
         rows.append(episode_row(name, scenario, factory, {}))
         print(markdown(rows[-1:]).splitlines()[-1], flush=True)
-    if args.mismatch:
-        key, _, text = args.mismatch.partition("=")
+    errors = []
+    for mismatch in args.mismatch:
+        key, _, text = mismatch.partition("=")
         overrides = {key: float(text)}
         wrong = scenario.with_settings(overrides)  # true plant changed, the prior stays nominal
-        data_wrong = collect_gp_data("qube", ExcitationSettings(points=max(sizes)), seed=0, overrides=overrides)
         with tempfile.TemporaryDirectory() as tmp:
-            path = str(train_gp_model(data_wrong, seed=0).save(pathlib.Path(tmp) / "gp_wrong.npz"))
-            rows.append(episode_row(f"gp_mpc, {max(sizes)} points learned on {args.mismatch}", wrong, make_gp_mpc, {"model": path, "gp": args.gp}))
+            study = mismatch_study(overrides, scenario, 0, pathlib.Path(tmp))
+        for label, run_key in ((f"gp_mpc, 800 points learned on {mismatch}", "gp"), (f"eic, nominal prior, true {mismatch}", "eic")):
+            rows.append(trajectory_row(label, study[run_key]["trajectory"]))
             print(markdown(rows[-1:]).splitlines()[-1], flush=True)
-        for name, factory in (("eic", make_eic), ("lqr", load_controller("lqr")), ("mpc", load_controller("mpc"))):
-            rows.append(episode_row(f"{name}, nominal prior, true {args.mismatch}", wrong, factory, {}))
+        for name, factory in (("lqr", load_controller("lqr")), ("mpc", load_controller("mpc"))):
+            rows.append(episode_row(f"{name}, nominal prior, true {mismatch}", wrong, factory, {}))
             print(markdown(rows[-1:]).splitlines()[-1], flush=True)
+        for where in ("along_gp", "along_eic", "held_out"):
+            for model, (theta_error, volt_error) in study[where].items():
+                errors.append(f"| {mismatch} | {where} | {model} | {theta_error:.2f} | {volt_error:.3f} |")
     print()
     print(f"qube/sinusoid-v1, {args.duration:g} s, seed 0, gp = {args.gp}")
     print(markdown(rows))
+    if errors:
+        print()
+        print("| true plant | where | model | RMS ddtheta error (rad/s^2) | RMS inverse-dynamics V error (V) |")
+        print("|---|---|---|---|---|")
+        print("\n".join(errors))
 
 
 if __name__ == "__main__":

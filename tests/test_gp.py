@@ -1,5 +1,6 @@
 """Seed 004: the GP models (eq. 13, 26, FITC), the data experiment (eq. 25) and gp_mpc (eqs. 14-24)."""
 
+import dataclasses
 import json
 import math
 
@@ -11,6 +12,7 @@ from furuta_controllers.gp.controller import (
     make_eic,
     make_gp_mpc,
 )
+from furuta_controllers.gp.horizon import GPHorizon
 from furuta_controllers.gp.learned import LearnedModel, fit_learned_model
 from furuta_controllers.gp.planner import FALLBACK, GPPlanner, PlannerSettings
 from furuta_controllers.gp.prior import PriorModel
@@ -102,6 +104,10 @@ def test_mean_and_variance_gradients_match_finite_differences(toy_fit, kind):
     np.testing.assert_allclose(var, gp.predict(Xs)[1], rtol=1e-12, atol=1e-12 * hyper.signal_variance)
     np.testing.assert_allclose(d_mean, gp.mean_gradients(Xs), rtol=1e-12, atol=1e-14)
     assert [gp.mean_at(x) for x in Xs] == pytest.approx(list(mean), rel=1e-12, abs=1e-12)
+    for x, m, v, dv in zip(Xs, mean, var, d_var):  # the single-point path of the planner and the inner loop
+        point_mean, point_var, point_d_var = gp.predict_point(x, True)
+        assert point_mean == pytest.approx(m, rel=1e-12, abs=1e-12) and point_var == pytest.approx(v, abs=1e-9 * hyper.signal_variance)
+        np.testing.assert_allclose(point_d_var, dv, rtol=1e-6, atol=1e-7 * np.abs(d_var).max())
     for d in range(5):
         h = 1e-5 * hyper.length_scales[d]
         step = np.zeros(5)
@@ -191,7 +197,7 @@ def test_planner_gradient_matches_finite_differences(analytic_model, variance_co
     planner, theta_d, inner = _planner_problem(model, settings)
     W = np.random.default_rng(0).normal(size=planner.n_var) * 0.05
     ev = planner._evaluate(W, (0.05, 0.1), theta_d, inner, True)
-    gradient = 2.0 * ev.jac.T @ ev.residual + ev.grad_extra
+    gradient = ev.gradient
     fd = np.zeros_like(W)
     for i in range(len(W)):
         h = 1e-6
@@ -217,6 +223,82 @@ def test_planner_lowers_the_cost_of_its_warm_start_and_falls_back_on_nan(analyti
     bad = theta_d.copy()
     bad[3, 0] = np.nan
     assert planner.solve((0.05, 0.1), bad, inner, 0.02).status == FALLBACK
+
+
+@pytest.mark.parametrize("kind", ["exact", "fitc"])
+def test_horizon_rollout_and_linearisation_equal_the_single_point_gp(analytic_model, kind):
+    """GPHorizon (split kernel exponent, rows kept) = Euler rollout with mean_at, and predict_with_gradients at its stage inputs."""
+    model, _ = analytic_model
+    gp_theta, _ = model.posterior(kind)
+    H, dt = 12, 0.02
+    rng = np.random.default_rng(5)
+    fixed = np.column_stack([rng.uniform(-0.2, 0.2, H + 1), rng.uniform(-1, 1, H + 1), rng.uniform(-20, 20, H + 1)])
+    horizon = GPHorizon(gp_theta, H)
+    thetas = horizon.rollout((0.1, -0.4), fixed, dt)
+    t1, t2 = 0.1, -0.4
+    stage_inputs = []
+    for i in range(H + 1):
+        z = np.array([t1, t2, *fixed[i]])
+        stage_inputs.append(z)
+        t1, t2 = t1 + dt * t2, t2 + dt * gp_theta.mean_at(z)
+        assert thetas[i + 1] == pytest.approx([t1, t2], rel=1e-9, abs=1e-9)  # the same sums, another order
+    d_mean, var, d_var = horizon.linearise(True)
+    _, ref_var, ref_d_mean, ref_d_var = gp_theta.predict_with_gradients(np.array(stage_inputs))
+    np.testing.assert_allclose(d_mean, ref_d_mean, rtol=1e-9, atol=1e-9 * np.abs(ref_d_mean).max())
+    s2 = gp_theta.hyperparameters.signal_variance
+    np.testing.assert_allclose(var, ref_var, atol=1e-9 * s2)  # the split exponent's rounding, see horizon.py
+    np.testing.assert_allclose(d_var, ref_d_var, rtol=1e-6, atol=1e-7 * np.abs(ref_d_var).max())
+
+
+def test_planner_covariance_cost_is_eq_21_propagated_forward(analytic_model):
+    """The adjoint form sum_j c_j var_j equals sum_i tr(Q1 Sigma(i)) with Sigma(i+1) = A Sigma A' + G var G' (eq. 21, cross terms kept)."""
+    model, _ = analytic_model
+    base = PlannerSettings(horizon=10, rho=0.0)
+    with_cov, _, _ = _planner_problem(model, base)
+    without, theta_d, inner = _planner_problem(model, dataclasses.replace(base, variance_cost=False))
+    W = np.random.default_rng(2).normal(size=with_cov.n_var) * 0.05
+    trace_cost = with_cov._evaluate(W, (0.05, 0.1), theta_d, inner, False).cost - without._evaluate(W, (0.05, 0.1), theta_d, inner, False).cost
+    d_mean, var, _ = with_cov.horizon.linearise(False)
+    dt, Q1 = base.dt, np.diag([base.q1_theta, base.q1_dtheta])
+    Sigma, expected = np.zeros((2, 2)), 0.0
+    for i in range(base.horizon + 1):
+        A = np.array([[1.0, dt], [dt * d_mean[i, 0], 1.0 + dt * d_mean[i, 1]]])
+        Sigma = A @ Sigma @ A.T + np.array([[0.0, 0.0], [0.0, dt * dt * var[i]]])
+        expected += np.trace(Q1 @ Sigma)
+    assert expected > 0.0 and trace_cost == pytest.approx(expected, rel=1e-9)
+
+
+def test_variance_penalty_response_predicts_the_replanned_sigma_d(analytic_model):
+    """The first-order response d Sigma_d / d rho = -g' H^-1 g (the rho experiment) against re-solving with a small rho.
+
+    gp_alpha gets a ddalpha length scale of half the data's spread, so that Sigma_d depends on v enough to measure.
+    """
+    model, _ = analytic_model
+    hyper = model.hyperparameters["alpha"]
+    lengths = hyper.length_scales.copy()
+    lengths[4] = 0.5 * np.std(model.inputs[:, 4])
+    gp_alpha = exact_gp(model.inputs, model.residual, dataclasses.replace(hyper, length_scales=lengths))
+    gp_theta, _ = model.posterior("fitc")
+    base = PlannerSettings(horizon=10, rho=0.0, max_iterations=60, tolerance=1e-15, variance_cost=False)
+    _, theta_d, inner = _planner_problem(model, base)
+    planner = GPPlanner(gp_theta, gp_alpha, base)
+    planner.solve((0.05, 0.1), theta_d, inner, 0.02)
+    planner.solve((0.05, 0.1), theta_d, inner, 0.0)  # polish the optimum (no shift)
+    response = planner.variance_penalty_response((0.05, 0.1), theta_d, inner)
+    assert response["dsigma_drho"] < 0.0 < response["sigma_d"]
+    rho = 1e-3 * response["sigma_d"] / abs(response["dsigma_drho"])  # a 0.1 % move of Sigma_d
+    penalised = GPPlanner(gp_theta, gp_alpha, dataclasses.replace(base, rho=rho))
+    penalised._plan = planner._plan.copy()
+    result = penalised.solve((0.05, 0.1), theta_d, inner, 0.0)
+    assert (result.sigma_d - response["sigma_d"]) / rho == pytest.approx(response["dsigma_drho"], rel=0.1, abs=0.0)
+
+
+def test_fixed_length_scales_are_held_and_checked(toy_fit):
+    X, y, _, _ = toy_fit
+    hyper, _ = fit_hyperparameters(X, y, fixed_length_scales={4: 5.0})
+    assert hyper.length_scales[4] == pytest.approx(5.0, rel=1e-9)
+    with pytest.raises(ConfigError, match="fixed length scale 7"):
+        fit_hyperparameters(X, y, fixed_length_scales={7: 1.0})
 
 
 @pytest.mark.parametrize("output", ["theta", "alpha"])

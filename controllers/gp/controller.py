@@ -31,6 +31,7 @@ import pathlib
 from typing import Literal
 
 import numpy as np
+from furuta_controllers._model import FURUTA
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.gp.learned import LearnedModel
 from furuta_controllers.gp.planner import GPPlanner, PlannerSettings
@@ -38,7 +39,7 @@ from furuta_controllers.gp.prior import PriorModel
 
 from furuta_bench.dynamics import FurutaDynamics
 from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.interfaces import ControllerContext, Supports
 
 __all__ = ["GPMPC", "EICSettings", "GPMPCSettings", "default_model_path", "make_eic", "make_gp_mpc"]
 
@@ -123,26 +124,26 @@ class GPMPC:
             "inner_fault": 0.0,
         }
 
-    def _references(self, t: float) -> np.ndarray:
+    def references(self, t: float) -> np.ndarray:
+        """``(theta_d, dtheta_d)`` at the planner's H + 2 stage times; the rate by a central difference (one call)."""
         times = t + self._offsets
         h = 1e-4
-        r = np.asarray(self._reference(times), dtype=float)
-        rate = (np.asarray(self._reference(times + h), dtype=float) - np.asarray(self._reference(times - h), dtype=float)) / (2.0 * h)
-        return np.column_stack([r, rate])
+        r = np.asarray(self._reference(np.concatenate([times, times + h, times - h])), dtype=float).reshape(3, -1)
+        return np.column_stack([r[0], (r[1] - r[2]) / (2.0 * h)])
 
     def step(self, y, t: float) -> float:
         theta, dtheta, dalpha = float(y[0]), float(y[2]), float(y[3])
         alpha = (float(y[1]) + math.pi) % _TWO_PI - math.pi
         inner = (theta, dtheta, alpha, dalpha)
-        plan = self.planner.solve((theta, dtheta), self._references(t), inner, self._period)
-        v = plan.w[0] - self._kd * (dalpha - plan.alpha0[1]) - self._kp * (alpha - plan.alpha0[0])
-        mean, var = self.gp_alpha.predict(np.array([theta, dtheta, alpha, dalpha, v]))
-        u = v + float(mean[0])
+        plan = self.planner.solve((theta, dtheta), self.references(t), inner, self._period)
+        # the planner evaluated gp_alpha at this step's inner-loop input (eqs. 14, 15) for Sigma_d
+        v = plan.v
+        u = v + plan.mu_d
         log = self._log
         log["inner_fault"] = 0.0
         if not math.isfinite(u):  # a non-finite model output: 0 V, recorded (the judge sees a number)
             u, log["inner_fault"] = 0.0, 1.0
-        log["sigma_d"], log["alpha_hat"], log["w_hat"], log["v"] = float(var[0]), float(plan.alpha0[0]), float(plan.w[0]), v
+        log["sigma_d"], log["alpha_hat"], log["w_hat"], log["v"] = plan.sigma_d, float(plan.alpha0[0]), float(plan.w[0]), v
         log["planner_status"], log["planner_iterations"], log["planner_cost"] = float(plan.status), float(plan.iterations), plan.cost
         return min(max(u, -self._limit), self._limit)
 
@@ -158,9 +159,6 @@ def make_gp_mpc(context: ControllerContext) -> GPMPC:
     return GPMPC(context, gp_theta, gp_alpha, settings)
 
 
-make_gp_mpc.devices = ("qube",)  # a model ships for the QUBE only (others: ctrl.model=PATH)
-
-
 def make_eic(context: ControllerContext) -> GPMPC:
     """Seed 004's baseline: the same EIC inner loop + planner on the scenario's prior (physical) model."""
     settings = settings_from_options(EICSettings(), context.options, "eic")
@@ -170,3 +168,5 @@ def make_eic(context: ControllerContext) -> GPMPC:
 
 make_gp_mpc.settings_type = GPMPCSettings
 make_eic.settings_type = EICSettings
+make_gp_mpc.supports = Supports(devices=("qube",))  # its data experiment and shipped model are the QUBE's (seed 004)
+make_eic.supports = FURUTA

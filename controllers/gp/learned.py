@@ -156,11 +156,14 @@ class LearnedModel:
         return model
 
 
-def fit_learned_model(inputs, theta_dd, voltage, *, inducing: int = 100, seed: int = 0, metadata: dict | None = None) -> LearnedModel:
+def fit_learned_model(
+    inputs, theta_dd, voltage, *, inducing: int = 100, seed: int = 0, restarts: int = 0, metadata: dict | None = None
+) -> LearnedModel:
     """Fit both GPs of eq. (13) from recorded data (inputs (n, 5), ``theta_dd`` and ``V`` (n,)).
 
-    Hyperparameters by scikit-learn (``fit_hyperparameters``), ``inducing`` k-means points per GP
-    for the FITC posterior. ConfigError for too little data or NaN.
+    Hyperparameters by scikit-learn (``fit_hyperparameters``, ``restarts`` extra L-BFGS starts
+    drawn from the bounds with ``seed``; 0, one start, made the shipped model), ``inducing``
+    k-means points per GP for the FITC posterior. ConfigError for too little data or NaN.
     """
     inputs = np.asarray(inputs, dtype=float)
     if inputs.ndim != 2 or inputs.shape[1] != len(INPUT_NAMES):
@@ -169,6 +172,6 @@ def fit_learned_model(inputs, theta_dd, voltage, *, inducing: int = 100, seed: i
     residual = np.asarray(voltage, dtype=float) - inputs[:, 4]
     hyper, points = {}, {}
     for name, y in (("theta", theta_dd), ("alpha", residual)):
-        hyper[name], _ = fit_hyperparameters(inputs, y, seed=seed, name=f"gp_{name}")
+        hyper[name], _ = fit_hyperparameters(inputs, y, seed=seed, restarts=restarts, name=f"gp_{name}")
         points[name] = kmeans_inducing(inputs, hyper[name], min(inducing, inputs.shape[0]), seed)
     return LearnedModel(inputs.copy(), theta_dd.copy(), residual, hyper, points, dict(metadata or {}))

@@ -40,6 +40,8 @@ import dataclasses
 import math
 
 import numpy as np
+import scipy.linalg.lapack
+from furuta_controllers.gp.horizon import horizon_for
 from furuta_controllers.gp.regression import GaussianProcess
 
 __all__ = ["CONVERGED", "FALLBACK", "ITERATION_CAP", "GPPlanner", "PlanResult", "PlannerSettings"]
@@ -73,138 +75,164 @@ class PlanResult:
     alpha0: np.ndarray  # (2,) planned alpha_hat(0)
     w: np.ndarray  # (H+1,)
     cost: float
-    sigma_d: float
+    sigma_d: float  # gp_alpha's variance at the inner loop's input (eq. 23's Sigma_d)
     status: int
     iterations: int
+    v: float  # the inner loop's v of eq. (15) for this plan and the measured state
+    mu_d: float  # gp_alpha's mean there: the inner loop applies V = v + mu_d (eq. 14)
 
 
 class _Rollout:
-    """One evaluation of the cost at ``W``: means, covariance trace cost, and (optionally) derivatives."""
+    """One evaluation of the cost at ``W`` and, with derivatives, its gradient and Gauss-Newton matrix."""
 
-    __slots__ = ("cost", "finite", "grad_extra", "jac", "residual", "sigma_d")
+    __slots__ = ("cost", "finite", "gradient", "hessian", "mu_d", "sigma_d", "v")
 
 
 class GPPlanner:
-    """Builds and solves eq. (24) each control step; keeps the plan for the next warm start."""
+    """Builds and solves eq. (24) each control step; keeps the plan for the next warm start.
+
+    One evaluation: the sequential mean rollout (``horizon.GPHorizon``: a few small NumPy calls
+    per stage), then everything else batched over the stages. The arm-state sensitivities
+    ``d theta_hat(i) / dW`` of the linearised rollout solve ``L S = B``, ``L`` the unit lower
+    triangular (2(H+1))-square matrix of the transitions ``A_i`` (one LAPACK ``dtrtri``); the
+    covariance terms use the adjoint of eq. (21), ``sum_i tr(Q1 Sigma(i)) = sum_j c_j var_j`` with
+    ``c_j = dt^2 e2' P_(j+1) e2``, ``P_j = Q1 + A_j' P_(j+1) A_j``, read off the same inverse
+    (``P_(j+1)``'s (2, 2) entry is the Q1-weighted square norm of ``L^-1``'s column of stage j+1's
+    rate). No Python loop but the rollout's.
+    """
 
     def __init__(self, gp_theta: GaussianProcess, gp_alpha: GaussianProcess, settings: PlannerSettings) -> None:
         self.gp_theta, self.gp_alpha, self.settings = gp_theta, gp_alpha, settings
         s = settings
         H = s.horizon
-        self.n_var = 2 + H + 1
+        n = self.n_var = 2 + H + 1
+        stages = H + 1
         dt = s.dt
-        self._F = np.array([[1.0, dt], [0.0, 1.0]])
-        self._G = np.array([0.0, dt])
+        self.horizon = horizon_for(gp_theta, H)
         self._sq1 = np.sqrt([s.q1_theta, s.q1_dtheta])
-        self._sq2 = np.sqrt([s.q2_alpha, s.q2_dalpha])
-        self._Q1 = np.diag([s.q1_theta, s.q1_dtheta])
+        self._sq1_rows = np.tile(self._sq1, stages)  # (2(H+1),): theta, dtheta of stages 1..H+1
+        self._q1_rows = self._sq1_rows**2
         # alpha_hat(i) = Phi_i W (linear, fixed): rows for alpha_hat1, alpha_hat2
-        S = np.zeros((H + 2, 2, self.n_var))
+        F = np.array([[1.0, dt], [0.0, 1.0]])
+        S = np.zeros((H + 2, 2, n))
         S[0, :, :2] = np.eye(2)
         for i in range(H + 1):
-            S[i + 1] = self._F @ S[i]
+            S[i + 1] = F @ S[i]
             S[i + 1, 1, 2 + i] += dt
         self._alpha_map = S
+        self._alpha_rows = S.reshape(-1, n)  # (2(H+2), n)
+        self._alpha_stage_rows = S[:stages].reshape(-1, n)  # stages 0..H
+        # the cost's part that does not depend on the model: R |w|^2 + sum |alpha_hat(i)|^2_Q2 = W' C0 W
+        a_jac = (np.sqrt([s.q2_alpha, s.q2_dalpha])[None, :, None] * S[:stages]).reshape(-1, n)
+        self._c0 = a_jac.T @ a_jac
+        self._c0[2:, 2:] += s.r * np.eye(stages)
+        self._w_index = 2 + np.arange(stages)
+        self._fixed = np.empty((stages, 3))
+        # L: unit lower triangular, rows/columns (stage i+1, component) for i = 0..H
+        size = 2 * stages
+        self._transition = np.eye(size)
+        i = np.arange(1, stages)
+        self._transition[2 * i, 2 * (i - 1)] = -1.0
+        self._transition[2 * i, 2 * (i - 1) + 1] = -dt
+        # the rate rows' entries (2i+1, 2i-2) and (2i+1, 2i-1), i = 1..H, as strided slices of the flat matrix
+        flat = self._transition.reshape(-1)
+        self._rate_on_angle = flat[3 * size :: 2 * size + 2]
+        self._rate_on_rate = flat[3 * size + 1 :: 2 * size + 2]
+        self._dv_dW = np.zeros(n)
+        self._dv_dW[0], self._dv_dW[1], self._dv_dW[2] = s.kp, s.kd, 1.0
+        self._diagonal = np.diag_indices(n)
         self.reset()
 
     def reset(self) -> None:
         self._plan = np.zeros(self.n_var)
 
     # ------------------------------------------------------------------ evaluation
-    def _evaluate(self, W, theta0, theta_d, inner, derivatives: bool) -> _Rollout:
-        """Cost at ``W``; with ``derivatives`` also the residual Jacobian and the extra gradient.
+    def _transition_inverse(self, d_mean: np.ndarray) -> np.ndarray:
+        """``L^-1`` for the transitions ``A_i = [[1, dt], [dt dmu/dtheta, 1 + dt dmu/ddtheta]]`` at the stage inputs."""
+        dt = self.settings.dt
+        np.multiply(d_mean[1:, 0], -dt, out=self._rate_on_angle)
+        np.multiply(d_mean[1:, 1], -dt, out=self._rate_on_rate)
+        self._rate_on_rate -= 1.0
+        inverse, _ = scipy.linalg.lapack.dtrtri(self._transition, lower=1, unitdiag=1)
+        return inverse
 
-        The means need a sequential rollout (each stage's GP input is the previous output); the
-        variances and Jacobians are then one batched GP call at all H+1 stage inputs.
-        """
+    def _evaluate(self, W, theta0, theta_d, inner, derivatives: bool) -> _Rollout:
+        """Cost at ``W``; with ``derivatives`` also its gradient and the Gauss-Newton matrix."""
         s = self.settings
-        H, dt = s.horizon, s.dt
-        alphas = self._alpha_map @ W  # (H+2, 2)
-        w = W[2:]
-        gp = self.gp_theta
-        n = self.n_var
-        # 1. mean rollout (eq. 21, first line)
-        Z = np.empty((H + 1, 5))
-        Z[:, 2:4] = alphas[: H + 1]
-        Z[:, 4] = w
-        thetas = np.empty((H + 2, 2))
-        t1, t2 = float(theta0[0]), float(theta0[1])
-        thetas[0] = t1, t2
-        for i in range(H + 1):
-            Z[i, 0], Z[i, 1] = t1, t2
-            t1, t2 = t1 + dt * t2, t2 + dt * gp.mean_at(Z[i])
-            thetas[i + 1] = t1, t2
-        # 2. variances (and Jacobians) at all stage inputs at once
-        _, var, d_mean, d_var = gp.predict_with_gradients(Z)  # d_mean is needed for A_i either way
-        # 3. covariance propagation (eq. 21 with its cross terms); tr(Q Sigma) cost
-        Q1 = self._Q1
-        trace_cost = 0.0
-        s11 = s12 = s22 = 0.0
-        A_list = []
-        for i in range(H + 1):
-            a10, a11 = dt * d_mean[i, 0], 1.0 + dt * d_mean[i, 1]
-            # A = [[1, dt], [a10, a11]];  Sigma <- A Sigma A' + G var G'
-            n11 = s11 + 2.0 * dt * s12 + dt * dt * s22
-            n12 = a10 * (s11 + dt * s12) + a11 * (s12 + dt * s22)
-            n22 = a10 * a10 * s11 + 2.0 * a10 * a11 * s12 + a11 * a11 * s22 + dt * dt * var[i]
-            s11, s12, s22 = n11, n12, n22
-            trace_cost += Q1[0, 0] * s11 + Q1[1, 1] * s22
-            A_list.append((a10, a11))
-        if not s.variance_cost:
-            trace_cost = 0.0
-        # 4. residuals: tracking (stages 1..H+1; Qe = Q1), controls, internal states
-        e = thetas[1:] - theta_d[1:]
-        r = np.concatenate([(self._sq1 * e).ravel(), math.sqrt(s.r) * w, (self._sq2 * alphas[: H + 1]).ravel()])
-        # 5. rho * Sigma_d at the inner loop's input (eqs. 14, 15)
+        dt = s.dt
+        out = _Rollout()
+        out.gradient = out.hessian = None
+        alphas = (self._alpha_rows @ W).reshape(-1, 2)  # (H+2, 2)
+        fixed = self._fixed
+        fixed[:, :2] = alphas[:-1]
+        fixed[:, 2] = W[2:]
+        thetas = self.horizon.rollout(theta0, fixed, dt)
+        # tracking residuals (stages 1..H+1; Qe = Q1) and the model-free quadratic part
+        r_track = ((thetas[1:] - theta_d[1:]) * self._sq1).ravel()
+        c0W = self._c0 @ W
+        cost = float(r_track @ r_track) + float(W @ c0W)
+        # the covariance terms tr(Q1 Sigma(i)) of eq. (22)'s expectation, through eq. (21)'s adjoint
+        variance_terms = s.variance_cost and self.horizon.has_variance
+        inverse = weights = d_mean = d_var = None
+        if math.isfinite(cost) and (derivatives or variance_terms):
+            d_mean, var, d_var = self.horizon.linearise(derivatives and variance_terms)
+            if variance_terms:
+                inverse = self._transition_inverse(d_mean)
+                weights = (dt * dt) * (self._q1_rows @ np.square(inverse[:, 1::2]))
+                cost += float(weights @ var)
+        # rho * Sigma_d at the inner loop's input (eqs. 14, 15)
         v_in = W[2] - s.kd * (inner[3] - W[1]) - s.kp * (inner[2] - W[0])
         z_in = np.array([inner[0], inner[1], inner[2], inner[3], v_in])
-        if derivatives:
-            _, var_d, _, dvar_d = self.gp_alpha.predict_with_gradients(z_in)
-        else:
-            _, var_d = self.gp_alpha.predict(z_in)
-        out = _Rollout()
-        out.jac = out.grad_extra = None
-        out.sigma_d = float(var_d[0])
-        out.cost = float(r @ r) + trace_cost + s.rho * out.sigma_d
-        out.residual = r
+        out.mu_d, out.sigma_d, dvar_d = self.gp_alpha.predict_point(z_in, derivatives and s.rho != 0.0)
+        out.v = float(v_in)
+        out.cost = cost + s.rho * out.sigma_d
         out.finite = math.isfinite(out.cost)
         if not derivatives or not out.finite:
             return out
-        # 6. forward sensitivities d theta_hat(i) / dW through the linearised mean
+        # forward sensitivities d theta_hat(i) / dW through the linearised mean: L S = dt e2 (dz_i/dW)
         amap = self._alpha_map
-        sens = np.zeros((H + 2, 2, n))
-        dz_alpha = np.einsum("ij,ijn->in", d_mean[:, 2:4], amap[: H + 1])  # (H+1, n)
-        dz_alpha[np.arange(H + 1), 2 + np.arange(H + 1)] += d_mean[:, 4]
-        for i in range(H + 1):
-            a10, a11 = A_list[i]
-            sens[i + 1, 0] = sens[i, 0] + dt * sens[i, 1]
-            sens[i + 1, 1] = a10 * sens[i, 0] + a11 * sens[i, 1] + dt * dz_alpha[i]
-        track_jac = (self._sq1[None, :, None] * sens[1:]).reshape(-1, n)
-        w_jac = np.zeros((H + 1, n))
-        w_jac[:, 2:] = math.sqrt(s.r) * np.eye(H + 1)
-        a_jac = (self._sq2[None, :, None] * amap[: H + 1]).reshape(-1, n)
-        out.jac = np.vstack([track_jac, w_jac, a_jac])
-        # 7. gradient of tr(Q Sigma) with A_i held fixed: adjoint P, dC/dvar_j = G' P_{j+1} G
-        dvar_dW = np.einsum("ij,ijn->in", d_var[:, 0:2], sens[: H + 1])
-        dvar_dW += np.einsum("ij,ijn->in", d_var[:, 2:4], amap[: H + 1])
-        dvar_dW[np.arange(H + 1), 2 + np.arange(H + 1)] += d_var[:, 4]
-        weights = np.empty(H + 1)
-        p11, p12, p22 = Q1[0, 0], 0.0, Q1[1, 1]  # P_{H+1} = Qe
-        for j in range(H, -1, -1):
-            weights[j] = dt * dt * p22
-            if j > 0:
-                a10, a11 = A_list[j]
-                # P <- Q1 + A' P A,  A = [[1, dt], [a10, a11]]
-                q11 = p11 + 2.0 * a10 * p12 + a10 * a10 * p22
-                q12 = dt * p11 + (a11 + dt * a10) * p12 + a10 * a11 * p22
-                q22 = dt * dt * p11 + 2.0 * dt * a11 * p12 + a11 * a11 * p22
-                p11, p12, p22 = Q1[0, 0] + q11, q12, Q1[1, 1] + q22
-        grad = weights @ dvar_dW if s.variance_cost else np.zeros(n)
-        dv_dW = np.zeros(n)
-        dv_dW[2], dv_dW[1], dv_dW[0] = 1.0, s.kd, s.kp
-        grad += s.rho * dvar_d[0, 4] * dv_dW
-        out.grad_extra = grad
+        dz_alpha = d_mean[:, 2:3] * amap[:-1, 0] + d_mean[:, 3:4] * amap[:-1, 1]  # (H+1, n)
+        dz_alpha[np.arange(len(dz_alpha)), self._w_index] += d_mean[:, 4]
+        if inverse is None:
+            inverse = self._transition_inverse(d_mean)
+        sens = inverse[:, 1::2] @ (dt * dz_alpha)  # (2(H+1), n): stages 1..H+1
+        track_jac = self._sq1_rows[:, None] * sens
+        gradient = 2.0 * (track_jac.T @ r_track + c0W)
+        hessian = 2.0 * (track_jac.T @ track_jac + self._c0)
+        if variance_terms:
+            # gradient of sum_j c_j var_j with the A_i (so c_j) held fixed: dvar_j/dW through z_j
+            coef = weights[:, None] * d_var  # (H+1, 5)
+            gradient += coef[1:, :2].ravel() @ sens[:-2]  # theta_hat(j), j = 1..H (theta_hat(0) is measured)
+            gradient += coef[:, 2:4].ravel() @ self._alpha_stage_rows
+            gradient[self._w_index] += coef[:, 4]
+        if dvar_d is not None:
+            gradient += s.rho * dvar_d[4] * self._dv_dW
+        out.gradient, out.hessian = gradient, hessian
         return out
+
+    def variance_penalty_response(self, theta0, theta_d, inner) -> dict[str, float]:
+        """What ``rho`` can do at the current plan (the rho experiment of ``reproduce_seed004``).
+
+        ``Sigma_d`` at the inner loop's input, its slope in ``v`` (the only input the plan moves),
+        and the first-order response of the solved plan to ``rho``: adding ``rho Sigma_d`` to a
+        cost with Gauss-Newton matrix ``H`` moves the plan by ``-rho H^-1 g``, ``g = d Sigma_d / dW``,
+        so ``d Sigma_d / d rho = -g' H^-1 g`` and ``d v / d rho = -(dv/dW)' H^-1 g``. Also the cost
+        at the plan (the scale ``rho Sigma_d`` is added to).
+        """
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            current = self._evaluate(self._plan, theta0, theta_d, inner, True)
+            z = np.array([inner[0], inner[1], inner[2], inner[3], current.v])
+            _, var, d_var = self.gp_alpha.predict_point(z, True)
+            g = d_var[4] * self._dv_dW
+            response = np.linalg.solve(current.hessian, g)
+        return {
+            "sigma_d": var,
+            "dsigma_dv": float(d_var[4]),
+            "dsigma_drho": float(-g @ response),
+            "dv_drho": float(-self._dv_dW @ response),
+            "v": current.v,
+            "cost": current.cost - self.settings.rho * current.sigma_d,
+        }
 
     # ------------------------------------------------------------------ solve
     def shifted_plan(self, control_period: float) -> np.ndarray:
@@ -240,15 +268,14 @@ class GPPlanner:
             current = self._evaluate(W, theta0, theta_d, inner, True)
             if not current.finite:
                 self._plan = W
-                return PlanResult(W[:2].copy(), W[2:].copy(), current.cost, current.sigma_d, FALLBACK, 0)
+                return PlanResult(W[:2].copy(), W[2:].copy(), current.cost, current.sigma_d, FALLBACK, 0, current.v, current.mu_d)
         status, iterations, accepted = ITERATION_CAP, 0, False
         for iterations in range(1, s.max_iterations + 1):
-            if current.jac is None:  # an accepted trial point: linearise it for this step
+            if current.gradient is None:  # an accepted trial point: linearise it for this step
                 current = self._evaluate(W, theta0, theta_d, inner, True)
-            J = current.jac
-            g = 2.0 * (J.T @ current.residual) + current.grad_extra
-            Hm = 2.0 * (J.T @ J)
-            Hm[np.diag_indices_from(Hm)] += 1e-9 * np.trace(Hm) / self.n_var
+            g = current.gradient
+            Hm = current.hessian
+            Hm[self._diagonal] += 1e-9 * np.trace(Hm) / self.n_var
             try:
                 step = -np.linalg.solve(Hm, g)
             except np.linalg.LinAlgError:
@@ -271,4 +298,4 @@ class GPPlanner:
                 status = CONVERGED
                 break
         self._plan = W
-        return PlanResult(W[:2].copy(), W[2:].copy(), current.cost, current.sigma_d, status, iterations)
+        return PlanResult(W[:2].copy(), W[2:].copy(), current.cost, current.sigma_d, status, iterations, current.v, current.mu_d)

@@ -60,6 +60,10 @@ class PriorModel:
     def mean_at(self, z: np.ndarray) -> float:
         return self._value_and_gradient(z, False)[0]
 
+    def predict_point(self, z: np.ndarray, gradient: bool = False) -> tuple[float, float, np.ndarray | None]:
+        """The GP's ``predict_point``: value, variance (0) and the variance's gradient (zeros)."""
+        return self.mean_at(z), 0.0, np.zeros(5) if gradient else None
+
     def predict(self, x) -> tuple[np.ndarray, np.ndarray]:
         x = np.atleast_2d(np.asarray(x, dtype=float))
         return np.array([self.mean_at(z) for z in x]), np.zeros(len(x))

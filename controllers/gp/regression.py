@@ -33,11 +33,13 @@ linearised covariance propagation of eq. (21) need.
 from __future__ import annotations
 
 import dataclasses
+import math
 import warnings
 from typing import Literal
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.blas
 import scipy.spatial.distance
 
 from furuta_bench.errors import ConfigError
@@ -91,6 +93,24 @@ class GaussianProcess:
         object.__setattr__(self, "_inv_l", 1.0 / np.asarray(h.length_scales, dtype=float))
         object.__setattr__(self, "_scaled_basis", self.basis / np.asarray(h.length_scales))
         object.__setattr__(self, "_half_neg_sq_basis", -0.5 * np.einsum("md,md->m", self._scaled_basis, self._scaled_basis))
+        # the exact GP's R = s2 L^-1 is lower triangular: BLAS trmm halves the variance's products
+        # (28 x 800 x 800, the exact GP's cost; 3x faster measured than the dense matmul)
+        R = np.asarray(self.variance_factor, dtype=float)
+        triangular = self.kind == "exact" and R.shape[0] == R.shape[1] and not np.any(np.triu(R, 1))
+        object.__setattr__(self, "_lower_factor", np.asfortranarray(R) if triangular else None)
+        object.__setattr__(self, "_factor_t", np.ascontiguousarray(R.T))
+
+    def factor_rows(self, k: np.ndarray) -> np.ndarray:
+        """``k R'`` for kernel rows ``k`` (n, m): ``var = s2 - |row|^2``."""
+        if self._lower_factor is None:
+            return k @ self._factor_t
+        return scipy.linalg.blas.dtrmm(1.0, self._lower_factor, k.T, side=0, lower=1).T
+
+    def factor_back(self, rk: np.ndarray) -> np.ndarray:
+        """``rk R`` (n, m): with ``rk = k R'`` this is ``A k``, ``A = R'R``, of the variance's gradient."""
+        if self._lower_factor is None:
+            return rk @ self.variance_factor
+        return scipy.linalg.blas.dtrmm(1.0, self._lower_factor, rk.T, side=0, lower=1, trans_a=1).T
 
     @property
     def input_dim(self) -> int:
@@ -117,12 +137,30 @@ class GaussianProcess:
         xs = x * self._inv_l
         return float(np.exp(self._half_neg_sq_basis + self._scaled_basis @ xs - 0.5 * (xs @ xs)) @ self.weights)
 
+    def predict_point(self, x: np.ndarray, gradient: bool = False) -> tuple[float, float, np.ndarray | None]:
+        """Mean, latent variance and (with ``gradient``) the variance's gradient (d,) at one point ``x`` (d,).
+
+        The planner's ``Sigma_d`` and the inner loop's ``mu_alpha`` (once or twice a step): the
+        exponent in ``mean_at``'s expanded form, 1-D products only (a few microseconds against tens
+        for the batched ``predict_with_gradients`` at one point); its rounding moves the variance by
+        < 1e-8 absolute on the shipped model (measured), harmless for a cost term.
+        """
+        xs = x * self._inv_l
+        k = np.exp(self._half_neg_sq_basis + self._scaled_basis @ xs - 0.5 * (xs @ xs))
+        mean = float(k @ self.weights)
+        rk = self.variance_factor @ k
+        var = max(self.hyperparameters.signal_variance - float(rk @ rk), 0.0)
+        if not gradient:
+            return mean, var, None
+        kak = k * (rk @ self.variance_factor)
+        return mean, var, 2.0 * (x * kak.sum() - kak @ self.basis) * self._inv_l2
+
     def predict(self, x) -> tuple[np.ndarray, np.ndarray]:
         """Mean and latent variance at ``x`` (k, d) -> ((k,), (k,)); a (d,) input gives scalars' arrays of shape (1,)."""
         x = np.atleast_2d(np.asarray(x, dtype=float))
         k = self._kernel(x)
         mean = k @ self.weights
-        rk = k @ self.variance_factor.T
+        rk = self.factor_rows(k)
         var = self.hyperparameters.signal_variance - np.einsum("ij,ij->i", rk, rk)
         return mean, np.maximum(var, 0.0)
 
@@ -139,10 +177,9 @@ class GaussianProcess:
         kw = k * self.weights
         mean = kw.sum(1)
         d_mean = (kw @ self.basis - x * mean[:, None]) * self._inv_l2
-        rk = k @ self.variance_factor.T
+        rk = self.factor_rows(k)
         var = self.hyperparameters.signal_variance - np.einsum("ij,ij->i", rk, rk)
-        ak = rk @ self.variance_factor
-        kak = k * ak
+        kak = k * self.factor_back(rk)
         # d var / dx = -2 sum_j (dk_j/dx) (A k)_j, dk_j/dx = -k_j (x - z_j) / l^2
         d_var = 2.0 * (x * kak.sum(1)[:, None] - kak @ self.basis) * self._inv_l2
         return mean, np.maximum(var, 0.0), d_mean, d_var
@@ -162,12 +199,15 @@ def _check_data(X, y, name: str) -> tuple[np.ndarray, np.ndarray]:
     return X, y
 
 
-def fit_hyperparameters(X, y, *, seed: int = 0, restarts: int = 0, name: str = "gp"):
+def fit_hyperparameters(X, y, *, seed: int = 0, restarts: int = 0, name: str = "gp", fixed_length_scales: dict[int, float] | None = None):
     """Maximise the log marginal likelihood with scikit-learn; returns ``(Hyperparameters, regressor)``.
 
     The regressor (fitted on the scaled data ``X / std(X)``, ``y / rms(y)``) is returned for
     the tests that compare predictions with scikit-learn's own. One BLAS thread: the fit is then
     bit-identical run to run (and on the 2-core machine faster, see docs/gp.md).
+    ``fixed_length_scales`` (input index -> length scale in the data's units) holds those
+    length scales at the given values while the rest is fitted (the rho experiment of
+    ``reproduce_seed004``: a ``ddalpha`` length scale as short as the data's spread).
     """
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.gaussian_process import GaussianProcessRegressor
@@ -178,7 +218,13 @@ def fit_hyperparameters(X, y, *, seed: int = 0, restarts: int = 0, name: str = "
     x_scale = np.std(X, axis=0)
     y_scale = float(np.sqrt(np.mean(y * y)))
     d = X.shape[1]
-    kernel = ConstantKernel(1.0, (1e-3, 1e3)) * RBF(np.ones(d), (1e-2, 1e3)) + WhiteKernel(1e-2, (1e-8, 1.0))
+    initial, bounds = np.ones(d), np.tile([1e-2, 1e3], (d, 1))
+    for index, length in (fixed_length_scales or {}).items():
+        if not (isinstance(index, int) and 0 <= index < d) or not (isinstance(length, (int, float)) and math.isfinite(length) and length > 0):
+            raise ConfigError(f"{name}: fixed length scale {index!r}: {length!r}; expected an input index in 0..{d - 1} and a length > 0")
+        initial[index] = length / x_scale[index]
+        bounds[index] = initial[index]
+    kernel = ConstantKernel(1.0, (1e-3, 1e3)) * RBF(initial, bounds) + WhiteKernel(1e-2, (1e-8, 1.0))
     regressor = GaussianProcessRegressor(kernel, alpha=_JITTER, normalize_y=False, n_restarts_optimizer=restarts, random_state=seed)
     with threadpool_limits(1), warnings.catch_warnings():
         # A length scale at its upper bound means an input the output does not depend on

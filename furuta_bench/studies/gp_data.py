@@ -319,13 +319,16 @@ def collect_gp_data(plant: str = "qube", settings: ExcitationSettings = Excitati
     )
 
 
-def train_gp_model(data: GPData, *, inducing: int = 100, seed: int = 0):
-    """Fit the two GPs of eq. (13) on ``data`` (scikit-learn hyperparameters, k-means inducing points)."""
+def train_gp_model(data: GPData, *, inducing: int = 100, seed: int = 0, restarts: int = 0):
+    """Fit the two GPs of eq. (13) on ``data`` (scikit-learn hyperparameters, k-means inducing points).
+
+    ``restarts``: extra starts of the marginal-likelihood fit (0 made the shipped model; 4 finds a
+    better optimum for the 200-point set, docs/gp.md). Recorded in the model's header when not 0.
+    """
     from furuta_controllers.gp.learned import fit_learned_model
 
-    return fit_learned_model(
-        data.inputs(), data.ddtheta, data.voltage, inducing=inducing, seed=seed, metadata={**data.metadata, "inducing": inducing}
-    )
+    metadata = {**data.metadata, "inducing": inducing, **({"restarts": restarts} if restarts else {})}
+    return fit_learned_model(data.inputs(), data.ddtheta, data.voltage, inducing=inducing, seed=seed, restarts=restarts, metadata=metadata)
 
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
@@ -336,6 +339,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     parser.add_argument("--points", type=int, default=800, help="in-band samples to record (seed 004: 200 to 800)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--inducing", type=int, default=100, help="inducing points of the sparse (FITC) GP")
+    parser.add_argument("--restarts", type=int, default=0, help="extra starts of the hyperparameter fit (the shipped model: 0)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="true-plant overrides, e.g. mp=0.03")
     parser.add_argument("--out", required=True, type=pathlib.Path)
     return parser
@@ -346,14 +350,18 @@ def command(args: argparse.Namespace) -> int:
     from furuta_bench.set_arguments import parse_set_arguments
 
     overrides = parse_set_arguments(args.set)
+    restarts = getattr(args, "restarts", 0)
+    if isinstance(restarts, bool) or not isinstance(restarts, int) or restarts < 0:
+        raise ConfigError(f"--restarts: expected a whole number >= 0, got {restarts!r}")
     if any(key.startswith(("ctrl.", "prior.", "sensor.", "actuator.", "success.")) for key in overrides):
         raise ConfigError("--set: gp-train takes true-plant parameters only (e.g. mp=0.03)")
     data = collect_gp_data(args.plant, ExcitationSettings(points=args.points), seed=args.seed, overrides=overrides)
     started = time.perf_counter()
-    model = train_gp_model(data, inducing=args.inducing, seed=args.seed)
+    model = train_gp_model(data, inducing=args.inducing, seed=args.seed, restarts=restarts)
     fit_seconds = time.perf_counter() - started
     model.metadata["command"] = (
         f"furuta-bench gp-train --plant {args.plant} --points {args.points} --seed {args.seed} --inducing {args.inducing}"
+        + (f" --restarts {restarts}" if restarts else "")
         + "".join(f" --set {item}" for item in args.set)
     )
     out = pathlib.Path(args.out)

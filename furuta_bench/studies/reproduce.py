@@ -1159,7 +1159,7 @@ def markdown(rows: Sequence[Row], figure_names: Sequence[str] = ()) -> str:
             for difference in d["differences"]:
                 lines.append(f"- difference: {difference}")
             for e in d["experiments"]:
-                mark = "moves into tolerance" if e["within_tolerance"] else "outside tolerance"
+                mark = "moves into tolerance" if e["within_tolerance"] else ("diagnostic" if e["value"] is None else "outside tolerance")
                 lines.append(f"- experiment ({e['plant']}): {e['name']}: {e['text']} ({mark})")
             lines.append("")
         for name in figure_names:
