@@ -137,6 +137,8 @@ class Experiment:
     value: float | bool | None
     text: str
     within_tolerance: bool = False
+    diagnostic: bool = False
+    """A measurement of a cause (a lever, a prediction error) rather than a variant of the row's number."""
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -1159,7 +1161,7 @@ def markdown(rows: Sequence[Row], figure_names: Sequence[str] = ()) -> str:
             for difference in d["differences"]:
                 lines.append(f"- difference: {difference}")
             for e in d["experiments"]:
-                mark = "moves into tolerance" if e["within_tolerance"] else ("diagnostic" if e["value"] is None else "outside tolerance")
+                mark = "moves into tolerance" if e["within_tolerance"] else ("diagnostic" if e["diagnostic"] else "outside tolerance")
                 lines.append(f"- experiment ({e['plant']}): {e['name']}: {e['text']} ({mark})")
             lines.append("")
         for name in figure_names:

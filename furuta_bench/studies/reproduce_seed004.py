@@ -266,6 +266,7 @@ def _prediction_experiment(m: dict) -> Experiment:
         None,
         f"along gp_mpc's run, against the true physics: {_error_text(m['along_gp'])}; along eic's run: {_error_text(m['along_eic'])}; "
         f"on {HELD_OUT} held-out points of the experiment (|alpha| <= pi/3, filtered encoder data): {_error_text(m['held_out'])}",
+        diagnostic=True,
     )
 
 
@@ -370,7 +371,9 @@ def _rho_rows(rho_runs: dict, converged: dict, lever: dict) -> list[Row]:
     paper_ratio = PAPER_SIGMA[-1] / PAPER_SIGMA[0]
     big = {rho: rho_runs[rho] for rho in BIG_RHOS}
     converged_ratio = converged[60.0]["mean_sigma_d"] / converged[0.0]["mean_sigma_d"]
-    lever_experiment = Experiment("first-order response of the solved plans to rho (no run; the lever)", "mujoco_cited", None, _lever_text(lever))
+    lever_experiment = Experiment(
+        "first-order response of the solved plans to rho (no run; the lever)", "mujoco_cited", None, _lever_text(lever), diagnostic=True
+    )
     reading = (
         "why, from the lever experiment below (not a bug: the penalty's gradient is exact, and the converged planner gives the "
         f"same ratio): in our units rho = 60 moves Sigma_d by {abs(lever['dsigma_drho_rel']) * 60 * 100:.3f} %; the term only moves "
