@@ -26,7 +26,6 @@ import pathlib
 import platform
 import subprocess
 import sys
-import time
 
 from furuta_bench.interfaces import supports_of
 from furuta_bench.registry import controller_statuses
@@ -39,8 +38,8 @@ SCENARIOS = {"balance": "balance-v1", "swingup": "swingup-v1"}
 
 REDUCED_ARGS = ("--levels", "6", "--repetitions", "4", "--perturbation-episodes", "10")
 """The reduced level set: 6 levels per criterion (delay: the 5 whole-period levels), 4 repetitions per noise level, 10 pulse episodes."""
-REDUCED = {"nmpc", "nmpc_ipopt", "tvmpc_case_a", "tvmpc_case_b", "gp_mpc", "eic"}
-"""Controllers of 1 ms or more per tick (README suite table, `compute p99`): 748 ten-second episodes would take an hour each here."""
+REDUCED = {"mpc_osqp_sparse", "nmpc", "nmpc_ipopt", "tvmpc_case_a", "tvmpc_case_b", "gp_mpc", "eic"}
+"""Controllers of 1 ms or more per tick (README: MPC solve times, `compute p99`): 737 ten-second episodes would take an hour or more each here."""
 
 CRITERIA = ("model", "velocity_noise", "voltage_noise", "actuator_response", "delay", "perturbations")
 
@@ -78,14 +77,12 @@ def run_study(task: str, controller: str, work: pathlib.Path, workers: int) -> d
         "--out",
         str(out),
     ]
-    start = time.perf_counter()
     done = subprocess.run([sys.executable, "-P", "-m", "furuta_bench.cli", *command[1:]], check=False)
-    wall = time.perf_counter() - start
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(command)}: exit {done.returncode}")
     result = json.loads((out / "robustness.json").read_text())
     result["leaderboard_command"] = " ".join(command).replace(str(work), "DIR")
-    result["leaderboard_wall_time_s"] = wall
+    result["leaderboard_wall_time_s"] = result["wall_time_s"]  # the study's own clock (robustness.json)
     return result
 
 
@@ -165,6 +162,8 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(f"== {task}: {controller}", flush=True)
             result = run_study(task, controller, args.work, args.workers)
+            DATA.mkdir(parents=True, exist_ok=True)
+            saved.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")  # kept at once: a later crash loses no study
             if result["episodes_resumed"]:
                 print(f"   note: {result['episodes_resumed']} episodes resumed: the wall time covers the rest only", flush=True)
         results.setdefault(task, []).append(result)

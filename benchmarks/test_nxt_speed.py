@@ -4,9 +4,18 @@ Run:  pytest benchmarks/test_nxt_speed.py --benchmark-columns=min,median,mean,ma
 Compare the medians of one run (the machine is shared: ratios, not absolute times).
 Target (issue 12): runner <= 1.3x the bare loop for a 10 s servo-LQR episode (4 ms control,
 1 ms RK4, two wheel contacts). docs/nxt.md has the measured numbers.
+
+Besides the servo LQR (Kalman filter) and its cheap gyro-integration variant, two rows split the
+number: the same episode with the LQR's recorded commands replayed (the runner without the
+controller's compute; bit-identical trajectory) and the episode's physics alone (mj_step with the
+recorded voltages, no runner). The bare loop balances at rest, where the contact solver needs no
+iteration; the episode's robot moves, and its physics alone costs more than the bare loop.
 """
 
+import time
+
 import mujoco
+import numpy as np
 import pytest
 from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 
@@ -28,6 +37,27 @@ def bare_loop(plant: MujocoPlant, n_ticks: int, n_sub: int) -> None:
         mujoco.mj_step(plant.model, plant.data, nstep=n_sub)
 
 
+@pytest.fixture(scope="module")
+def recorded():
+    """The servo-LQR episode, recorded once."""
+    return run(SCENARIO, make_nxt_servo_lqr, 0)
+
+
+class _Replay:
+    """Returns the recorded commands, tick by tick (the controller's compute taken out)."""
+
+    def __init__(self, commands: np.ndarray) -> None:
+        self.commands = list(commands)
+        self.k = 0
+
+    def reset(self) -> None:
+        self.k = 0
+
+    def step(self, y, t) -> np.ndarray:
+        self.k += 1
+        return self.commands[self.k - 1]
+
+
 @pytest.mark.benchmark(group=GROUP)
 def test_nxt_bare_mj_step_loop(benchmark):
     plant = MujocoPlant("nxt")
@@ -42,8 +72,63 @@ def test_nxt_runner_servo_lqr_episode(benchmark):
 
 @pytest.mark.benchmark(group=GROUP)
 def test_nxt_runner_servo_lqr_gyro_integration_episode(benchmark):
-    """The same LQR with the firmware's cheap gyro-integration estimate: the runner's own overhead."""
+    """The same LQR with the firmware's cheap gyro-integration estimate."""
     trajectory = benchmark.pedantic(
         run, args=(SCENARIO, make_nxt_servo_lqr, 0), kwargs={"controller_options": {"estimator": "document"}}, rounds=10, warmup_rounds=1
     )
     assert trajectory.status == "completed"
+
+
+@pytest.mark.benchmark(group=GROUP)
+def test_nxt_runner_replayed_servo_lqr_commands(benchmark, recorded):
+    trajectory = benchmark.pedantic(run, args=(SCENARIO, lambda context: _Replay(recorded.u_cmd), 0), rounds=10, warmup_rounds=1)
+    assert np.array_equal(trajectory.x, recorded.x)  # the same episode
+
+
+@pytest.mark.benchmark(group=GROUP)
+def test_nxt_physics_of_the_servo_lqr_episode(benchmark, recorded):
+    plant = MujocoPlant("nxt", SCENARIO.true_params())
+    volts = list(recorded.u_applied)
+
+    def physics() -> np.ndarray:
+        plant.reset(SCENARIO.initial_state)
+        for v in volts:
+            plant.data.ctrl[:] = v
+            mujoco.mj_step(plant.model, plant.data, nstep=4)
+        return plant.state()
+
+    assert np.array_equal(benchmark.pedantic(physics, rounds=10, warmup_rounds=1), recorded.x[-1])
+
+
+@pytest.mark.benchmark(group="NXT runner / bare, paired (alternating, one pair per round)")
+def test_nxt_runner_to_bare_ratio_paired(benchmark):
+    """The ratios on a shared machine: each round times one bare loop, one servo-LQR episode and
+    one replayed episode back to back (the order rotating), so a change of load between the rows
+    above does not enter the ratios. ``extra_info``: the median of the per-round ratios."""
+    plant = MujocoPlant("nxt")
+    recorded = run(SCENARIO, make_nxt_servo_lqr, 0)
+    jobs = {
+        "bare": lambda: bare_loop(plant, 2500, 4),
+        "servo_lqr": lambda: run(SCENARIO, make_nxt_servo_lqr, 0),
+        "replayed": lambda: run(SCENARIO, lambda context: _Replay(recorded.u_cmd), 0),
+    }
+    rounds = []
+
+    def one_round(turn: list) -> None:
+        names = list(jobs)
+        names = names[turn[0] % 3 :] + names[: turn[0] % 3]
+        turn[0] += 1
+        timings = {}
+        for name in names:
+            start = time.perf_counter()
+            jobs[name]()
+            timings[name] = time.perf_counter() - start
+        rounds.append(timings)
+
+    benchmark.pedantic(one_round, args=([0],), rounds=9, warmup_rounds=1)
+    rounds = rounds[1:]  # the warm-up round
+    for name in ("servo_lqr", "replayed"):
+        median = float(np.median([r[name] / r["bare"] for r in rounds]))
+        benchmark.extra_info[f"{name}_ratio_median"] = median
+        print(f"\nNXT {name} / bare, paired over {len(rounds)} rounds: median {median:.3f}")
+    assert len(rounds) == 9

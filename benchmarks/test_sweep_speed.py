@@ -1,72 +1,182 @@
-"""Sweep throughput: the process pool against serial, and the Dask/Ray per-episode overhead (issue 13).
+"""Sweep throughput: the process pool against serial, its start-up, and the Dask/Ray per-episode overhead (issue 13).
 
 Episodes are 10 s LQR balance episodes (``qube/balance-v1`` with one true-plant ``mp`` each, no
-plot), run into fresh folders. Serial and process-pool rounds alternate, so a change in the
-machine's load hits both; the speedup of each round is serial wall time / pool wall time
-(the pool's start-up included; the serial process is warm after its first round, the pool's
-workers start cold every round). Reported (``extra_info`` and stdout): median and p99 of the
-per-round speedups, the per-episode wall times, and for Dask and Ray (one round each, with their
-cluster start-up excluded and included) the overhead per episode against serial.
+plot), run into fresh folders. Serial and 2-worker process-pool rounds alternate in one run, so a
+change in the machine's load hits both; each round has enough episodes (96 by default) that the
+pool's start-up (spawn + imports in each worker) is a small part of it. Measured per round:
+
+* the speedup ``serial wall / pool wall``, the pool's start-up included (the serial process is
+  warm after the first round, the pool's workers start cold every round);
+* the steady-state speedup: episodes per second between the 4th and the last finished episode
+  (read from the progress stream's timestamps), pool over serial: the pool's start-up excluded,
+  everything else (worker IPC, the client's commits) included;
+* the pool's start-up: time to its first finished episode minus one serial episode;
+* CPU seconds per episode: serial (the process) and pool (client + workers, from ``getrusage``);
+  on a loaded machine the wall-time ratios fall with the share of the cores the run gets, the
+  CPU per episode does not;
+* the 1-minute load average before and after the round (other sessions share the machine).
+
+Dask and Ray (one round each): per-episode overhead against the ideal ``serial / 2``, with their
+cluster started before the clock (``LocalCluster`` on loopback, ``ray.init``), so the number is
+the executor's own. ``FURUTA_SWEEP_EPISODES`` and ``FURUTA_SWEEP_ROUNDS`` change the sizes.
 
 Run: ``.venv/bin/pytest benchmarks/test_sweep_speed.py -s --benchmark-disable``.
 """
 
+import os
+import resource
 import time
 
 import numpy as np
 
 from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
 
-EPISODES = 48
-ROUNDS = 3
+EPISODES = int(os.environ.get("FURUTA_SWEEP_EPISODES", "96"))
+ROUNDS = int(os.environ.get("FURUTA_SWEEP_ROUNDS", "3"))
+WORKERS = 2
+SKIP = 4
+"""Finished episodes left out of the steady-state rate (the pool's warm-up)."""
 
 
 def episodes_of_round(round_index: int):
     # Distinct true pendulum masses in 0.020-0.028 kg (every episode balances; no two alike).
-    values = ",".join(f"{0.020 + 0.008 * (round_index * EPISODES + i) / ((ROUNDS + 1) * EPISODES):.6f}" for i in range(EPISODES))
+    values = ",".join(f"{0.020 + 0.008 * (round_index * EPISODES + i) / ((ROUNDS + 3) * EPISODES):.6f}" for i in range(EPISODES))
     return build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid([f"mp={values}"])))
 
 
-def timed(episodes, out, **kwargs):
+class Clock:
+    """A progress stream that keeps the time of every finished episode (one ``[i/N] ...`` line each)."""
+
+    def __init__(self) -> None:
+        self.times: list[float] = []
+
+    def write(self, text: str) -> None:
+        if text.startswith("["):
+            self.times.append(time.perf_counter())
+
+    def flush(self) -> None:
+        pass
+
+
+def cpu_seconds() -> tuple[float, float]:
+    """(this process, its waited-for children) user + system CPU seconds."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime, children.ru_utime + children.ru_stime
+
+
+def timed(episodes, out, **kwargs) -> dict:
+    clock = Clock()
+    load_before = os.getloadavg()[0]
+    cpu_before = cpu_seconds()
     started = time.perf_counter()
-    result = run_sweep(episodes, out, progress=None, **kwargs)
+    result = run_sweep(episodes, out, progress=clock, **kwargs)
+    wall = time.perf_counter() - started
+    cpu_after = cpu_seconds()
     assert result.ran == len(episodes) and all(e["status"] == "completed" for e in result.episodes)
-    return time.perf_counter() - started, [e["wall_time_s"] for e in result.episodes]
+    times = clock.times
+    assert len(times) == len(episodes)
+    return {
+        "wall_s": wall,
+        "first_s": times[0] - started,
+        "steady_rate": (len(times) - 1 - SKIP) / (times[-1] - times[SKIP]),
+        "cpu_per_episode_s": (cpu_after[0] - cpu_before[0] + cpu_after[1] - cpu_before[1]) / len(episodes),
+        "episode_walls": [e["wall_time_s"] for e in result.episodes],
+        "load": (load_before, os.getloadavg()[0]),
+    }
+
+
+def summary(values) -> dict:
+    return {"median": float(np.median(values)), "p99": float(np.percentile(values, 99)), "min": float(np.min(values))}
 
 
 def test_process_pool_speedup_and_cluster_overhead(benchmark, tmp_path):
-    speedups, serial_episode, pool_episode, serial_rounds = [], [], [], []
+    rounds = []
     for r in range(ROUNDS):
         episodes = episodes_of_round(r)
-        serial_s, serial_walls = timed(episodes, tmp_path / f"serial{r}", executor="serial")
-        pool_s, pool_walls = timed(episodes, tmp_path / f"pool{r}", executor="processes", workers=2)
-        speedups.append(serial_s / pool_s)
-        serial_rounds.append(serial_s)
-        serial_episode += serial_walls
-        pool_episode += pool_walls
+        serial = timed(episodes, tmp_path / f"serial{r}", executor="serial")
+        pool = timed(episodes, tmp_path / f"pool{r}", executor="processes", workers=WORKERS)
+        row = {
+            "speedup": serial["wall_s"] / pool["wall_s"],
+            "steady_speedup": pool["steady_rate"] / serial["steady_rate"],
+            "pool_startup_s": pool["first_s"] - serial["wall_s"] / len(episodes),
+            "serial_cpu_per_episode_s": serial["cpu_per_episode_s"],
+            "pool_cpu_per_episode_s": pool["cpu_per_episode_s"],
+            "serial_episodes_per_s": len(episodes) / serial["wall_s"],
+            "pool_episodes_per_s": len(episodes) / pool["wall_s"],
+            "load_1min": [*serial["load"], *pool["load"]],
+            "serial_episode_walls": serial["episode_walls"],
+            "pool_episode_walls": pool["episode_walls"],
+        }
+        rounds.append(row)
+        print(
+            f"round {r}: serial {serial['wall_s']:.1f} s, pool {pool['wall_s']:.1f} s -> {row['speedup']:.2f}x "
+            f"(steady state {row['steady_speedup']:.2f}x, pool start-up {row['pool_startup_s']:.1f} s); CPU per episode "
+            f"serial {row['serial_cpu_per_episode_s'] * 1e3:.0f} ms, pool {row['pool_cpu_per_episode_s'] * 1e3:.0f} ms; "
+            f"load {' -> '.join(f'{v:.1f}' for v in row['load_1min'])}",
+            flush=True,
+        )
     overhead = {}
     for executor in ("dask", "ray"):
-        episodes = episodes_of_round(ROUNDS)
-        serial_s, _ = timed(episodes, tmp_path / f"serial-{executor}", executor="serial")
-        total_s, walls = timed(episodes, tmp_path / executor, executor=executor, workers=2)
-        # Ideal 2-worker time = serial / 2; the excess per episode, with the cluster's start-up in it.
-        overhead[executor] = {"per_episode_s_with_startup": (total_s - serial_s / 2) / len(episodes), "serial_episode_s": serial_s / len(episodes)}
+        episodes = episodes_of_round(ROUNDS + (executor == "ray"))
+        serial = timed(episodes, tmp_path / f"serial-{executor}", executor="serial")
+        with _cluster(executor) as address:
+            total = timed(episodes, tmp_path / executor, executor=executor, workers=WORKERS, address=address)
+        overhead[executor] = {
+            "per_episode_overhead_s": (total["wall_s"] - serial["wall_s"] / WORKERS) / len(episodes),
+            "serial_episode_s": serial["wall_s"] / len(episodes),
+            "overhead_fraction_of_serial_episode": (total["wall_s"] - serial["wall_s"] / WORKERS) / serial["wall_s"],
+            "load_1min": [*serial["load"], *total["load"]],
+        }
+        print(f"{executor}: {overhead[executor]}", flush=True)
     info = {
         "episodes_per_round": EPISODES,
         "rounds": ROUNDS,
-        "speedup_median": float(np.median(speedups)),
-        "speedup_p99": float(np.percentile(speedups, 99)),
-        "speedup_min": float(np.min(speedups)),
-        "speedups": [float(s) for s in speedups],
-        "serial_episode_wall_s_median": float(np.median(serial_episode)),
-        "serial_episode_wall_s_p99": float(np.percentile(serial_episode, 99)),
-        "pool_episode_wall_s_median": float(np.median(pool_episode)),
-        "pool_episode_wall_s_p99": float(np.percentile(pool_episode, 99)),
+        "workers": WORKERS,
+        "speedup": summary([r["speedup"] for r in rounds]),
+        "steady_speedup": summary([r["steady_speedup"] for r in rounds]),
+        "pool_startup_s": summary([r["pool_startup_s"] for r in rounds]),
+        "serial_cpu_per_episode_s": summary([r["serial_cpu_per_episode_s"] for r in rounds]),
+        "pool_cpu_per_episode_s": summary([r["pool_cpu_per_episode_s"] for r in rounds]),
+        "serial_episode_wall_s": summary([w for r in rounds for w in r["serial_episode_walls"]]),
+        "pool_episode_wall_s": summary([w for r in rounds for w in r["pool_episode_walls"]]),
+        "load_1min": [r["load_1min"] for r in rounds],
         "cluster_overhead": overhead,
-        # Without the pool's start-up (spawn + imports in each worker): 2 workers at their per-episode pace.
-        "steady_state_speedup": float(2 * np.median(serial_episode) / np.median(pool_episode)),
     }
     benchmark.extra_info.update(info)
     print(info)
     benchmark.pedantic(lambda: None, rounds=1, iterations=1)  # the numbers are in extra_info
-    assert len(speedups) == ROUNDS and all(np.isfinite(speedups))
+    assert len(rounds) == ROUNDS and all(np.isfinite(r["speedup"]) and r["steady_speedup"] > 0 for r in rounds)
+
+
+class _cluster:
+    """A running Dask LocalCluster (its scheduler's address) or a local Ray (None: run_sweep joins it)."""
+
+    def __init__(self, executor: str) -> None:
+        self.executor = executor
+
+    def __enter__(self):
+        from furuta_bench.sweeps.executors import BLAS_ENV
+
+        if self.executor == "dask":
+            import dask
+            from distributed import LocalCluster
+
+            self._config = dask.config.set({"distributed.scheduler.allowed-failures": 1, "distributed.worker.daemon": False})
+            self._config.__enter__()
+            self._cluster = LocalCluster(
+                n_workers=WORKERS, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None, env=dict(BLAS_ENV), silence_logs=40
+            )
+            return self._cluster.scheduler_address
+        import ray
+
+        ray.init(num_cpus=WORKERS, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1", configure_logging=False)
+        return None
+
+    def __exit__(self, *exc) -> None:
+        if self.executor == "dask":
+            self._cluster.close()
+            self._config.__exit__(None, None, None)
+        else:
+            import ray
+
+            ray.shutdown()

@@ -17,7 +17,7 @@ import dataclasses
 
 import numpy as np
 import scipy.linalg
-from furuta_controllers._model import upright_model, wrap
+from furuta_controllers._model import FURUTA, upright_model, wrap
 from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.compose import WithObserver
 from furuta_controllers.lqr import LQR, LQRSettings
@@ -108,3 +108,4 @@ def make_lqr_kalman(context: ControllerContext) -> WithObserver:
 
 
 make_lqr_kalman.settings_type = LQRKalmanSettings
+make_lqr_kalman.supports = FURUTA

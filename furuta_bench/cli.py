@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import pathlib
+import shlex
 import shutil
 import sys
 from collections.abc import Sequence
@@ -400,7 +401,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    args.command_line = "furuta-bench " + " ".join(shlex.quote(a) for a in argv)  # recorded in the results of sweep and robustness
     from furuta_bench.mujoco_log import route_mujoco_log_to_logging
 
     route_mujoco_log_to_logging()  # no MUJOCO_LOG.TXT in the current directory when a simulation blows up

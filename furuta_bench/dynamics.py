@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.signal
+import scipy.linalg
 
 from furuta_bench.errors import ConfigError
 from furuta_bench.params import FurutaParams
@@ -209,5 +209,8 @@ def discretize_zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray,
     if not dt > 0.0:
         raise ConfigError(f"discretisation period must be > 0 s, got {dt!r}")
     n, m = B.shape
-    Ad, Bd, *_ = scipy.signal.cont2discrete((A, B, np.eye(n), np.zeros((n, m))), dt, method="zoh")
-    return np.asarray(Ad), np.asarray(Bd)
+    # The matrix exponential of the augmented system [[A, B], [0, 0]] (what scipy.signal.cont2discrete
+    # computes for method="zoh", bit for bit), without importing scipy.signal (a second of start-up).
+    augmented = np.vstack((np.hstack((A, B)), np.zeros((m, n + m))))
+    exponential = scipy.linalg.expm(dt * augmented)[:n, :]
+    return np.asarray(exponential[:, :n]), np.asarray(exponential[:, n:])

@@ -16,17 +16,17 @@ its instability warnings, which would otherwise be followed by a silent reset.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Mapping
 from typing import Protocol
 
 import mujoco
 import numpy as np
-import scipy.integrate
 
 from furuta_bench.dynamics import FurutaDynamics
 from furuta_bench.errors import ConfigError
 from furuta_bench.events import Event, Status
-from furuta_bench.mjcf import ModelOptions, load_model
+from furuta_bench.mjcf import ModelOptions, compiled_model
 from furuta_bench.mujoco_log import route_mujoco_log_to_logging
 from furuta_bench.params import FurutaParams
 
@@ -89,8 +89,30 @@ def _instability_warnings(data: mujoco.MjData) -> int:
     return int(data.warning.number[_WARNING_SLICE].sum())
 
 
+_BOUND_CODECS: dict[tuple[int, str], tuple[weakref.ref, object]] = {}
+_BOUND_CODECS_LIMIT = 64
+
+
+def _bound_codec(device, model: mujoco.MjModel):
+    """The device's state codec bound to ``model``, once per shared compiled model (binding the
+    NXT's codec settles its contact first). Entries hold the model weakly: one whose model is gone
+    (evicted from the compile cache) is bound anew, never mistaken for another at the same id."""
+    key = (id(model), device.name)
+    entry = _BOUND_CODECS.get(key)
+    if entry is None or entry[0]() is not model:
+        if len(_BOUND_CODECS) >= _BOUND_CODECS_LIMIT:
+            _BOUND_CODECS.clear()
+        entry = _BOUND_CODECS[key] = (weakref.ref(model), device.mujoco_state.bind(model))
+    return entry[1]
+
+
 class MujocoPlant:
-    """A device's MJCF model, stepped with ``mj_step`` at the model's timestep."""
+    """A device's MJCF model, stepped with ``mj_step`` at the model's timestep.
+
+    ``model`` is the process's cached compile for these parameters and options
+    (:func:`furuta_bench.mjcf.compiled_model`), shared by every plant built the same way, so it is
+    read-only (``load_model`` gives a private copy to edit); ``data`` is the plant's own.
+    """
 
     def __init__(
         self,
@@ -103,18 +125,26 @@ class MujocoPlant:
         from furuta_bench.devices import get_device
 
         self.device = get_device(plant)
-        self.model, self.params = load_model(plant, params, overrides=overrides, options=options)
+        base = params if params is not None else self.device.params
+        self.params = base.replace(overrides) if overrides else base
+        self.model = compiled_model(plant, self.params, options)  # shared with every plant of these parameters: read-only
         self.data = mujoco.MjData(self.model)
         self.timestep = float(self.model.opt.timestep)
         self.plant = plant
-        self._codec = self.device.mujoco_state.bind(self.model)
+        self._codec = _bound_codec(self.device, self.model)
         self._cached: tuple[float, np.ndarray] | None = None
         self._warnings_seen = 0
         self._actuators = np.array([self._id(mujoco.mjtObj.mjOBJ_ACTUATOR, name) for name in self.device.inputs], dtype=int)
         self._single_actuator = self.model.nu == 1 and len(self._actuators) == 1
+        self._all_actuators = self._actuators.tolist() == list(range(self.model.nu))  # in order: a slice, not fancy indexing
         self._torque_dofs = np.array(
             [self.model.jnt_dofadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, d.joint)] for d in self.device.disturbances], dtype=int
         )
+        # Live views into MjData (its buffers never move), resolved once instead of on every step.
+        self._ctrl = self.data.ctrl
+        self._qfrc_applied = self.data.qfrc_applied
+        self._warning_counts = self.data.warning.number[_WARNING_SLICE]
+        self._torques_held = False
 
     def _id(self, kind: mujoco.mjtObj, name: str) -> int:
         index = mujoco.mj_name2id(self.model, kind, name)
@@ -128,6 +158,7 @@ class MujocoPlant:
         self._codec.write(self.data, x)
         mujoco.mj_forward(self.model, self.data)
         self._cached = None
+        self._torques_held = False
         self._warnings_seen = _instability_warnings(self.data)
 
     def state(self) -> np.ndarray:
@@ -141,13 +172,20 @@ class MujocoPlant:
     def advance(self, inputs: np.ndarray, n_steps: int, torques: np.ndarray | None = None) -> Event | None:
         data = self.data
         if self._single_actuator:
-            data.ctrl[0] = inputs[0]
+            self._ctrl[0] = inputs[0]
+        elif self._all_actuators:
+            self._ctrl[:] = inputs
         else:
-            data.ctrl[self._actuators] = inputs
-        data.qfrc_applied[self._torque_dofs] = 0.0 if torques is None else torques
+            self._ctrl[self._actuators] = inputs
+        if torques is not None:
+            self._qfrc_applied[self._torque_dofs] = torques
+            self._torques_held = True
+        elif self._torques_held:  # None: no torques (written once, not on every quiet step)
+            self._qfrc_applied[self._torque_dofs] = 0.0
+            self._torques_held = False
         t_start = data.time
         mujoco.mj_step(self.model, data, nstep=n_steps)
-        warnings = _instability_warnings(data)
+        warnings = sum(self._warning_counts.tolist())
         if warnings != self._warnings_seen:  # counted once per advance: the count after the last one is kept
             self._warnings_seen = warnings
             self._cached = None
@@ -220,7 +258,7 @@ def make_plant(plant: str, params, simulator: str, timestep: float | None) -> Mu
     """The plant a scenario's ``simulator`` setting names: ``mujoco``, ``analytic`` or ``analytic:VARIANT``."""
     kind, _, variant = simulator.partition(":")
     if kind == "mujoco" and not variant:
-        return MujocoPlant(plant, params, options=ModelOptions(timestep=timestep))
+        return MujocoPlant(plant, params, options=ModelOptions(timestep=timestep, visual=False))  # physics only: rendering loads its own
     if kind == "analytic":
         return AnalyticPlant(plant, params, variant=variant or None, timestep=timestep)
     raise ConfigError(f"simulator: expected mujoco, analytic or analytic:VARIANT, got {simulator!r}")
@@ -257,6 +295,8 @@ class OdePlant:
         v_max = self.params.V_max
         v = min(max(float(inputs[0]), -v_max), v_max)
         f = self.dynamics.f
+        import scipy.integrate  # here, not at the top: a sweep worker that never builds this plant skips the import
+
         solution = scipy.integrate.solve_ivp(
             lambda _t, x: f(x, v),
             (0.0, n_steps * self.timestep),

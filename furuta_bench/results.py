@@ -13,10 +13,19 @@ folder beside the target and swapped in when complete, so a folder holds either 
 nothing; ``metrics.json`` records the size and sha256 of every output file, and resume trusts a
 folder only when they match. :func:`clean_output_dir` removes what a killed run left behind.
 Every results JSON carries :data:`SCHEMA_VERSION`.
+
+Durability: the swap is what makes a folder whole or absent when the writing process dies
+(SIGINT, SIGKILL: the kernel keeps every byte it was given). Files inside a staging folder
+therefore need no temporary file and no fsync of their own (:func:`write_staged_json`); a sweep
+asks the kernel to write its folder to disk once, at its end (:func:`flush_to_disk`). Should the
+machine itself go down before the kernel wrote a folder back, the folder's recorded sizes and
+hashes do not match and resume runs that episode again: a result is never trusted half-written.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import hashlib
 import json
 import os
@@ -24,7 +33,7 @@ import pathlib
 import shutil
 from collections.abc import Mapping
 
-from furuta_bench.io import remove_stale_temporaries, safe_name
+from furuta_bench.io import json_safe, remove_stale_temporaries, safe_name
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -33,7 +42,9 @@ __all__ = [
     "file_record",
     "verified_metrics",
     "staging_dir",
+    "write_staged_json",
     "commit_staging",
+    "flush_to_disk",
     "clean_output_dir",
 ]
 
@@ -100,6 +111,13 @@ def staging_dir(target: pathlib.Path) -> pathlib.Path:
     return staging
 
 
+def write_staged_json(path: pathlib.Path, obj: object) -> pathlib.Path:
+    """Write ``obj`` into a file of a staging folder, formatted as :func:`furuta_bench.io.write_json_atomic`
+    does (indented, sorted keys, NaN -> null); no temporary file or fsync: the folder is swapped in whole."""
+    path.write_text(json.dumps(json_safe(obj), indent=2, sort_keys=True, allow_nan=False) + "\n", encoding="utf-8")
+    return path
+
+
 def commit_staging(staging: pathlib.Path, target: pathlib.Path) -> pathlib.Path:
     """Swap a complete staging folder in for ``target`` (the same run's older outputs go)."""
     replaced = None
@@ -110,6 +128,24 @@ def commit_staging(staging: pathlib.Path, target: pathlib.Path) -> pathlib.Path:
     if replaced is not None:
         shutil.rmtree(replaced, ignore_errors=True)
     return target
+
+
+def flush_to_disk(directory: pathlib.Path) -> None:
+    """Ask the kernel to write the file system holding ``directory`` to disk now (Linux ``syncfs``,
+    else ``os.sync``); best effort: a platform without either keeps the kernel's own write-back."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
+        if libc.syncfs(fd) != 0:
+            raise OSError(ctypes.get_errno(), "syncfs")
+    except (OSError, AttributeError, TypeError):
+        if hasattr(os, "sync"):
+            os.sync()
+    finally:
+        os.close(fd)
 
 
 def clean_output_dir(directory: pathlib.Path) -> None:

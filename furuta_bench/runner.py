@@ -128,13 +128,20 @@ def command_error(u, n_inputs: int) -> str | None:
     if not isinstance(u, np.ndarray) or u.shape != (n_inputs,) or u.dtype.kind not in "fiu":
         shape = getattr(u, "shape", None)
         return f"step() must return a real array of shape ({n_inputs},), got {type(u).__name__} with shape {shape}: {u!r}"
-    if not np.all(np.isfinite(u)):
-        return f"step() returned a non-finite command {u!r}"
+    for value in u.tolist():  # (plain floats: numpy's isfinite costs more than the loop for a few entries)
+        if not -math.inf < value < math.inf:  # also true for NaN
+            return f"step() returned a non-finite command {u!r}"
     return None
 
 
 class EpisodeLoop:
-    """One episode's loop, in three parts short enough to read at once: setup, tick, finish."""
+    """One episode's loop, in three parts short enough to read at once: setup, tick, finish.
+
+    Everything constant over the episode is resolved here once (bound methods, the watchdogs'
+    indices and limits, the disturbance schedule as per-tick Python floats and torque rows), so
+    a tick is plain float arithmetic around the controller's and the plant's calls, and writes
+    its record into preallocated arrays.
+    """
 
     def __init__(
         self,
@@ -166,31 +173,44 @@ class EpisodeLoop:
         self.hold = scenario.deadline == "hold"
         self.busy_until = 0  # deadline = "hold": no step call before this tick
         self.late: tuple[int, object] | None = None  # (tick, command) of a late step's output
-        self.previous_v = 0.0 if device.n_inputs == 1 else np.zeros(device.n_inputs)
+        self.n_inputs = n_inputs = device.n_inputs
+        self._single = n_inputs == 1
+        self.previous_v = 0.0 if self._single else [0.0] * n_inputs
 
         self.times = np.arange(n + 1) * T
         self.reference = np.asarray(self.context.reference(self.times), dtype=float)
         profiles = disturbance_profiles(scenario, n)
         self.v_dist = profiles["voltage"]
         self.torques = np.column_stack([profiles[d.kind] for d in device.disturbances]) if device.disturbances else np.zeros((n, 0))
+        # Per tick: the added volts as a float, the torque row or None when it is all zero (the plant then holds none).
+        self._v_dist = self.v_dist.tolist()
+        self._torque_rows: list[np.ndarray | None] = [None] * n
+        for k in np.flatnonzero(self.torques.any(axis=1)).tolist():
+            self._torque_rows[k] = self.torques[k]
         self.v_limit = self.context.voltage_limit
         self.watchdogs = [(device.index(w.channel), w) for w in scenario.watchdogs()]
-        self.n_inputs = device.n_inputs
-        self.pending: list = [0.0 if self.n_inputs == 1 else np.zeros(self.n_inputs)] * scenario.actuator.delay_periods
-        self.inputs = np.zeros(self.n_inputs)
+        self._watchdog_limits = tuple((index, w.limit) for index, w in self.watchdogs)
+        self.pending: list = [0.0 if self._single else [0.0] * n_inputs] * scenario.actuator.delay_periods
+        self.inputs = np.zeros(n_inputs)
         self.input_model = device.input_model
         self.true_params = self.plant.params
 
         n_y = len(device.measurement_labels)
         self.X = np.full((n + 1, device.n_state), np.nan)
         self.Y = np.full((n, n_y), np.nan)
-        self.U_cmd = np.full((n, self.n_inputs), np.nan)
-        self.U = np.full((n, self.n_inputs), np.nan)
+        self.U_cmd = np.full((n, n_inputs), np.nan)
+        self.U = np.full((n, n_inputs), np.nan)
         self.C = np.full(n, np.nan)
         self.internals: dict[str, np.ndarray] = {}
+        self._internal_keys: tuple = ()  # the names of the last internals() call, and their columns
+        self._internal_columns: list[np.ndarray] = []
+        self._internal_ticks: list[int] = []  # ticks and float values kept for the columns
+        self._internal_rows: list[tuple[float, ...]] = []
 
         self.plant.reset(scenario.initial_state)
         self.sensor.reset(np.asarray(scenario.initial_state, dtype=float))
+        self._state, self._measure, self._advance = self.plant.state, self.sensor.measure, self.plant.advance
+        self._step = self.controller.step if self.controller is not None else None
 
     def _build(self, make_controller) -> Controller | None:
         """The controller from its factory, reset; None (and the episode ended) when either raised."""
@@ -223,57 +243,86 @@ class EpisodeLoop:
                 return Event(t, watchdog.status, f"|{watchdog.channel}| = {value:.3f} {unit} > {watchdog.limit:.3f} {unit}")
         return None
 
-    def _command(self, y: np.ndarray, t: float):
-        """The controller's output and its compute time; None for the output when it faulted."""
-        clock = time.perf_counter_ns
-        start = clock()
-        try:
-            u = self.controller.step(y, t)
-        except BaseException as error:  # a crashing controller is a result, not a crashed benchmark
-            if isinstance(error, KeyboardInterrupt) and is_real_interrupt():
-                raise
-            elapsed = (clock() - start) * 1e-9
-            return None, elapsed, f"step() raised {type(error).__name__}: {error}"
-        elapsed = (clock() - start) * 1e-9
-        problem = command_error(u, self.n_inputs)
-        return (None, elapsed, problem) if problem else (u, elapsed, None)
-
     def _log_internals(self, k: int) -> str | None:
+        """Record the controller's internals of tick ``k``. A tick whose names are the last tick's,
+        each value a float, is kept as a row and written to the columns in one go later
+        (:meth:`_flush_internals`); anything else is written value by value at once (where a
+        value that is no number raises, and so faults, as before)."""
         try:
-            for key, value in self.internals_of().items():
-                column = self.internals.get(key)
-                if column is None:
-                    column = self.internals[key] = np.full(self.n, np.nan)
-                column[k] = value
+            values = self.internals_of()
+            if type(values) is dict and not values and not self._internal_keys:  # nothing exposed, as last tick
+                return None
+            items = values.items()
+            keys = tuple(values)
+            if keys == self._internal_keys:
+                row = tuple(values.values())
+                for value in row:
+                    if type(value) is not float:
+                        break
+                else:
+                    self._internal_ticks.append(k)
+                    self._internal_rows.append(row)
+                    return None
+                self._flush_internals()
+                for column, value in zip(self._internal_columns, row):
+                    column[k] = value
+            else:
+                self._flush_internals()
+                columns, used = self.internals, []
+                for key, value in items:
+                    column = columns.get(key)
+                    if column is None:
+                        column = columns[key] = np.full(self.n, np.nan)
+                    used.append(column)
+                    column[k] = value
+                self._internal_keys, self._internal_columns = keys, used
         except Exception as error:
             return f"internals() failed: {type(error).__name__}: {error}"
         return None
 
+    def _flush_internals(self) -> None:
+        """Write the kept rows of internals into their columns."""
+        if self._internal_rows:
+            ticks, block = np.array(self._internal_ticks), np.array(self._internal_rows)
+            for j, column in enumerate(self._internal_columns):
+                column[ticks] = block[:, j]
+            self._internal_ticks, self._internal_rows = [], []
+
     def _actuate(self, u, k: int):
-        """Saturate, delay, add the voltage disturbance and clamp: the voltage(s) on the terminals."""
-        v_limit = self.v_limit
-        if self.n_inputs == 1:
-            u = min(max(float(u), -v_limit), v_limit)
+        """Saturate, delay, add the voltage disturbance and clamp: the voltage(s) on the terminals
+        (a float for a one-input device, else a list of floats; ``u`` passed :func:`command_error`).
+        Each clamp is ``min(max(u, -limit), limit)``, written out (no call per value)."""
+        high = self.v_limit
+        low = -high
+        added = self._v_dist[k]
+        if self._single:
+            u = float(u)
+            u = low if u < low else high if u > high else u
             if self.pending:
                 self.pending.append(u)
                 u = self.pending.pop(0)
-            return min(max(u + self.v_dist[k], -v_limit), v_limit)
-        u = np.clip(np.asarray(u, dtype=float), -v_limit, v_limit)
+            u += added
+            return low if u < low else high if u > high else u
+        saturated = [low if value < low else high if value > high else value for value in u.tolist()]
         if self.pending:
-            self.pending.append(u)
-            u = self.pending.pop(0)
-        return np.clip(u + self.v_dist[k], -v_limit, v_limit)
+            self.pending.append(saturated)
+            saturated = self.pending.pop(0)
+        out = []
+        for value in saturated:
+            value += added
+            out.append(low if value < low else high if value > high else value)
+        return out
 
     def observe(self, k: int) -> np.ndarray | None:
         """Tick ``k``'s first half: read the state, check the watchdogs, measure. None when the
         episode has ended (a watchdog tripped). Drivers other than :meth:`tick` (the Gymnasium
         environment) call this, then :meth:`apply`."""
-        x = self.X[k] = self.plant.state()
-        tripped = self._tripped(x, k * self.T)
-        if tripped is not None:
-            self._stop(tripped, k)
-            return None
-        y = self.Y[k] = self.sensor.measure(x)
+        x = self.X[k] = self._state()
+        for index, limit in self._watchdog_limits:
+            if abs(float(x[index])) > limit:
+                self._stop(self._tripped(x, k * self.T), k)
+                return None
+        y = self.Y[k] = self._measure(x)
         return y
 
     def apply(self, k: int, u, fault: str | None = None, *, checked: bool = False) -> bool:
@@ -282,13 +331,14 @@ class EpisodeLoop:
         False when the episode has ended. ``checked``: ``u`` already passed :func:`command_error`."""
         if fault is None and not checked:
             fault = command_error(u, self.n_inputs)
-        self.U_cmd[k] = np.nan if fault is not None else u
         if fault is None:
-            v = self._actuate(u, k)
-        else:  # the fault guard: 0 V at once (nothing queued is applied), and the episode ends
-            self._stop(Event(k * self.T, Status.CONTROLLER_FAULT, fault + ("; 0 V applied" if "non-finite" in fault else "")), k + 1)
-            v = 0.0 if self.n_inputs == 1 else np.zeros(self.n_inputs)
-        return self._drive(k, v) and fault is None
+            self.U_cmd[k] = u
+            return self._drive(k, self._actuate(u, k))
+        # the fault guard: 0 V at once (nothing queued is applied), and the episode ends
+        self.U_cmd[k] = np.nan
+        self._stop(Event(k * self.T, Status.CONTROLLER_FAULT, fault + ("; 0 V applied" if "non-finite" in fault else "")), k + 1)
+        self._drive(k, 0.0 if self._single else [0.0] * self.n_inputs)
+        return False
 
     def tick(self, k: int) -> bool:
         """Run control tick ``k`` with the controller; False when the episode has ended."""
@@ -297,14 +347,27 @@ class EpisodeLoop:
             return False
         if self.hold and k < self.busy_until:  # deadline = "hold": still computing
             return self._apply_held(k)
-        u, self.C[k], fault = self._command(y, k * self.T)
-        self.U_cmd[k] = np.nan if u is None else u
+        clock = time.perf_counter_ns
+        start = clock()
+        try:
+            u = self._step(y, k * self.T)
+        except BaseException as error:  # a crashing controller is a result, not a crashed benchmark
+            if isinstance(error, KeyboardInterrupt) and is_real_interrupt():
+                raise
+            elapsed = self.C[k] = (clock() - start) * 1e-9
+            u, fault = None, f"step() raised {type(error).__name__}: {error}"
+        else:
+            elapsed = self.C[k] = (clock() - start) * 1e-9
+            fault = command_error(u, self.n_inputs)
+            if fault is not None:
+                u = None
         if self.internals_of is not None:
             internals_fault = self._log_internals(k)
             if internals_fault and fault is None:
                 u, fault = None, internals_fault
-        if fault is None and self.hold and self.C[k] > self.T:
-            missed = math.ceil(self.C[k] / self.T) - 1
+        if fault is None and self.hold and elapsed > self.T:
+            self.U_cmd[k] = u
+            missed = math.ceil(elapsed / self.T) - 1
             self.late, self.busy_until = (k + missed, u), k + missed + 1
             return self._apply_held(k)
         return self.apply(k, u, fault, checked=True)
@@ -321,12 +384,15 @@ class EpisodeLoop:
     def _drive(self, k: int, v) -> bool:
         """Put ``v`` on the motor(s) through the input model and advance the plant one period."""
         inputs = self.inputs
-        inputs[:] = v
         self.previous_v = v
-        if self.input_model is not None:
-            inputs[:] = self.input_model(inputs.copy(), self.true_params)
+        if self.input_model is not None:  # it gets its own array of the volts
+            inputs[:] = self.input_model(np.array((v,) if self._single else v), self.true_params)  # v: floats
+        elif self._single:
+            inputs[0] = v
+        else:
+            inputs[:] = v
         self.U[k] = inputs
-        diverged = self.plant.advance(inputs, self.n_sub, self.torques[k])
+        diverged = self._advance(inputs, self.n_sub, self._torque_rows[k])
         if diverged is not None and not self.ended:
             self._stop(Event((k + 1) * self.T, Status.DIVERGED, diverged.detail), k + 1)
         return not self.ended
@@ -334,6 +400,7 @@ class EpisodeLoop:
     # --- the end ---------------------------------------------------------------------------------
     def finish(self) -> Trajectory:
         """Record the last state, check it, and build the Trajectory."""
+        self._flush_internals()
         ticks = self.ticks
         x_end = self.X[ticks] = self.plant.state()
         if self.status == Status.COMPLETED:

@@ -126,18 +126,24 @@ class EncoderSensor:
         return angles
 
     def measure(self, x) -> np.ndarray:
-        """Measurement for true state ``x``; advances the velocity filters by one period."""
-        angles = self._angles(x)
+        """Measurement for true state ``x``; advances the velocity filters by one period.
+
+        (Plain floats throughout: it runs every control tick, and numpy's per-call cost exceeds
+        the arithmetic for a handful of entries; the numbers are those of the array form.)"""
+        values = x.tolist() if type(x) is np.ndarray else [float(v) for v in x]
+        angles = [round(value / r) * r if r else value for value, r in zip(values, self._resolutions)]
         n = self._n
+        if self._noise:
+            for i, draw in enumerate(self._rng.normal(0.0, self._noise, n).tolist()):
+                angles[i] += draw
         if self._mode == "ideal":
-            return np.array([*angles, *(float(v) for v in x[n : 2 * n])])
+            return np.array(angles + values[n : 2 * n])
         if self._mode == "none":
-            return np.array([*angles, *([math.nan] * n)])
-        a, gain, previous, velocity = self._a, self._gain, self._previous, self._velocity
-        for i in range(n):
-            velocity[i] = a * velocity[i] + gain * (angles[i] - previous[i])
-            previous[i] = angles[i]
-        return np.array([*angles, *velocity])
+            return np.array(angles + [math.nan] * n)
+        a, gain = self._a, self._gain
+        velocity = self._velocity = [a * v + gain * (angle - previous) for v, angle, previous in zip(self._velocity, angles, self._previous)]
+        self._previous = angles
+        return np.array(angles + velocity)
 
 
 class Sensor(EncoderSensor):

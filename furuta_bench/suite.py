@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import io
 import json
 import pathlib
@@ -21,7 +22,7 @@ import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 
-from furuta_bench.controller_specs import ControllerSpec, resolve_controller
+from furuta_bench.controller_specs import ControllerSpec, check_supports, resolve_controller
 from furuta_bench.errors import ConfigError
 from furuta_bench.frozen import FrozenMap
 from furuta_bench.interrupts import watch_sigint
@@ -108,14 +109,17 @@ class Episode:
         object.__setattr__(self, "controller_options", FrozenMap(self.controller_options))
         object.__setattr__(self, "settings", FrozenMap(self.settings))
 
-    @property
+    # The key and the folder name are computed once per episode object (hashing the scenario's
+    # data takes a few ms and a sweep asks for them several times); the episode is frozen, and a
+    # pickled episode carries them to its worker.
+    @functools.cached_property
     def key(self) -> str:
         options = controller_options(self.scenario, self.controller_options, self.controller)
         if self.source_sha256:
             options["__source_sha256__"] = self.source_sha256
         return run_key(self.scenario.spec_hash(), self.controller, options, self.seed)
 
-    @property
+    @functools.cached_property
     def directory_name(self) -> str:
         return folder_name(self.scenario.id, self.controller, self.seed, self.key)
 
@@ -145,11 +149,13 @@ def prepare_episode(
     options: Mapping[str, object] | None = None,
     settings: Mapping[str, object] | None = None,
 ) -> tuple[Episode, ControllerSpec]:
-    """Validate an episode before anything touches the disk: the seed, and the controller's options
-    (its factory is built once with the real context: a bad option is a ConfigError now)."""
+    """Validate an episode before anything touches the disk: the seed, the device (the controller
+    must declare it: :func:`~furuta_bench.controller_specs.check_supports`), and the controller's
+    options (its factory is built once with the real context: a bad option is a ConfigError now)."""
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"--seed: expected a whole number >= 0, got {seed!r}")
     spec = controller if isinstance(controller, ControllerSpec) else resolve_controller(controller)
+    check_supports(spec, scenario.plant)
     episode = Episode(scenario, spec.name, seed, dict(options or {}), dict(settings or {}), spec.source_sha256)
     context = controller_context(scenario, episode.controller_options, spec.name)
     try:

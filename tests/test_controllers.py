@@ -19,6 +19,7 @@ from furuta_bench.testing import check_controller, default_context
 
 REGISTERED = controller_names()
 
+
 def devices_for(name: str) -> tuple[str, ...]:
     """The devices the registered controller ``name`` declares (``factory.supports``; None: every device)."""
     declared = supports_of(load_controller(name)).devices

@@ -109,3 +109,13 @@ def test_command_refuses_bad_input_before_running(tmp_path):
     with pytest.raises(ConfigError, match="not srv02"):
         robustness.command(args)
     assert not (tmp_path / "o").exists()
+
+
+def test_the_recorded_command_is_the_one_given(tmp_path):
+    from furuta_bench.cli import main
+
+    argv = ["robustness", "--plant", "qube", "--controller", "lqr", "--quick", "--criterion", "delay", "--executor", "serial", "--no-plot"]
+    argv += ["--out", str(tmp_path / "my out")]
+    assert main(argv) == 0
+    recorded = json.loads((tmp_path / "my out" / "robustness.json").read_text())["command"]
+    assert recorded == "furuta-bench " + " ".join(argv[:-1]) + f" '{tmp_path / 'my out'}'"

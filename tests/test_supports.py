@@ -76,3 +76,16 @@ def test_run_refuses_it_with_one_line_and_writes_nothing(tmp_path, capsys):
 def test_list_shows_what_a_controller_supports(capsys):
     assert main(["list", "--controller", "energy_swingup"]) == 0
     assert "supports: devices qube, srv02; tasks swingup" in capsys.readouterr().out
+
+
+def test_robustness_refuses_a_controller_on_a_task_it_does_not_declare(tmp_path, capsys):
+    out = tmp_path / "rob"
+    code = main(["robustness", "--plant", "qube", "--scenario", "swingup-v1", "--controller", "lqr", "--quick", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "controller lqr declares the task(s) balance; qube/swingup-v1 is a swingup scenario" in err[0]
+    assert not out.exists()
+
+
+def test_robustness_refuses_a_controller_of_another_device(tmp_path, capsys):
+    code = main(["robustness", "--plant", "qube", "--controller", "nxt_mpc", "--quick", "--out", str(tmp_path / "rob")])
+    assert code == 2 and "controller nxt_mpc: written for device(s) nxt, not qube" in capsys.readouterr().err

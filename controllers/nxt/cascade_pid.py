@@ -33,7 +33,7 @@ import math
 from typing import Literal
 
 import numpy as np
-from furuta_controllers.nxt.model import NXTPriorModel, prior_model, zoh
+from furuta_controllers.nxt.model import NXT, NXTPriorModel, prior_model, zoh
 from furuta_controllers.nxt.servo_lqr import NXTServoLQR, ServoLQRSettings
 
 from furuta_bench.errors import ConfigError
@@ -166,3 +166,4 @@ def make_nxt_single_pid(context: ControllerContext) -> NXTPitchPID:
 
 make_nxt_cascade_pid.settings_type = CascadePIDSettings
 make_nxt_single_pid.settings_type = CascadePIDSettings
+make_nxt_cascade_pid.supports = make_nxt_single_pid.supports = NXT

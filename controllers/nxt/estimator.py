@@ -58,8 +58,21 @@ class KalmanSettings:
     two small products instead of a Riccati step)."""
 
 
+_SCHEDULES: dict[bytes, tuple[tuple[np.ndarray, ...], np.ndarray]] = {}
+"""Gain schedules already computed in this process: filter matrices -> (the gain of each tick up
+to the freeze, the covariance then). Bounded by :data:`_SCHEDULE_LIMIT`."""
+_SCHEDULE_LIMIT = 16
+
+
 class NXTKalman:
-    """Time-varying Kalman filter on ``z = [theta, psi, dtheta, dpsi, b]`` (predict, then correct)."""
+    """Time-varying Kalman filter on ``z = [theta, psi, dtheta, dpsi, b]`` (predict, then correct).
+
+    The covariance recursion, and so the gain of every tick, depends only on the filter's
+    matrices, never on the measurements: the first episode computes the Riccati steps up to the
+    freeze and remembers the gains; a later filter with the same matrices (the next episode)
+    reads them instead of repeating the steps, with the same numbers (it does not keep ``P``
+    current meanwhile; at the freeze ``P`` is the computed one again).
+    """
 
     def __init__(self, model: NXTPriorModel, period: float, settings: KalmanSettings = KalmanSettings()) -> None:
         A = np.zeros((5, 5))
@@ -79,6 +92,8 @@ class NXTKalman:
         self.P0 = np.diag([1e-6, s.initial_psi_std**2, s.initial_rate_std**2, s.initial_rate_std**2, s.initial_bias_std**2])
         self._freeze_ticks = int(round(s.freeze_after / period))
         self._eye = np.eye(5)
+        self._schedule_key = b"".join(np.ascontiguousarray(m, dtype=float).tobytes() for m in (self.Ad, self.Q, self.C, self.Rn, self.P0))
+        self._schedule_key += self._freeze_ticks.to_bytes(8, "little", signed=True)
         self.reset()
 
     def reset(self) -> None:
@@ -87,30 +102,64 @@ class NXTKalman:
         self._started = False
         self._ticks = 0
         self._gain: np.ndarray | None = None
+        known = _SCHEDULES.get(self._schedule_key)
+        self._schedule, self._frozen_P = known if known is not None else (None, None)
+        self._gains: list[np.ndarray] = []  # this episode's computed gains, remembered at the freeze
 
     def update(self, y: np.ndarray, previous_voltage: float) -> np.ndarray:
-        """Predict with the common voltage applied over the last period, correct with ``y``; returns ``z``."""
-        frozen = self._gain is not None
+        """Predict with the common voltage applied over the last period, correct with ``y``; returns ``z``
+        (a new array each call)."""
+        gain = self._gain
         if self._started:
-            self.z = self.Ad @ self.z + self.Bd * previous_voltage
-            if not frozen:
+            z = self.Ad @ self.z + self.Bd * previous_voltage
+            if gain is None and self._schedule is None:
                 self.P = self.Ad @ self.P @ self.Ad.T + self.Q
         else:
-            self.z[0] = mean_motor_angle(y)  # psi = 0 guess; the filter corrects it
+            z = self.z
+            z[0] = mean_motor_angle(y)  # psi = 0 guess; the filter corrects it
             self._started = True
-        measured = np.array([mean_motor_angle(y), float(y[2])])
-        if frozen:
-            gain = self._gain
-        else:
-            S = self.C @ self.P @ self.C.T + self.Rn
-            gain = np.linalg.solve(S, self.C @ self.P).T
-            keep = self._eye - gain @ self.C
-            self.P = keep @ self.P @ keep.T + gain @ self.Rn @ gain.T  # Joseph form: stays symmetric PSD
+        measured = (mean_motor_angle(y), float(y[2]))
+        if gain is None:
+            gain = self._riccati_gain()
             self._ticks += 1
             if self._ticks >= self._freeze_ticks:
-                self._gain = gain
-        self.z = self.z + gain @ (measured - self.C @ self.z)
+                self._freeze(gain)
+        self.z = z + gain @ _innovation(measured, z, self.C)
         return self.z
+
+    def _riccati_gain(self) -> np.ndarray:
+        """This tick's gain (correcting ``P``), or the remembered one of the same tick."""
+        if self._schedule is not None:
+            return self._schedule[self._ticks]
+        CP = self.C @ self.P
+        S = CP @ self.C.T + self.Rn
+        gain = np.linalg.solve(S, CP).T
+        keep = self._eye - gain @ self.C
+        self.P = keep @ self.P @ keep.T + gain @ self.Rn @ gain.T  # Joseph form: stays symmetric PSD
+        self._gains.append(gain)
+        return gain
+
+    def _freeze(self, gain: np.ndarray) -> None:
+        self._gain = gain
+        if self._schedule is not None:
+            self.P = self._frozen_P.copy()
+        elif len(_SCHEDULES) < _SCHEDULE_LIMIT:
+            _SCHEDULES[self._schedule_key] = (tuple(self._gains), self.P.copy())
+        self._gains = []
+
+
+def _innovation(measured: tuple[float, float], z: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """``measured - C z`` for ``C = [[1, -1, 0, 0, 0], [0, 0, 0, 1, 1]]``: ``[m_0 - (z_0 - z_1), m_1 - (z_3 + z_4)]``.
+
+    In plain floats, bit for bit the matrix product's value: every product in ``C z`` is exact and
+    adding an exact zero changes nothing, so in any summation order a nonzero row is the one
+    rounding of ``z_0 - z_1`` (``z_3 + z_4``). A zero row (whose sign depends on BLAS's order)
+    or a non-finite state goes through numpy itself."""
+    z0, z1, z2, z3, z4 = z.tolist()
+    row0, row1 = z0 - z1, z3 + z4
+    if row0 != 0.0 and row1 != 0.0 and -math.inf < z0 + z1 + z2 + z3 + z4 < math.inf:
+        return np.array([measured[0] - row0, measured[1] - row1])
+    return np.array(measured) - C @ z
 
 
 class GyroIntegrator:

@@ -17,10 +17,15 @@ import math
 import numpy as np
 import scipy.signal
 
+from furuta_bench.interfaces import Supports
+
 PWM_FULL_SCALE = 100
 """The NXT's motor command: an int8 PWM duty in whole percent (Yamamoto 2009 Table 2-2)."""
 
-__all__ = ["PWM_FULL_SCALE", "NXTPriorModel", "document_matrices", "prior_model", "zoh", "split_voltages", "pwm_applied", "pwm_volts"]
+__all__ = ["NXT", "PWM_FULL_SCALE", "NXTPriorModel", "document_matrices", "prior_model", "zoh", "split_voltages", "pwm_applied", "pwm_volts"]
+
+NXT = Supports(devices=("nxt",))
+"""``factory.supports`` of every NXT controller (balance and driving: the ``balance`` task)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,5 +106,6 @@ def pwm_applied(voltages: np.ndarray, prior) -> np.ndarray:
 
 def pwm_volts(voltage: float, v_max: float) -> float:
     """:func:`pwm_applied` for one motor, in plain floats (the controllers' per-tick path)."""
-    duty = min(max(PWM_FULL_SCALE * voltage / v_max, -PWM_FULL_SCALE), PWM_FULL_SCALE)
+    duty = PWM_FULL_SCALE * voltage / v_max
+    duty = -PWM_FULL_SCALE if duty < -PWM_FULL_SCALE else PWM_FULL_SCALE if duty > PWM_FULL_SCALE else duty  # min(max(...)), written out
     return math.trunc(duty) * (v_max / PWM_FULL_SCALE)

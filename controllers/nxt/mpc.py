@@ -25,7 +25,7 @@ import numpy as np
 import scipy.linalg
 from furuta_controllers.mpc.prediction import state_prediction
 from furuta_controllers.mpc.qp import make_qp
-from furuta_controllers.nxt.model import prior_model, zoh
+from furuta_controllers.nxt.model import NXT, prior_model, zoh
 from furuta_controllers.nxt.servo_lqr import NXTServoLQR, ServoLQRSettings
 
 from furuta_bench.errors import ConfigError
@@ -120,3 +120,4 @@ def make_nxt_mpc(context: ControllerContext) -> NXTMPC:
 
 
 make_nxt_mpc.settings_type = NXTMPCSettings
+make_nxt_mpc.supports = NXT

@@ -19,6 +19,7 @@ with both motors at ``v`` plus a yaw hold ``-/+ d`` from an LQR on the yaw subsy
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Literal
 
 import numpy as np
@@ -29,11 +30,12 @@ from furuta_controllers.nxt.estimator import (
     NXTKalman,
     YawEstimator,
 )
-from furuta_controllers.nxt.model import NXTPriorModel, prior_model, pwm_volts, zoh
+from furuta_controllers.nxt.model import NXT, NXTPriorModel, prior_model, pwm_volts, zoh
 
 from furuta_bench.errors import ConfigError
 from furuta_bench.interfaces import ControllerContext
 from furuta_bench.options import option, settings_from_options
+from furuta_bench.references import Constant
 
 __all__ = [
     "DOCUMENT_Q",
@@ -120,6 +122,7 @@ class NXTServoLQR:
         self.limit = context.voltage_limit
         self.prior = context.prior
         self.reference = context.reference
+        self._constant_reference = float(context.reference.value) if type(context.reference) is Constant else None
         model = prior_model(context.prior)
         q = (s.q_theta, s.q_psi, s.q_dtheta, s.q_dpsi, s.q_integral)
         self.k_f, self.k_i = servo_lqr_gain(model, q, s.r, s.velocity_factor, None if s.design == "continuous" else self.period)
@@ -137,27 +140,40 @@ class NXTServoLQR:
         self._z = 0.0
         self._v = 0.0
         self._estimate = np.zeros(5)
+        self._last_reference = (math.nan, math.nan)  # (t, theta_ref(t)) of the last step
+
+    def _reference_at(self, t: float) -> float:
+        """``theta_ref(t)``. A reference is a pure function of time, so a constant one is read
+        once, and the last step's value is reused when ``t`` is its time (one call per tick)."""
+        if self._constant_reference is not None:
+            return self._constant_reference
+        last_t, last_value = self._last_reference
+        return last_value if t == last_t else float(self.reference(t))
 
     def step(self, y: np.ndarray, t: float) -> np.ndarray:
         z_hat = self.estimator.update(y, self._v)
         self._estimate = z_hat
         phi, dphi = self.yaw.update(y)
-        theta_ref = float(self.reference(t))
-        dtheta_ref = (theta_ref - float(self.reference(t - self.period))) / self.period if t > 0.0 else 0.0
+        theta_ref = self._constant_reference if self._constant_reference is not None else float(self.reference(t))
+        dtheta_ref = (theta_ref - self._reference_at(t - self.period)) / self.period if t > 0.0 else 0.0
+        self._last_reference = (t, theta_ref)
         v = self._pitch_command(z_hat, t, theta_ref, dtheta_ref)
         self._z += self.period * (float(z_hat[0]) - theta_ref)
-        d = -(self._k_yaw[0] * phi + self._k_yaw[1] * dphi)
-        v = min(max(v, -self.limit), self.limit)
-        headroom = self.limit - abs(v)  # the pitch loop has priority over the yaw hold
-        d = min(max(d, -headroom), headroom)
+        k_phi, k_dphi = self._k_yaw
+        d = -(k_phi * phi + k_dphi * dphi)
+        limit = self.limit
+        v = -limit if v < -limit else limit if v > limit else v  # min(max(v, -limit), limit), written out
+        headroom = limit - abs(v)  # the pitch loop has priority over the yaw hold
+        d = -headroom if d < -headroom else headroom if d > headroom else d
         v_l, v_r = v - d, v + d
-        self._v = 0.5 * (pwm_volts(v_l, self._v_max) + pwm_volts(v_r, self._v_max))
+        v_max = self._v_max
+        self._v = 0.5 * (pwm_volts(v_l, v_max) + pwm_volts(v_r, v_max))
         return np.array([v_l, v_r])
 
     def _lqr_command(self, z_hat: np.ndarray, theta_ref: float, dtheta_ref: float) -> float:
         """The servo law ``-k_f (x_hat - x_ref) - k_i z`` (plain floats: this runs every 4 ms)."""
         k = self._k
-        theta, psi, dtheta, dpsi = float(z_hat[0]), float(z_hat[1]), float(z_hat[2]), float(z_hat[3])
+        theta, psi, dtheta, dpsi = z_hat[:4].tolist()
         return -(k[0] * (theta - theta_ref) + k[1] * psi + k[2] * (dtheta - dtheta_ref) + k[3] * dpsi) - self.k_i * self._z
 
     def _pitch_command(self, z_hat: np.ndarray, t: float, theta_ref: float, dtheta_ref: float) -> float:
@@ -165,11 +181,8 @@ class NXTServoLQR:
         return self._lqr_command(z_hat, theta_ref, dtheta_ref)
 
     def internals(self) -> dict[str, float]:
-        names = ("theta", "psi", "dtheta", "dpsi")
-        out = {f"x_hat.{n}": float(self._estimate[i]) for i, n in enumerate(names)}
-        out["gyro_bias"] = float(self._estimate[4])
-        out["integral"] = self._z
-        return out
+        theta, psi, dtheta, dpsi, bias = self._estimate.tolist()
+        return {"x_hat.theta": theta, "x_hat.psi": psi, "x_hat.dtheta": dtheta, "x_hat.dpsi": dpsi, "gyro_bias": bias, "integral": self._z}
 
 
 def make_nxt_servo_lqr(context: ControllerContext) -> NXTServoLQR:
@@ -178,3 +191,4 @@ def make_nxt_servo_lqr(context: ControllerContext) -> NXTServoLQR:
 
 
 make_nxt_servo_lqr.settings_type = ServoLQRSettings
+make_nxt_servo_lqr.supports = NXT

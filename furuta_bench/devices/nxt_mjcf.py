@@ -17,7 +17,10 @@ t = 0). docs/nxt.md has the measured slip (<= 1 % of the distance rolled).
 
 from __future__ import annotations
 
+import collections
 import dataclasses
+import hashlib
+import threading
 
 import mujoco
 import numpy as np
@@ -121,21 +124,15 @@ class BoundNXTCodec:
         wheel = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "contact_left")
         self.radius = float(model.geom_size[wheel][0])
         self.track = 2.0 * abs(float(model.body_pos[model.geom_bodyid[wheel]][1]))
-        self.rest_height = _static_sink(model, self._z, self._pitch)
+        self.rest_height = _static_sink(model, self._z)
+        self._addresses = (self._pitch[0], self._left[0], self._right[0], self._yaw[0], self._pitch[1], self._left[1], self._right[1], self._yaw[1])
 
     def read(self, data: mujoco.MjData) -> np.ndarray:
-        q, v = data.qpos, data.qvel
-        psi, dpsi = q[self._pitch[0]], v[self._pitch[1]]
-        return np.array(
-            [
-                0.5 * (q[self._left[0]] + q[self._right[0]]) + psi,
-                psi,
-                q[self._yaw[0]],
-                0.5 * (v[self._left[1]] + v[self._right[1]]) + dpsi,
-                dpsi,
-                v[self._yaw[1]],
-            ]
-        )
+        """The state, a new array (plain floats inside: this runs after every plant step)."""
+        q, v = data.qpos.tolist(), data.qvel.tolist()
+        pitch_q, left_q, right_q, yaw_q, pitch_v, left_v, right_v, yaw_v = self._addresses
+        psi, dpsi = q[pitch_q], v[pitch_v]
+        return np.array([0.5 * (q[left_q] + q[right_q]) + psi, psi, q[yaw_q], 0.5 * (v[left_v] + v[right_v]) + dpsi, dpsi, v[yaw_v]])
 
     def write(self, data: mujoco.MjData, x: np.ndarray) -> None:
         theta, psi, phi, dtheta, dpsi, dphi = (float(value) for value in x)
@@ -161,12 +158,42 @@ class BoundNXTCodec:
         return np.array([data.qvel[self._x[1]], data.qvel[self._y[1]]])
 
 
-def _static_sink(model: mujoco.MjModel, z: tuple[int, int], pitch: tuple[int, int]) -> float:
+_SINK_CACHE_SIZE = 32
+_sink_cache: collections.OrderedDict[bytes, float] = collections.OrderedDict()
+_sink_lock = threading.Lock()
+
+
+def _model_digest(model: mujoco.MjModel) -> bytes:
+    """sha1 of the model's binary form (``mj_saveModel``): equal digests, equal simulations."""
+    buffer = np.empty(mujoco.mj_sizeModel(model), dtype=np.uint8)
+    mujoco.mj_saveModel(model, None, buffer)
+    return hashlib.sha1(buffer).digest()
+
+
+def _static_sink(model: mujoco.MjModel, z: tuple[int, int]) -> float:
     """Height of the axle (slide ``z``) at which the contacts carry the robot's weight, m.
 
     Settled once per compiled model: 0.2 s upright with only ``z`` free (the other coordinates
-    held at rest), deterministic. Starting there keeps the first steps from slipping.
+    held at rest), deterministic. Starting there keeps the first steps from slipping. Remembered
+    per model content (every episode compiles the same model again, and the 200 steps cost more
+    than hashing it), so the value is the one a fresh settle gives, bit for bit.
     """
+    digest = _model_digest(model)
+    with _sink_lock:
+        height = _sink_cache.get(digest)
+        if height is not None:
+            _sink_cache.move_to_end(digest)
+            return height
+    height = _settle(model, z)
+    with _sink_lock:
+        _sink_cache[digest] = height
+        while len(_sink_cache) > _SINK_CACHE_SIZE:
+            _sink_cache.popitem(last=False)
+    return height
+
+
+def _settle(model: mujoco.MjModel, z: tuple[int, int]) -> float:
+    """The settle itself: only ``z`` free, 0.2 s."""
     data = mujoco.MjData(model)
     held = [i for i in range(model.nv) if i != z[1]]
     steps = int(round(0.2 / model.opt.timestep))

@@ -87,13 +87,12 @@ class NXTSensorSpec:
         return 2.0 * math.pi / self.encoder_counts if self.encoder_counts else 0.0
 
 
-def _quantise(value: float, step: float) -> float:
-    """Whole steps toward zero, as an integer sensor register truncates."""
-    return math.trunc(value / step) * step if step > 0.0 else value
-
-
 class NXTSensor:
-    """Encoders + gyro of one episode; ``measure`` is called once per control period."""
+    """Encoders + gyro of one episode; ``measure`` is called once per control period.
+
+    The spec's products are formed once here (the per-tick arithmetic then multiplies by them in
+    the same order as the formulas above, so the numbers are unchanged) and ``measure`` works on
+    plain floats: it runs every control tick."""
 
     def __init__(self, spec: NXTSensorSpec, period: float, rng: np.random.Generator, params: NXTParams) -> None:
         if not period > 0.0:
@@ -102,6 +101,18 @@ class NXTSensor:
         self.period = period
         self._rng = rng
         self._half_turn = params.W / (2.0 * params.R)
+        self._turn_left, self._turn_right = -1.0 * self._half_turn, 1.0 * self._half_turn  # sign * W / 2R
+        # A sensor whose interval is shorter than the period (by far more than rounding: 0.1 %)
+        # is due at every tick; its clock need not be followed.
+        self._encoder_every_tick = 1.0 / spec.encoder_rate <= 0.999 * period
+        self._gyro_every_tick = 1.0 / spec.gyro_rate <= 0.999 * period
+        self._eps = 1e-9 * period
+        self._walking = spec.gyro_bias_walk > 0.0
+        self._walk_step = spec.gyro_bias_walk * math.sqrt(period)
+        self._encoder_noisy = spec.encoder_noise_counts > 0.0
+        self._encoder_noise = spec.encoder_noise_counts * spec.encoder_resolution
+        self._encoder_step = spec.encoder_resolution
+        self._gyro_step = spec.gyro_resolution
         self.reset(np.zeros(6))
 
     def reset(self, x0: np.ndarray) -> None:
@@ -109,30 +120,43 @@ class NXTSensor:
         self._walk = 0.0
         self._next_encoder = 0.0
         self._next_gyro = 0.0
-        self._held = np.zeros(3)
+        self._held = [0.0, 0.0, 0.0]
 
     def measure(self, x: np.ndarray) -> np.ndarray:
-        s = self.spec
-        t = self._tick * self.period
-        eps = 1e-9 * self.period
-        if s.gyro_bias_walk > 0.0 and self._tick > 0:
-            self._walk += s.gyro_bias_walk * math.sqrt(self.period) * float(self._rng.standard_normal())
-        if t + eps >= self._next_encoder:
-            theta, psi, phi = float(x[0]), float(x[1]), float(x[2])
-            for i, sign in ((0, -1.0), (1, 1.0)):
-                angle = theta + sign * self._half_turn * phi - psi
-                if s.encoder_noise_counts > 0.0:
-                    angle += s.encoder_noise_counts * s.encoder_resolution * float(self._rng.standard_normal())
-                self._held[i] = _quantise(angle, s.encoder_resolution)
-            self._next_encoder = _next_sample(t, s.encoder_rate)
-        if t + eps >= self._next_gyro:
-            rate = float(x[4]) + s.gyro_offset + s.gyro_drift * t + self._walk
+        tick = self._tick
+        t = tick * self.period
+        due = t + self._eps  # a sample is due when its instant is at most this
+        held = self._held
+        if self._walking and tick > 0:
+            self._walk += self._walk_step * float(self._rng.standard_normal())
+        encoders = self._encoder_every_tick or due >= self._next_encoder
+        gyro = self._gyro_every_tick or due >= self._next_gyro
+        if encoders or gyro:
+            values = x.tolist() if type(x) is np.ndarray else [float(v) for v in x]
+        if encoders:
+            theta, psi, phi = values[0], values[1], values[2]
+            left = theta + self._turn_left * phi - psi
+            right = theta + self._turn_right * phi - psi
+            if self._encoder_noisy:
+                left += self._encoder_noise * float(self._rng.standard_normal())
+                right += self._encoder_noise * float(self._rng.standard_normal())
+            step = self._encoder_step
+            if step > 0.0:  # whole counts toward zero, as the register truncates
+                left, right = math.trunc(left / step) * step, math.trunc(right / step) * step
+            held[0], held[1] = left, right
+            if not self._encoder_every_tick:
+                self._next_encoder = _next_sample(t, self.spec.encoder_rate)
+        if gyro:
+            s = self.spec
+            rate = values[4] + s.gyro_offset + s.gyro_drift * t + self._walk
             if s.gyro_noise_std > 0.0:
                 rate += s.gyro_noise_std * float(self._rng.standard_normal())
-            self._held[2] = _quantise(rate, s.gyro_resolution)
-            self._next_gyro = _next_sample(t, s.gyro_rate)
-        self._tick += 1
-        return self._held.copy()
+            step = self._gyro_step
+            held[2] = math.trunc(rate / step) * step if step > 0.0 else rate
+            if not self._gyro_every_tick:
+                self._next_gyro = _next_sample(t, s.gyro_rate)
+        self._tick = tick + 1
+        return np.array(held)
 
 
 def _next_sample(t: float, rate: float) -> float:
@@ -164,9 +188,11 @@ def pwm_input_model(u: np.ndarray, params: NXTParams) -> np.ndarray:
     Plain floats per motor (the runner calls it every tick; numpy's per-call cost dominates for
     two values); the same numbers as ``pwm_duty(u) * V_max / 100``."""
     v_max = params.V_max
-    scale = PWM_FULL_SCALE / v_max
-    out = np.empty(len(u))
-    for i, value in enumerate(u):
-        duty = min(max(float(value) * scale, -PWM_FULL_SCALE), PWM_FULL_SCALE)
-        out[i] = math.trunc(duty) * (v_max / PWM_FULL_SCALE)
-    return out
+    scale, volts_per_step = PWM_FULL_SCALE / v_max, v_max / PWM_FULL_SCALE
+    high = PWM_FULL_SCALE
+    low = -high
+    out = []
+    for value in u.tolist() if type(u) is np.ndarray else np.asarray(u, dtype=float).tolist():
+        duty = value * scale
+        out.append(math.trunc(low if duty < low else high if duty > high else duty) * volts_per_step)  # min(max(duty, low), high)
+    return np.array(out)

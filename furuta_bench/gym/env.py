@@ -271,11 +271,11 @@ class FurutaBenchEnv(gymnasium.Env):
         import mujoco
 
         if self._renderer is None:
-            model = getattr(self._loop.plant, "model", None)
-            if model is None:  # an analytic plant: the device's MJCF model, for the picture only
-                from furuta_bench.mjcf import load_model
+            from furuta_bench.mjcf import load_model
 
-                model, _ = load_model(self.scenario.plant, self.episode_scenario.true_params())
+            # The device's MJCF model with its textures, for the picture only: the simulating
+            # plant's model is compiled without them (ModelOptions(visual=False)), or is analytic.
+            model, _ = load_model(self.scenario.plant, self.episode_scenario.true_params())
             try:
                 renderer = mujoco.Renderer(model, height=self.height, width=self.width)
             except Exception as error:  # noqa: BLE001  (GLFW, EGL and PyOpenGL each fail their own way)

@@ -29,7 +29,6 @@ import dataclasses
 import io
 import math
 import pathlib
-import shlex
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -224,6 +223,7 @@ def study_episodes(scenario, controllers: Sequence[str], plan: StudyPlan):
     episode with seeds 0..9): it runs once and counts in both.
     """
     from furuta_bench.controller_specs import resolve_controller
+    from furuta_bench.interfaces import supports_of
     from furuta_bench.suite import prepare_episode
 
     if plan.duration is not None:
@@ -232,7 +232,13 @@ def study_episodes(scenario, controllers: Sequence[str], plan: StudyPlan):
     rows, unique = [], {}
     for name in dict.fromkeys(controllers):
         spec = resolve_controller(name)
-        prepare_episode(scenario, spec, 0)  # a controller that cannot be built here is a ConfigError now
+        tasks = supports_of(spec.factory).tasks
+        if scenario.task not in tasks:
+            raise ConfigError(
+                f"robustness: controller {spec.name} declares the task(s) {', '.join(tasks)}; {scenario.id} is a {scenario.task} scenario "
+                "(give --scenario one of its tasks: balance-v1 for balance, swingup-v1 for swingup)"
+            )
+        prepare_episode(scenario, spec, 0)  # a device it does not declare, or a controller that cannot be built here: a ConfigError now
         for criterion, items in plan_variations.items():
             for variation in items:
                 episode = _episode(scenario, spec, variation)
@@ -466,7 +472,7 @@ def command(args: argparse.Namespace) -> int:
         if v is not None
     }
     plan = dataclasses.replace(base, **changes)
-    line = "furuta-bench robustness " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if len(sys.argv) > 1 else None
+    line = getattr(args, "command_line", None)
     try:
         data = run_robustness(
             scenario,

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import pathlib
-import shlex
 import sys
 
 from furuta_bench.errors import ConfigError
@@ -76,7 +75,7 @@ def command(args: argparse.Namespace) -> int:
             workers=args.workers,
             address=args.address,
             plot=args.plot,
-            extra={"command": "furuta-bench sweep " + " ".join(shlex.quote(a) for a in sys.argv[2:])},
+            extra={"command": getattr(args, "command_line", None)},
         )
     except KeyboardInterrupt:
         print(f"sweep interrupted; the tables in {args.out} cover the finished episodes; run the same command again to resume", file=sys.stderr)

@@ -30,7 +30,15 @@ from collections.abc import Mapping, Sequence
 
 from furuta_bench.errors import ConfigError
 from furuta_bench.io import ensure_output_dir, write_atomic, write_json_atomic
-from furuta_bench.results import SCHEMA_VERSION, clean_output_dir, commit_staging, staging_dir, verified_metrics
+from furuta_bench.results import (
+    SCHEMA_VERSION,
+    clean_output_dir,
+    commit_staging,
+    flush_to_disk,
+    staging_dir,
+    verified_metrics,
+    write_staged_json,
+)
 from furuta_bench.suite import csv_text, markdown_table
 from furuta_bench.sweeps.executors import WorkerCrash, run_tasks
 from furuta_bench.sweeps.work import SweepEpisode, Task
@@ -89,7 +97,8 @@ def _failure(episode: SweepEpisode, status: str, detail: str) -> dict:
 
 
 def _commit(out_dir: pathlib.Path, episode: SweepEpisode, files: Mapping[str, bytes], worker: Mapping[str, object]) -> dict:
-    """Write a worker's episode files into a staging folder, point metrics.json at the real folder, swap it in."""
+    """Write a worker's episode files into a staging folder, point metrics.json at the real folder, swap it in
+    (no fsync per file: see :mod:`furuta_bench.results`, durability; the sweep flushes its folder at the end)."""
     target = out_dir / episode.directory_name
     staging = staging_dir(target)
     metrics = json.loads(files["metrics.json"].decode("utf-8"))
@@ -100,7 +109,7 @@ def _commit(out_dir: pathlib.Path, episode: SweepEpisode, files: Mapping[str, by
     metrics["outputs"] = {kind: str(target / pathlib.Path(path).name) for kind, path in metrics.get("outputs", {}).items()}
     metrics["perturbation"] = episode.perturbation.changed()
     metrics["worker"] = dict(worker)
-    write_json_atomic(staging / "metrics.json", metrics)
+    write_staged_json(staging / "metrics.json", metrics)
     commit_staging(staging, target)
     return metrics
 
@@ -180,6 +189,8 @@ def run_sweep(
                 meter.update(f"{episode.scenario.id} x {episode.controller} seed {episode.seed}: {done['status']}")
     finally:
         finished = [r for r in results if r is not None]
+        if tasks:
+            flush_to_disk(out_dir)
         _write_tables(out_dir, name, digest, finished, extra)
     return SweepResult(out_dir, [r for r in results if r is not None], len(tasks), resumed, time.perf_counter() - started)
 

@@ -6,10 +6,15 @@ Every executor maps :func:`furuta_bench.sweeps.work.execute` over tasks and yiel
 process died while running the task (``os._exit``, a segfault, the OOM killer) on its first try
 and on its one retry. A crash is never blamed on a task that was merely queued:
 
-* ``processes``: at most two tasks per worker are in flight (one running, one queued, so a
-  worker never waits for the client); when the pool breaks, the tasks that were in flight are
-  retried one at a time, each in a fresh single-worker pool, so a repeat crash is unambiguous
-  (a task that was only queued passes its retry); the other tasks go on in a new pool.
+* ``processes``: tasks travel in chunks of up to :data:`MAX_CHUNK` episodes per message
+  (:func:`chunk_size`: smaller near the end, so no worker idles while another finishes a long
+  chunk; one episode per message once a worker has crashed), at most two chunks per worker in
+  flight (one running, one queued, so a worker never waits for the client). When the pool
+  breaks, every task of the chunks that were in flight is retried in a new pool one at a time,
+  the only task in the pool while it runs, so a repeat crash is unambiguous (a task that was
+  only queued, or that shared a chunk with the crashing one, passes its retry); a retry that
+  breaks the pool again is ``worker_crash`` and the next one gets a new pool. Then the other
+  tasks go on in that pool.
 * ``dask``: the scheduler's own ``allowed-failures`` (set to 1 for a local cluster) retries a task
   whose worker died once; a second death is ``KilledWorker``.
 * ``ray``: ``max_retries=1`` on the remote function; a second death is ``WorkerCrashedError``.
@@ -37,12 +42,16 @@ if TYPE_CHECKING:
 # furuta_bench.sweeps.work (the runner, MuJoCo) is imported where episodes run, so that building
 # the command line (add_executor_arguments reads EXECUTORS) loads no simulator.
 
-__all__ = ["EXECUTORS", "BLAS_ENV", "WorkerCrash", "default_workers", "check_address", "run_tasks"]
+__all__ = ["EXECUTORS", "BLAS_ENV", "MAX_CHUNK", "WorkerCrash", "default_workers", "check_address", "chunk_size", "run_tasks"]
 
 EXECUTORS = ("serial", "processes", "dask", "ray")
 BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 """One BLAS thread per worker: on the 2-core machine two BLAS threads made small solves 6-15x slower
 (next-wave anchors, section D)."""
+MAX_CHUNK = 4
+"""Most episodes in one message to a pool worker: a 10 s episode returns ~110 kB, whose pickling and
+pipe transfer cost the client ~0.3 ms one at a time and ~0.07 ms in chunks of 4 (measured on the
+2-core machine); more would only unbalance the end of a sweep."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,55 +111,63 @@ def _pool(workers: int):
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
 
 
-def _isolated(task: Task) -> Outcome | WorkerCrash:
-    """The retry of a task whose pool broke: alone in a fresh worker, so a crash is its own."""
-    from concurrent.futures.process import BrokenProcessPool
-
-    from furuta_bench.sweeps.work import execute
-
-    with _pool(1) as pool:
-        try:
-            return pool.submit(execute, task).result()
-        except BrokenProcessPool:
-            return WorkerCrash(task.index, "the worker process died running this episode, and again on its retry")
+def chunk_size(remaining: int, workers: int, *, crashed: bool = False) -> int:
+    """Episodes in the next message: up to :data:`MAX_CHUNK` while at least four chunks per worker
+    remain, fewer towards the end, one after a crash (each crash re-runs its chunk's tasks)."""
+    if crashed:
+        return 1
+    return max(1, min(MAX_CHUNK, remaining // (4 * workers)))
 
 
 def _processes(tasks: Sequence[Task], workers: int) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
     from concurrent.futures import FIRST_COMPLETED, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    from furuta_bench.sweeps.work import execute
+    from furuta_bench.sweeps.work import execute, execute_chunk
 
     queue = deque(tasks)
+    retries: deque = deque()  # tasks whose pool broke: run one at a time, each alone in the pool
+    crashed = False
     with _blas_environment():
         pool = _pool(workers)
         in_flight: dict = {}
         try:
-            while queue or in_flight:
-                while queue and len(in_flight) < 2 * workers:
-                    task = queue.popleft()
-                    in_flight[pool.submit(execute, task)] = task
-                done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
-                suspects = []
-                for future in done:
-                    task = in_flight.pop(future)
+            while queue or retries or in_flight:
+                if retries:
+                    task = retries.popleft()
                     try:
-                        yield task, future.result()
+                        outcome = pool.submit(execute, task).result()
                     except BrokenProcessPool:
-                        suspects.append(task)
-                if not suspects:
+                        outcome = WorkerCrash(task.index, "the worker process died running this episode, and again on its retry")
+                        pool.shutdown(wait=True, cancel_futures=True)
+                        pool = _pool(workers)
+                    yield task, outcome
                     continue
-                # The pool is broken: every task still in flight was running or queued when it broke.
-                for future, task in in_flight.items():
+                while queue and len(in_flight) < 2 * workers:
+                    chunk = tuple(queue.popleft() for _ in range(min(len(queue), chunk_size(len(queue), workers, crashed=crashed))))
+                    in_flight[pool.submit(execute_chunk, chunk)] = chunk
+                done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+                suspects: list[Task] = []
+                finished: list[tuple[Task, Outcome]] = []
+                for future in done:
+                    chunk = in_flight.pop(future)
                     try:
-                        yield task, future.result()
+                        finished += zip(chunk, future.result())
                     except BrokenProcessPool:
-                        suspects.append(task)
-                in_flight.clear()
-                pool.shutdown(wait=True, cancel_futures=True)
-                for task in sorted(suspects, key=lambda t: t.index):
-                    yield task, _isolated(task)
-                pool = _pool(workers)
+                        suspects += chunk
+                if suspects:
+                    # The pool is broken: every chunk still in flight was running or queued when it broke.
+                    for future, chunk in in_flight.items():
+                        try:
+                            finished += zip(chunk, future.result())
+                        except BrokenProcessPool:
+                            suspects += chunk
+                    in_flight.clear()
+                    crashed = True
+                    retries.extend(sorted(suspects, key=lambda t: t.index))
+                    pool.shutdown(wait=True, cancel_futures=True)
+                    pool = _pool(workers)
+                yield from finished
         finally:
             for future in in_flight:
                 future.cancel()

@@ -5,6 +5,9 @@ controller by name (a file controller's source hash must match the client's), ru
 through :func:`furuta_bench.suite.run_episode` into a private temporary folder and returns the
 folder's files as bytes. The client alone writes result folders (:mod:`furuta_bench.sweeps.engine`),
 so a worker on another machine needs no shared disk and two workers never write the same folder.
+:func:`execute_chunk` runs several tasks in one message (the process pool's unit of work). The
+temporary folder is on a RAM-backed file system where there is one (``/dev/shm``), so the
+worker's scratch copy costs no disk writes or fsyncs (its bytes are the same on any file system).
 
 Signal perturbations (RealAIGym's velocity-noise, torque-noise and torque-response criteria,
 issue 13) are applied by :class:`PerturbedController` between the sensor and the controller and
@@ -21,6 +24,7 @@ result on any worker. The perturbation is part of the episode's key (and folder 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import pathlib
@@ -44,6 +48,7 @@ __all__ = [
     "Task",
     "Outcome",
     "execute",
+    "execute_chunk",
     "worker_environment",
 ]
 
@@ -87,7 +92,7 @@ class SweepEpisode(Episode):
 
     perturbation: SignalPerturbation = SignalPerturbation()
 
-    @property
+    @functools.cached_property
     def key(self) -> str:
         options = controller_options(self.scenario, self.controller_options, self.controller)
         if self.source_sha256:
@@ -216,6 +221,24 @@ def _factory(episode: SweepEpisode):
     return spec.factory
 
 
+_SCRATCH_ROOTS = ("/dev/shm",)
+_SCRATCH_MIN_FREE = 256 << 20
+"""A RAM-backed scratch folder is used only with this much room (a container's /dev/shm can be 64 MB)."""
+
+
+def _scratch_root() -> str | None:
+    """Where the worker writes an episode before reading its files back: a RAM-backed folder with
+    room to spare, else the system's temporary folder (None)."""
+    for root in _SCRATCH_ROOTS:
+        try:
+            stats = os.statvfs(root)
+        except (OSError, AttributeError):  # no such folder; not POSIX
+            continue
+        if os.access(root, os.W_OK | os.X_OK) and stats.f_bavail * stats.f_frsize >= _SCRATCH_MIN_FREE:
+            return root
+    return None
+
+
 def execute(task: Task) -> Outcome:
     """Run one episode on a worker; an exception becomes the Outcome's ``error`` (a crash of the
     worker process itself is the executor's to detect)."""
@@ -225,7 +248,7 @@ def execute(task: Task) -> Outcome:
     episode = task.episode
     try:
         factory = perturbed_factory(_factory(episode), episode.perturbation, episode.seed)
-        with tempfile.TemporaryDirectory(prefix="furuta-sweep-") as tmp:
+        with tempfile.TemporaryDirectory(prefix="furuta-sweep-", dir=_scratch_root()) as tmp:
             run_episode(episode, pathlib.Path(tmp), plot=task.plot, rerun=False, video=False, factory=factory)
             folder = pathlib.Path(tmp) / episode.directory_name
             files = {path.name: path.read_bytes() for path in sorted(folder.iterdir()) if path.is_file()}
@@ -236,3 +259,8 @@ def execute(task: Task) -> Outcome:
         last = traceback.extract_tb(error.__traceback__)[-1:]
         where = f" ({last[0].filename}:{last[0].lineno})" if last else ""
         return Outcome(task.index, None, f"{type(error).__name__}: {error}{where}", worker_environment())
+
+
+def execute_chunk(tasks: tuple[Task, ...]) -> list[Outcome]:
+    """:func:`execute` for each task, in order (several episodes per message to a pool worker)."""
+    return [execute(task) for task in tasks]
