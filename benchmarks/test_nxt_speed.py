@@ -10,6 +10,8 @@ number: the same episode with the LQR's recorded commands replayed (the runner w
 controller's compute; bit-identical trajectory) and the episode's physics alone (mj_step with the
 recorded voltages, no runner). The bare loop balances at rest, where the contact solver needs no
 iteration; the episode's robot moves, and its physics alone costs more than the bare loop.
+Against that row (a bare mj_step loop of the same motion) the runner meets the 1.3x; against the
+robot standing still it does not (docs/nxt.md has both).
 """
 
 import time
