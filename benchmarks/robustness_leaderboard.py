@@ -55,7 +55,7 @@ def studies() -> list[tuple[str, str]]:
             continue  # written for another device, or for any (the zero baseline is added below)
         out.extend((task, name) for task in supports.tasks if task in SCENARIOS)
     out.extend((task, "zero") for task in SCENARIOS)  # the 0 V baseline on both boards
-    return sorted(out)
+    return sorted(out, key=lambda study: (study[1] in REDUCED, study))  # the quick studies first
 
 
 def run_study(task: str, controller: str, work: pathlib.Path, workers: int) -> dict:
@@ -114,7 +114,7 @@ def board(task: str, results: list[dict]) -> list[str]:
     return lines
 
 
-def write_docs(results: dict[str, list[dict]], workers: int) -> None:
+def write_docs(results: dict[str, list[dict]], workers: int, missing: list[tuple[str, str]]) -> None:
     DATA.mkdir(parents=True, exist_ok=True)
     lines = [
         "# Robustness leaderboard (QUBE-Servo 2)",
@@ -143,6 +143,15 @@ def write_docs(results: dict[str, list[dict]], workers: int) -> None:
         for result in results[task]:
             (name,) = result["controllers"]
             (DATA / f"{task}__{name}.json").write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+    if missing:
+        lines += [
+            "## Not on the board yet",
+            "",
+            "Registered QUBE controllers whose study has not been run (the command above for each, then this script):",
+            "",
+        ]
+        lines += [f"- `{name}` ({task}{', reduced level set' if name in REDUCED else ''})" for task, name in missing]
+        lines.append("")
     DOC.write_text("\n".join(lines))
 
 
@@ -152,8 +161,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--only", action="append", default=[], help="(re)run only these controllers; the board keeps the others' saved studies")
     args = parser.parse_args(argv)
+    plan = studies()
     results: dict[str, list[dict]] = {}
-    for task, controller in studies():
+    done: set[tuple[str, str]] = set()
+    for task, controller in plan:
         saved = DATA / f"{task}__{controller}.json"
         if saved.is_file() and controller not in args.only:
             result = json.loads(saved.read_text())  # a finished study: keep its numbers and the wall time it took
@@ -162,13 +173,13 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(f"== {task}: {controller}", flush=True)
             result = run_study(task, controller, args.work, args.workers)
-            DATA.mkdir(parents=True, exist_ok=True)
-            saved.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")  # kept at once: a later crash loses no study
             if result["episodes_resumed"]:
                 print(f"   note: {result['episodes_resumed']} episodes resumed: the wall time covers the rest only", flush=True)
+            DATA.mkdir(parents=True, exist_ok=True)
+            saved.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")  # kept at once: a later crash loses no study
         results.setdefault(task, []).append(result)
-    write_docs(results, args.workers)
-    print(f"wrote {DOC.relative_to(ROOT)}")
+        done.add((task, controller))
+        write_docs(results, args.workers, [study for study in plan if study not in done])  # the board as it stands
     return 0
 
 
