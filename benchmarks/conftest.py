@@ -75,3 +75,24 @@ def solve_each_state(benchmark):
         return benchmark.extra_info
 
     return solve
+
+
+class _Replay:
+    """Returns the recorded commands, tick by tick (the controller's compute taken out)."""
+
+    def __init__(self, commands: np.ndarray) -> None:
+        self.commands = list(commands)
+        self.k = 0
+
+    def reset(self) -> None:
+        self.k = 0
+
+    def step(self, y, t):
+        self.k += 1
+        return self.commands[self.k - 1]
+
+
+@pytest.fixture
+def replay_of():
+    """``replay_of(commands)``: a controller factory that replays recorded commands (the runner without the controller's compute)."""
+    return lambda commands: lambda context: _Replay(commands)

@@ -45,21 +45,6 @@ def recorded():
     return run(SCENARIO, make_nxt_servo_lqr, 0)
 
 
-class _Replay:
-    """Returns the recorded commands, tick by tick (the controller's compute taken out)."""
-
-    def __init__(self, commands: np.ndarray) -> None:
-        self.commands = list(commands)
-        self.k = 0
-
-    def reset(self) -> None:
-        self.k = 0
-
-    def step(self, y, t) -> np.ndarray:
-        self.k += 1
-        return self.commands[self.k - 1]
-
-
 @pytest.mark.benchmark(group=GROUP)
 def test_nxt_bare_mj_step_loop(benchmark):
     plant = MujocoPlant("nxt")
@@ -82,8 +67,8 @@ def test_nxt_runner_servo_lqr_gyro_integration_episode(benchmark):
 
 
 @pytest.mark.benchmark(group=GROUP)
-def test_nxt_runner_replayed_servo_lqr_commands(benchmark, recorded):
-    trajectory = benchmark.pedantic(run, args=(SCENARIO, lambda context: _Replay(recorded.u_cmd), 0), rounds=10, warmup_rounds=1)
+def test_nxt_runner_replayed_servo_lqr_commands(benchmark, recorded, replay_of):
+    trajectory = benchmark.pedantic(run, args=(SCENARIO, replay_of(recorded.u_cmd), 0), rounds=10, warmup_rounds=1)
     assert np.array_equal(trajectory.x, recorded.x)  # the same episode
 
 
@@ -103,7 +88,7 @@ def test_nxt_physics_of_the_servo_lqr_episode(benchmark, recorded):
 
 
 @pytest.mark.benchmark(group="NXT runner / bare, paired (alternating, one pair per round)")
-def test_nxt_runner_to_bare_ratio_paired(benchmark):
+def test_nxt_runner_to_bare_ratio_paired(benchmark, replay_of):
     """The ratios on a shared machine: each round times one bare loop, one servo-LQR episode and
     one replayed episode back to back (the order rotating), so a change of load between the rows
     above does not enter the ratios. ``extra_info``: the median of the per-round ratios."""
@@ -112,7 +97,7 @@ def test_nxt_runner_to_bare_ratio_paired(benchmark):
     jobs = {
         "bare": lambda: bare_loop(plant, 2500, 4),
         "servo_lqr": lambda: run(SCENARIO, make_nxt_servo_lqr, 0),
-        "replayed": lambda: run(SCENARIO, lambda context: _Replay(recorded.u_cmd), 0),
+        "replayed": lambda: run(SCENARIO, replay_of(recorded.u_cmd), 0),
     }
     rounds = []
 

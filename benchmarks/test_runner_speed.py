@@ -38,21 +38,6 @@ def recorded():
     return run(SCENARIO, make_lqr, 0)
 
 
-class _Replay:
-    """Returns the recorded commands, tick by tick (the controller's compute taken out)."""
-
-    def __init__(self, commands: np.ndarray) -> None:
-        self.commands = commands.tolist()
-        self.k = 0
-
-    def reset(self) -> None:
-        self.k = 0
-
-    def step(self, y, t) -> float:
-        self.k += 1
-        return self.commands[self.k - 1]
-
-
 @pytest.mark.benchmark(group=GROUP)
 def test_bare_mj_step_loop(benchmark):
     plant = MujocoPlant("qube")
@@ -66,8 +51,8 @@ def test_runner_lqr_episode(benchmark):
 
 
 @pytest.mark.benchmark(group=GROUP)
-def test_runner_replayed_lqr_commands(benchmark, recorded):
-    trajectory = benchmark.pedantic(run, args=(SCENARIO, lambda context: _Replay(recorded.u_cmd), 0), rounds=20, warmup_rounds=2)
+def test_runner_replayed_lqr_commands(benchmark, recorded, replay_of):
+    trajectory = benchmark.pedantic(run, args=(SCENARIO, replay_of(recorded.u_cmd), 0), rounds=20, warmup_rounds=2)
     assert np.array_equal(trajectory.x, recorded.x)  # the same episode
 
 

@@ -2,7 +2,6 @@
 
 import io
 import json
-import shutil
 
 import numpy as np
 import pytest
@@ -13,9 +12,6 @@ from furuta_bench.scenarios import get_scenario
 from furuta_bench.studies.robustness import StudyPlan, run_robustness
 from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-"""The browser comes from the system's packages (.ci/run installs Debian's chromium), never a download."""
-
 
 @pytest.fixture(scope="module")
 def robustness_dir(tmp_path_factory):
@@ -23,25 +19,6 @@ def robustness_dir(tmp_path_factory):
     plan = StudyPlan(levels=2, repetitions=1, criteria=("delay", "actuator_response"), duration=3.0)
     run_robustness(get_scenario("qube/balance-v1"), ["zero", "lqr"], plan, out, executor="serial", plot=False, progress=None)
     return out
-
-
-def browse(page_path, actions):
-    from playwright.sync_api import sync_playwright
-
-    assert CHROMIUM, "no chromium on PATH (apt-get install chromium)"
-    errors = []
-    with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-        try:
-            page = browser.new_page(viewport={"width": 1100, "height": 500})
-            page.on("console", lambda message: errors.append(message.text) if message.type == "error" else None)
-            page.on("pageerror", lambda error: errors.append(str(error)))
-            page.on("request", lambda request: errors.append(f"network request {request.url}") if not request.url.startswith("file:") else None)
-            page.goto(page_path.as_uri())
-            result = actions(page)
-        finally:
-            browser.close()
-    return result, errors
 
 
 def column(page, index):
@@ -60,7 +37,7 @@ def test_page_data_come_from_the_saved_results(robustness_dir):
     assert "http://" not in text and "https://" not in text and "<script src" not in text and "<link" not in text
 
 
-def test_the_table_loads_sorts_and_filters_in_a_real_browser(robustness_dir):
+def test_the_table_loads_sorts_and_filters_in_a_real_browser(robustness_dir, browse):
     saved = json.loads((robustness_dir / "robustness.json").read_text())
     page_path = write_leaderboard(robustness_dir, draw=False)
 
@@ -89,11 +66,11 @@ def test_the_table_loads_sorts_and_filters_in_a_real_browser(robustness_dir):
     from matplotlib.image import imread
 
     pixels = imread(io.BytesIO(seen["screenshot"]), format="png")
-    assert pixels.shape[:2] == (500, 1100)
+    assert pixels.shape[:2] == (800, 1200)
     assert pixels[..., :3].std() > 0.05 and (pixels[..., :3] < 0.5).any()  # not blank: dark text on the page
 
 
-def test_a_sweep_folder_gives_one_row_per_episode(tmp_path):
+def test_a_sweep_folder_gives_one_row_per_episode(tmp_path, browse):
     episodes = build_episodes(
         SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["mp=0.022,0.026"]), settings={"duration": 1.0, "success.final_window": 0.5})
     )

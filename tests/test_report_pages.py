@@ -25,8 +25,6 @@ from furuta_bench.studies.robustness import StudyPlan, run_robustness
 from furuta_bench.suite import prepare_episode, run_episode, run_suite
 from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-
 VERSION_1 = '''"""Version 1: the registered LQR."""
 from furuta_bench.controller_specs import resolve_controller
 
@@ -53,29 +51,6 @@ def make(context):
     return GivesUp(resolve_controller("lqr").factory(context))
 '''
 SHORT = {"duration": 2.0, "success.final_window": 0.5}
-
-
-def browse(page_path, actions):
-    """Open ``page_path`` from the disk, run ``actions(page)``; also return every console error,
-    page error, request that is not a local file, and failed request (a broken relative link)."""
-    from playwright.sync_api import sync_playwright
-
-    assert CHROMIUM, "no chromium on PATH (apt-get install chromium)"
-    problems = []
-    with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-        try:
-            page = browser.new_page(viewport={"width": 1200, "height": 800})
-            page.on("console", lambda message: problems.append(message.text) if message.type == "error" else None)
-            page.on("pageerror", lambda error: problems.append(str(error)))
-            page.on("request", lambda request: problems.append(f"network request {request.url}") if not request.url.startswith("file:") else None)
-            page.on("requestfailed", lambda request: problems.append(f"failed request {request.url}"))
-            page.goto(pathlib.Path(page_path).as_uri())
-            page.wait_for_load_state("load")
-            result = actions(page)
-        finally:
-            browser.close()
-    return result, problems
 
 
 def image_widths(page, selector):
@@ -108,7 +83,7 @@ def robustness_dir(tmp_path_factory):
     return out
 
 
-def test_episode_page_shows_metrics_plot_and_the_checked_command(folders):
+def test_episode_page_shows_metrics_plot_and_the_checked_command(folders, browse):
     a, _ = folders
     write_leaderboard(a)
     episode = next(e for e in saved_episodes(a) if e.metrics["controller"] == "lqr")
@@ -139,7 +114,7 @@ def test_episode_page_shows_metrics_plot_and_the_checked_command(folders):
     assert seen["videos"] == 0  # no video.mp4 was saved
 
 
-def test_the_summary_table_links_reach_every_episode_page(folders):
+def test_the_summary_table_links_reach_every_episode_page(folders, browse):
     a, _ = folders
     index = write_leaderboard(a)
     expected = {e.name for e in saved_episodes(a)}
@@ -202,7 +177,7 @@ def test_a_whole_number_grid_value_is_named_when_the_command_cannot_match_it(tmp
     assert not made.verified and len(made.notes) == 1 and "Kg as whole numbers" in made.notes[0]
 
 
-def test_a_perturbed_robustness_episode_command(robustness_dir, tmp_path):
+def test_a_perturbed_robustness_episode_command(robustness_dir, tmp_path, browse):
     write_leaderboard(robustness_dir)
     episode = next(e for e in saved_episodes(robustness_dir) if e.metrics["perturbation"])
     made = reproduction(episode)
@@ -243,7 +218,7 @@ def test_run_perturb_builds_the_robustness_episode_exactly(robustness_dir, tmp_p
             parse_perturbation([bad])
 
 
-def test_the_robustness_page_links_to_a_table_of_its_episodes(robustness_dir):
+def test_the_robustness_page_links_to_a_table_of_its_episodes(robustness_dir, browse):
     index = write_leaderboard(robustness_dir)
     count = len(saved_episodes(robustness_dir))
 
@@ -257,7 +232,7 @@ def test_the_robustness_page_links_to_a_table_of_its_episodes(robustness_dir):
     assert problems == [] and rows == count == 4 and title == "qube/balance-v1 x lqr, seed 0"
 
 
-def test_a_suite_episode_page_links_its_rerun_recording(tmp_path):
+def test_a_suite_episode_page_links_its_rerun_recording(tmp_path, browse):
     run_suite(
         [("qube/balance-v1", "lqr")], tmp_path, settings={"duration": 0.5, "success.final_window": 0.25}, rerun=True, videos="none", progress=None
     )
@@ -277,7 +252,7 @@ def test_a_suite_episode_page_links_its_rerun_recording(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_suite_episode_page_plays_its_video(tmp_path):
+def test_a_suite_episode_page_plays_its_video(tmp_path, browse):
     run_suite(
         [("qube/balance-v1", "lqr")], tmp_path, settings={"duration": 0.5, "success.final_window": 0.25}, rerun=False, videos="all", progress=None
     )
@@ -293,7 +268,7 @@ def test_a_suite_episode_page_plays_its_video(tmp_path):
     assert problems == [] and error is None and width > 0 and duration == pytest.approx(0.5, abs=0.1)
 
 
-def test_the_comparison_matches_episodes_and_highlights_the_planted_difference(folders, tmp_path):
+def test_the_comparison_matches_episodes_and_highlights_the_planted_difference(folders, tmp_path, browse):
     a, b = folders
     comparison = compare_folders(a, b)
     assert [(p.a.metrics["controller"].rpartition("/")[2], p.differs) for p in comparison.pairs] == [("lqr", False), ("mine.py:make", True)]
@@ -332,7 +307,7 @@ def test_the_comparison_matches_episodes_and_highlights_the_planted_difference(f
     assert "controller_fault" in seen["b_page"]  # the link opened B's episode page
 
 
-def test_an_episode_whose_worker_crashed_is_matched_by_its_key(folders, tmp_path):
+def test_an_episode_whose_worker_crashed_is_matched_by_its_key(folders, tmp_path, browse):
     """B is A again, except that one episode's worker died twice: the engine then keeps no folder and
     writes the entry below into sweep.json (furuta_bench/sweeps/engine.py, ``_failure``)."""
     a, _ = folders

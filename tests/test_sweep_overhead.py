@@ -95,26 +95,8 @@ def test_the_client_writes_metrics_as_every_results_json_and_they_verify(tmp_pat
     flush_to_disk(tmp_path / "no-such-folder")  # best effort: nothing to flush is not an error
 
 
-CRASHER = """
-import os
-
-def make(context):
-    class Crasher:
-        def reset(self):
-            pass
-
-        def step(self, y, t):
-            if context.prior.mp > 0.0255:
-                os._exit(3)  # the worker process dies mid-episode
-            return 0.0
-
-    return Crasher()
-"""
-
-
-def test_a_crash_inside_a_chunk_is_blamed_on_its_own_episode(tmp_path):
-    path = tmp_path / "crasher.py"
-    path.write_text(CRASHER)
+def test_a_crash_inside_a_chunk_is_blamed_on_its_own_episode(tmp_path, crasher_file):
+    path = crasher_file(0.0255)
     values = [0.021 + 0.0002 * i for i in range(8)]
     values[1] = 0.026  # the second episode shares the first chunk (8 episodes on 1 worker: chunks of 2 first)
     assert chunk_size(len(values), 1) == 2

@@ -147,26 +147,8 @@ def test_process_pool_is_bit_identical_for_1_and_2_workers_and_resumes(tmp_path,
     assert [r["key"] for r in table["episodes"]] == [e.key for e in episodes]
 
 
-CRASHER = """
-import os
-
-def make(context):
-    class Crasher:
-        def reset(self):
-            pass
-
-        def step(self, y, t):
-            if context.prior.mp > 0.025:
-                os._exit(3)  # the worker process dies mid-episode
-            return 0.0
-
-    return Crasher()
-"""
-
-
-def test_a_crashing_worker_is_recorded_and_the_sweep_goes_on(tmp_path):
-    path = tmp_path / "crasher.py"
-    path.write_text(CRASHER)
+def test_a_crashing_worker_is_recorded_and_the_sweep_goes_on(tmp_path, crasher_file):
+    path = crasher_file(0.025)
     # prior.mp reaches the controller: one episode kills its worker, every time.
     episodes = build_episodes(SweepDefinition(("qube/balance-v1",), (f"{path}:make",), parse_grid(["prior.mp=0.022,0.026,0.024"]), settings=SHORT))
     result = run_sweep(episodes, tmp_path / "out", executor="processes", workers=2, progress=None)
