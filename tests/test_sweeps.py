@@ -196,6 +196,29 @@ def test_a_killed_sweep_resumes_without_running_finished_episodes(tmp_path):
     assert all(r["status"] == "completed" for r in result.episodes)
 
 
+UNGUARDED_SCRIPT = """
+import pathlib, sys
+from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
+episodes = build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["mp=0.021,0.023"]),
+                                          settings={"duration": 1.0, "success.final_window": 0.5}))
+run_sweep(episodes, pathlib.Path(sys.argv[1]), executor="processes", workers=2, progress=None)
+"""
+
+
+def test_a_script_without_a_main_guard_gets_the_reason_not_a_worker_crash_per_episode(tmp_path):
+    """spawn re-imports the main module in each worker; a script that sweeps at its top level makes
+    every worker die at start-up. The client says why once, instead of retrying episode after episode."""
+    from furuta_bench.sweeps.executors import START_UP_FAILURE
+
+    script = tmp_path / "unguarded.py"
+    script.write_text(UNGUARDED_SCRIPT, encoding="utf-8")
+    done = subprocess.run([sys.executable, "-P", str(script), str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
+    assert done.returncode != 0
+    assert START_UP_FAILURE in done.stderr
+    assert "bootstrapping phase" not in done.stderr  # no traceback from multiprocessing's own check in the workers
+    assert done.stderr.count("Traceback") == 1  # the client's ConfigError only
+
+
 def test_an_unreachable_address_fails_fast():
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))

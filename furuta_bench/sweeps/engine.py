@@ -147,6 +147,11 @@ def run_sweep(
     """
     import multiprocessing
 
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        # A spawned pool worker re-importing a main module that starts a sweep at its top level: leave
+        # quietly (no traceback per worker); the client sees its workers die at start-up and says why
+        # (executors.START_UP_FAILURE). ``_inheriting`` is the flag multiprocessing's own check reads.
+        raise SystemExit(2)
     if multiprocessing.parent_process() is not None:
         raise ConfigError(
             "run_sweep was called inside a worker process: a script that starts a sweep needs `if __name__ == "

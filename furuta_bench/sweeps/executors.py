@@ -104,11 +104,31 @@ def _serial(tasks: Sequence[Task]) -> Iterator[tuple[Task, Outcome | WorkerCrash
         yield task, execute(task)
 
 
-def _pool(workers: int):
+def _count_started(started) -> None:
+    """Pool initializer: count a worker that got through its start-up (spawn's re-import of the main module)."""
+    with started.get_lock():
+        started.value += 1
+
+
+def _pool(workers: int, started):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    context = multiprocessing.get_context("spawn")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_count_started, initargs=(started,))
+
+
+START_UP_FAILURE = (
+    "the process pool's workers died while starting, before any episode ran: a script that starts a sweep "
+    "needs `if __name__ == '__main__':` around it (spawn re-imports the main module in every worker)"
+)
+
+
+def _check_started(started) -> None:
+    """A pool that broke before any worker finished starting cannot run anything: stop with the reason
+    (retrying would only start the same failing workers again)."""
+    if started.value == 0:
+        raise ConfigError(START_UP_FAILURE)
 
 
 def chunk_size(remaining: int, workers: int, *, crashed: bool = False) -> int:
@@ -120,16 +140,18 @@ def chunk_size(remaining: int, workers: int, *, crashed: bool = False) -> int:
 
 
 def _processes(tasks: Sequence[Task], workers: int) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
+    import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, wait
     from concurrent.futures.process import BrokenProcessPool
 
     from furuta_bench.sweeps.work import execute, execute_chunk
 
+    started = multiprocessing.get_context("spawn").Value("i", 0)
     queue = deque(tasks)
     retries: deque = deque()  # tasks whose pool broke: run one at a time, each alone in the pool
     crashed = False
     with _blas_environment():
-        pool = _pool(workers)
+        pool = _pool(workers, started)
         in_flight: dict = {}
         try:
             while queue or retries or in_flight:
@@ -140,7 +162,7 @@ def _processes(tasks: Sequence[Task], workers: int) -> Iterator[tuple[Task, Outc
                     except BrokenProcessPool:
                         outcome = WorkerCrash(task.index, "the worker process died running this episode, and again on its retry")
                         pool.shutdown(wait=True, cancel_futures=True)
-                        pool = _pool(workers)
+                        pool = _pool(workers, started)
                     yield task, outcome
                     continue
                 while queue and len(in_flight) < 2 * workers:
@@ -156,6 +178,7 @@ def _processes(tasks: Sequence[Task], workers: int) -> Iterator[tuple[Task, Outc
                     except BrokenProcessPool:
                         suspects += chunk
                 if suspects:
+                    _check_started(started)
                     # The pool is broken: every chunk still in flight was running or queued when it broke.
                     for future, chunk in in_flight.items():
                         try:
@@ -166,7 +189,7 @@ def _processes(tasks: Sequence[Task], workers: int) -> Iterator[tuple[Task, Outc
                     crashed = True
                     retries.extend(sorted(suspects, key=lambda t: t.index))
                     pool.shutdown(wait=True, cancel_futures=True)
-                    pool = _pool(workers)
+                    pool = _pool(workers, started)
                 yield from finished
         finally:
             for future in in_flight:
