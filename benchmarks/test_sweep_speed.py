@@ -1,9 +1,10 @@
 """Sweep throughput: the process pool against serial, its start-up, and the Dask/Ray per-episode overhead (issue 13).
 
 Episodes are 10 s LQR balance episodes (``qube/balance-v1`` with one true-plant ``mp`` each, no
-plot), run into fresh folders. Serial and 2-worker process-pool rounds alternate in one run, so a
-change in the machine's load hits both; each round has enough episodes (96 by default) that the
-pool's start-up (spawn + imports in each worker) is a small part of it. Measured per round:
+plot), run into fresh folders, never two alike. Serial and 2-worker process-pool rounds alternate
+in one run, so a change in the machine's load hits both; each round has enough episodes (192 by
+default) that the pool's start-up (spawn + imports in each worker) is a small part of it. Measured
+per round:
 
 * the speedup ``serial wall / pool wall``, the pool's start-up included (the serial process is
   warm after the first round, the pool's workers start cold every round);
@@ -16,9 +17,15 @@ pool's start-up (spawn + imports in each worker) is a small part of it. Measured
   CPU per episode does not;
 * the 1-minute load average before and after the round (other sessions share the machine).
 
-Dask and Ray (one round each): per-episode overhead against the ideal ``serial / 2``, with their
-cluster started before the clock (``LocalCluster`` on loopback, ``ray.init``), so the number is
-the executor's own. ``FURUTA_SWEEP_EPISODES`` and ``FURUTA_SWEEP_ROUNDS`` change the sizes.
+Dask and Ray: the per-episode overhead of the executor, ``(executor wall - serial wall / W) / N``,
+as a fraction of the serial episode, for W = 1 and W = 2 workers. The cluster is started and
+warmed before the clock (every worker has run an episode: imports and compiled models loaded, as
+on a cluster that serves many sweeps), so the number is the executor's own per-episode cost
+(scheduling, pickling, the result's transfer) plus, for W = 2, what two simulations at once cost
+this VM (the same cost the process pool pays: compare with its steady state). Serial and executor
+rounds alternate, ``FURUTA_CLUSTER_ROUNDS`` of them (2) per executor and worker count.
+``FURUTA_SWEEP_EPISODES`` (192), ``FURUTA_SWEEP_ROUNDS`` (3) and ``FURUTA_CLUSTER_EPISODES`` (96)
+change the sizes.
 
 Run: ``.venv/bin/pytest benchmarks/test_sweep_speed.py -s --benchmark-disable``.
 """
@@ -31,17 +38,29 @@ import numpy as np
 
 from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
 
-EPISODES = int(os.environ.get("FURUTA_SWEEP_EPISODES", "96"))
+EPISODES = int(os.environ.get("FURUTA_SWEEP_EPISODES", "192"))
 ROUNDS = int(os.environ.get("FURUTA_SWEEP_ROUNDS", "3"))
+CLUSTER_EPISODES = int(os.environ.get("FURUTA_CLUSTER_EPISODES", "96"))
+CLUSTER_ROUNDS = int(os.environ.get("FURUTA_CLUSTER_ROUNDS", "2"))
 WORKERS = 2
 SKIP = 4
 """Finished episodes left out of the steady-state rate (the pool's warm-up)."""
 
 
-def episodes_of_round(round_index: int):
-    # Distinct true pendulum masses in 0.020-0.028 kg (every episode balances; no two alike).
-    values = ",".join(f"{0.020 + 0.008 * (round_index * EPISODES + i) / ((ROUNDS + 3) * EPISODES):.6f}" for i in range(EPISODES))
-    return build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid([f"mp={values}"])))
+class Masses:
+    """Distinct true pendulum masses in 0.020-0.028 kg, handed out in order (every episode balances;
+    no two episodes of the run alike, so none is resumed from another round's folder)."""
+
+    STEP = 1e-6
+
+    def __init__(self) -> None:
+        self.used = 0
+
+    def episodes(self, count: int):
+        values = ",".join(f"{0.020 + self.STEP * (self.used + i):.6f}" for i in range(count))
+        self.used += count
+        assert 0.020 + self.STEP * self.used <= 0.028
+        return build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid([f"mp={values}"])))
 
 
 class Clock:
@@ -78,7 +97,7 @@ def timed(episodes, out, **kwargs) -> dict:
     return {
         "wall_s": wall,
         "first_s": times[0] - started,
-        "steady_rate": (len(times) - 1 - SKIP) / (times[-1] - times[SKIP]),
+        "steady_rate": (len(times) - 1 - SKIP) / (times[-1] - times[SKIP]) if len(times) > SKIP + 1 else float("nan"),
         "cpu_per_episode_s": (cpu_after[0] - cpu_before[0] + cpu_after[1] - cpu_before[1]) / len(episodes),
         "episode_walls": [e["wall_time_s"] for e in result.episodes],
         "load": (load_before, os.getloadavg()[0]),
@@ -90,9 +109,10 @@ def summary(values) -> dict:
 
 
 def test_process_pool_speedup_and_cluster_overhead(benchmark, tmp_path):
+    masses = Masses()
     rounds = []
     for r in range(ROUNDS):
-        episodes = episodes_of_round(r)
+        episodes = masses.episodes(EPISODES)
         serial = timed(episodes, tmp_path / f"serial{r}", executor="serial")
         pool = timed(episodes, tmp_path / f"pool{r}", executor="processes", workers=WORKERS)
         row = {
@@ -117,17 +137,32 @@ def test_process_pool_speedup_and_cluster_overhead(benchmark, tmp_path):
         )
     overhead = {}
     for executor in ("dask", "ray"):
-        episodes = episodes_of_round(ROUNDS + (executor == "ray"))
-        serial = timed(episodes, tmp_path / f"serial-{executor}", executor="serial")
-        with _cluster(executor) as address:
-            total = timed(episodes, tmp_path / executor, executor=executor, workers=WORKERS, address=address)
-        overhead[executor] = {
-            "per_episode_overhead_s": (total["wall_s"] - serial["wall_s"] / WORKERS) / len(episodes),
-            "serial_episode_s": serial["wall_s"] / len(episodes),
-            "overhead_fraction_of_serial_episode": (total["wall_s"] - serial["wall_s"] / WORKERS) / serial["wall_s"],
-            "load_1min": [*serial["load"], *total["load"]],
-        }
-        print(f"{executor}: {overhead[executor]}", flush=True)
+        for workers in (1, WORKERS):
+            with _cluster(executor, workers) as address:
+                warm = masses.episodes(2 * workers)
+                timed(warm, tmp_path / f"warm-{executor}{workers}", executor=executor, workers=workers, address=address)
+                fractions = []
+                for r in range(CLUSTER_ROUNDS):
+                    serial = timed(masses.episodes(CLUSTER_EPISODES), tmp_path / f"serial-{executor}{workers}-{r}", executor="serial")
+                    total = timed(
+                        masses.episodes(CLUSTER_EPISODES), tmp_path / f"{executor}{workers}-{r}", executor=executor, workers=workers, address=address
+                    )
+                    excess = (total["wall_s"] - serial["wall_s"] / workers) / CLUSTER_EPISODES
+                    fractions.append(
+                        {
+                            "per_episode_overhead_s": excess,
+                            "serial_episode_s": serial["wall_s"] / CLUSTER_EPISODES,
+                            "overhead_fraction_of_serial_episode": excess / (serial["wall_s"] / CLUSTER_EPISODES),
+                            "steady_speedup": total["steady_rate"] / serial["steady_rate"],
+                            "load_1min": [*serial["load"], *total["load"]],
+                        }
+                    )
+                    print(f"{executor} {workers} worker(s), round {r}: {fractions[-1]}", flush=True)
+            overhead[f"{executor}_{workers}"] = {
+                "overhead_fraction_of_serial_episode": summary([f["overhead_fraction_of_serial_episode"] for f in fractions]),
+                "per_episode_overhead_s": summary([f["per_episode_overhead_s"] for f in fractions]),
+                "rounds": fractions,
+            }
     info = {
         "episodes_per_round": EPISODES,
         "rounds": ROUNDS,
@@ -143,39 +178,33 @@ def test_process_pool_speedup_and_cluster_overhead(benchmark, tmp_path):
         "cluster_overhead": overhead,
     }
     benchmark.extra_info.update(info)
-    print(info)
+    print({k: v for k, v in info.items() if k != "cluster_overhead"})
+    for name, value in overhead.items():
+        print(name, "overhead fraction of a serial episode", value["overhead_fraction_of_serial_episode"])
     benchmark.pedantic(lambda: None, rounds=1, iterations=1)  # the numbers are in extra_info
     assert len(rounds) == ROUNDS and all(np.isfinite(r["speedup"]) and r["steady_speedup"] > 0 for r in rounds)
+    assert all(np.isfinite(f["per_episode_overhead_s"]) for v in overhead.values() for f in v["rounds"])
 
 
 class _cluster:
-    """A running Dask LocalCluster (its scheduler's address) or a local Ray (None: run_sweep joins it)."""
+    """The executor's own local cluster, started before the clock: a Dask ``LocalCluster`` (its
+    scheduler's address) or a local Ray (None: run_sweep joins it)."""
 
-    def __init__(self, executor: str) -> None:
-        self.executor = executor
+    def __init__(self, executor: str, workers: int) -> None:
+        self.executor, self.workers = executor, workers
 
     def __enter__(self):
-        from furuta_bench.sweeps.executors import BLAS_ENV
+        from furuta_bench.sweeps.executors import local_dask_cluster, start_local_ray
 
         if self.executor == "dask":
-            import dask
-            from distributed import LocalCluster
-
-            self._config = dask.config.set({"distributed.scheduler.allowed-failures": 1, "distributed.worker.daemon": False})
-            self._config.__enter__()
-            self._cluster = LocalCluster(
-                n_workers=WORKERS, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None, env=dict(BLAS_ENV), silence_logs=40
-            )
-            return self._cluster.scheduler_address
-        import ray
-
-        ray.init(num_cpus=WORKERS, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1", configure_logging=False)
+            self._context = local_dask_cluster(self.workers)
+            return self._context.__enter__().scheduler_address
+        start_local_ray(self.workers)
         return None
 
     def __exit__(self, *exc) -> None:
         if self.executor == "dask":
-            self._cluster.close()
-            self._config.__exit__(None, None, None)
+            self._context.__exit__(None, None, None)
         else:
             import ray
 

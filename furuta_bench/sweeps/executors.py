@@ -16,7 +16,9 @@ and on its one retry. A crash is never blamed on a task that was merely queued:
   breaks the pool again is ``worker_crash`` and the next one gets a new pool. Then the other
   tasks go on in that pool.
 * ``dask``: the scheduler's own ``allowed-failures`` (set to 1 for a local cluster) retries a task
-  whose worker died once; a second death is ``KilledWorker``.
+  whose worker died once; a second death is ``KilledWorker``. The local cluster runs without the
+  workers' profiler and with slow monitors (:data:`DASK_LOCAL_CONFIG`: they cost a sweep worker
+  15-20 % of its CPU).
 * ``ray``: ``max_retries=1`` on the remote function; a second death is ``WorkerCrashedError``.
 
 Workers are started with one BLAS thread each (:data:`BLAS_ENV`); the
@@ -42,7 +44,20 @@ if TYPE_CHECKING:
 # furuta_bench.sweeps.work (the runner, MuJoCo) is imported where episodes run, so that building
 # the command line (add_executor_arguments reads EXECUTORS) loads no simulator.
 
-__all__ = ["EXECUTORS", "BLAS_ENV", "MAX_CHUNK", "WorkerCrash", "default_workers", "check_address", "chunk_size", "run_tasks"]
+__all__ = [
+    "EXECUTORS",
+    "BLAS_ENV",
+    "DASK_LOCAL_CONFIG",
+    "MAX_CHUNK",
+    "START_UP_FAILURE",
+    "local_dask_cluster",
+    "start_local_ray",
+    "WorkerCrash",
+    "default_workers",
+    "check_address",
+    "chunk_size",
+    "run_tasks",
+]
 
 EXECUTORS = ("serial", "processes", "dask", "ray")
 BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -52,6 +67,23 @@ MAX_CHUNK = 4
 """Most episodes in one message to a pool worker: a 10 s episode returns ~110 kB, whose pickling and
 pipe transfer cost the client ~0.3 ms one at a time and ~0.07 ms in chunks of 4 (measured on the
 2-core machine); more would only unbalance the end of a sweep."""
+
+
+DASK_LOCAL_CONFIG = {
+    "distributed.scheduler.allowed-failures": 1,
+    "distributed.worker.daemon": False,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+"""Dask settings of the local cluster: one retry of a task whose worker died; and no statistical
+profiler (it samples each task thread's stack every 10 ms), event-loop tick, system and memory
+monitors at 1-5 s instead of 20-500 ms. Measured on the 2-core machine, warm worker, 29 ten-second
+LQR episodes in one task: 153-163 ms of CPU per episode in a default worker against 127-133 ms
+in-process; with the profiler off 139-140 against 130-134; with all of these 133-142 against
+141-145, i.e. in-process speed. A cluster given by ``--address`` keeps its own settings (its
+workers can be started with ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -199,27 +231,14 @@ def _processes(tasks: Sequence[Task], workers: int) -> Iterator[tuple[Task, Outc
 
 def _dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
     try:
-        import dask
-        from distributed import Client, KilledWorker, LocalCluster, as_completed
+        from distributed import Client, KilledWorker, as_completed
     except ImportError:
         raise ConfigError("--executor dask: needs the optional extra: pip install 'furuta-bench[sweeps]' (dask[distributed])") from None
     from furuta_bench.sweeps.work import execute
 
     with contextlib.ExitStack() as stack:
         if address is None:
-            stack.enter_context(dask.config.set({"distributed.scheduler.allowed-failures": 1, "distributed.worker.daemon": False}))
-            cluster = stack.enter_context(
-                LocalCluster(
-                    n_workers=workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    host="127.0.0.1",
-                    dashboard_address=None,
-                    env=dict(BLAS_ENV),
-                    silence_logs=40,
-                )
-            )
-            client = stack.enter_context(Client(cluster))
+            client = stack.enter_context(Client(stack.enter_context(local_dask_cluster(workers))))
         else:
             client = stack.enter_context(Client(address, timeout="5s"))
         futures = {client.submit(execute, task, pure=False, key=f"furuta-episode-{task.index}-{task.episode.key[:16]}"): task for task in tasks}
@@ -232,6 +251,30 @@ def _dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[
                     yield task, WorkerCrash(task.index, f"the dask worker died running this episode, and again on its retry ({error})")
         finally:
             client.cancel(list(futures))
+
+
+@contextlib.contextmanager
+def local_dask_cluster(workers: int):
+    """The Dask ``LocalCluster`` a sweep without ``--address`` starts: ``workers`` single-threaded worker
+    processes on loopback, one BLAS thread each, :data:`DASK_LOCAL_CONFIG` for its whole life."""
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set(DASK_LOCAL_CONFIG):
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None, env=dict(BLAS_ENV), silence_logs=40
+        )
+        with cluster:
+            yield cluster
+
+
+def start_local_ray(workers: int) -> None:
+    """The local Ray a sweep without ``--address`` starts (``ray.init`` with ``workers`` CPUs on loopback)."""
+    import ray
+
+    # No runtime_env here: it starts Ray's runtime-environment agent (seconds); the workers pin BLAS
+    # to one thread themselves (work._pin_blas).
+    ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1", configure_logging=False)
 
 
 def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
@@ -247,9 +290,7 @@ def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[t
         if address is not None:
             ray.init(address=address, runtime_env={"env_vars": dict(BLAS_ENV)}, log_to_driver=False)
         else:
-            # No runtime_env here: it starts Ray's runtime-environment agent (seconds); the workers
-            # pin BLAS to one thread themselves (work._pin_blas).
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1", configure_logging=False)
+            start_local_ray(workers)
     try:
         remote = ray.remote(num_cpus=1, max_retries=1)(execute)
         pending = {remote.remote(task): task for task in tasks}
