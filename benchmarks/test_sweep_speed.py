@@ -78,9 +78,20 @@ class Clock:
 
 
 def cpu_seconds() -> tuple[float, float]:
-    """(this process, its waited-for children) user + system CPU seconds."""
+    """(this process, every other process it started) user + system CPU seconds: the waited-for
+    children (a process pool's workers, once shut down) and the live descendants (a Dask cluster's
+    nannies and workers, Ray's raylet, GCS and workers), whose CPU the kernel reports only at exit."""
+    import psutil  # a dependency of distributed, which this benchmark needs anyway
+
     own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime, children.ru_utime + children.ru_stime
+    live = 0.0
+    for process in psutil.Process().children(recursive=True):
+        try:
+            times = process.cpu_times()
+        except psutil.Error:  # ended meanwhile: counted in RUSAGE_CHILDREN once waited for
+            continue
+        live += times.user + times.system
+    return own.ru_utime + own.ru_stime, children.ru_utime + children.ru_stime + live
 
 
 def timed(episodes, out, **kwargs) -> dict:
@@ -99,6 +110,7 @@ def timed(episodes, out, **kwargs) -> dict:
         "first_s": times[0] - started,
         "steady_rate": (len(times) - 1 - SKIP) / (times[-1] - times[SKIP]) if len(times) > SKIP + 1 else float("nan"),
         "cpu_per_episode_s": (cpu_after[0] - cpu_before[0] + cpu_after[1] - cpu_before[1]) / len(episodes),
+        "client_cpu_per_episode_s": (cpu_after[0] - cpu_before[0]) / len(episodes),
         "episode_walls": [e["wall_time_s"] for e in result.episodes],
         "load": (load_before, os.getloadavg()[0]),
     }
@@ -154,6 +166,10 @@ def test_process_pool_speedup_and_cluster_overhead(benchmark, tmp_path):
                             "serial_episode_s": serial["wall_s"] / CLUSTER_EPISODES,
                             "overhead_fraction_of_serial_episode": excess / (serial["wall_s"] / CLUSTER_EPISODES),
                             "steady_speedup": total["steady_rate"] / serial["steady_rate"],
+                            "serial_cpu_per_episode_s": serial["cpu_per_episode_s"],
+                            "cpu_per_episode_s": total["cpu_per_episode_s"],
+                            "client_cpu_per_episode_s": total["client_cpu_per_episode_s"],
+                            "cpu_overhead_fraction": total["cpu_per_episode_s"] / serial["cpu_per_episode_s"] - 1.0,
                             "load_1min": [*serial["load"], *total["load"]],
                         }
                     )
@@ -161,6 +177,7 @@ def test_process_pool_speedup_and_cluster_overhead(benchmark, tmp_path):
             overhead[f"{executor}_{workers}"] = {
                 "overhead_fraction_of_serial_episode": summary([f["overhead_fraction_of_serial_episode"] for f in fractions]),
                 "per_episode_overhead_s": summary([f["per_episode_overhead_s"] for f in fractions]),
+                "cpu_overhead_fraction": summary([f["cpu_overhead_fraction"] for f in fractions]),
                 "rounds": fractions,
             }
     info = {
@@ -180,7 +197,8 @@ def test_process_pool_speedup_and_cluster_overhead(benchmark, tmp_path):
     benchmark.extra_info.update(info)
     print({k: v for k, v in info.items() if k != "cluster_overhead"})
     for name, value in overhead.items():
-        print(name, "overhead fraction of a serial episode", value["overhead_fraction_of_serial_episode"])
+        print(name, "wall overhead, fraction of a serial episode", value["overhead_fraction_of_serial_episode"])
+        print(name, "CPU overhead (client + cluster against serial)", value["cpu_overhead_fraction"])
     benchmark.pedantic(lambda: None, rounds=1, iterations=1)  # the numbers are in extra_info
     assert len(rounds) == ROUNDS and all(np.isfinite(r["speedup"]) and r["steady_speedup"] > 0 for r in rounds)
     assert all(np.isfinite(f["per_episode_overhead_s"]) for v in overhead.values() for f in v["rounds"])

@@ -159,6 +159,26 @@ def test_a_crashing_worker_is_recorded_and_the_sweep_goes_on(tmp_path, crasher_f
     assert not (tmp_path / "out" / episodes[1].directory_name).exists()
 
 
+@pytest.mark.parametrize("executor", ["dask", "ray"])
+def test_a_crash_inside_a_chunk_on_a_cluster_blames_only_its_episode(tmp_path, crasher_file, executor, monkeypatch):
+    """Dask and Ray get chunks of episodes: a chunk whose worker dies twice is split, each episode
+    goes again alone, and only the one that kills its worker again is ``worker_crash``."""
+    from furuta_bench.sweeps.executors import chunks_of
+    from furuta_bench.sweeps.work import Task
+
+    monkeypatch.chdir(tmp_path)  # Ray puts the driver's working directory on the workers' sys.path
+    path = crasher_file(0.025)
+    masses = ["0.021", "0.026", *(f"0.02{d}" for d in "2345"), *(f"0.0{v}" for v in ("201", "202", "203", "204", "205", "206"))]
+    episodes = build_episodes(SweepDefinition(("qube/balance-v1",), (f"{path}:make",), parse_grid([f"prior.mp={','.join(masses)}"]), settings=SHORT))
+    first = chunks_of([Task(i, e) for i, e in enumerate(episodes)], 1)[0]
+    assert [t.index for t in first] == [0, 1, 2]  # the crashing episode shares its first chunk
+    result = run_sweep(episodes, tmp_path / "out", executor=executor, workers=1, progress=None)
+    statuses = [r["status"] for r in result.episodes]
+    assert statuses[1] == "worker_crash" and result.episodes[1]["success"] is False
+    assert "worker_crash" not in statuses[:1] + statuses[2:]
+    assert all((tmp_path / "out" / e.directory_name / "metrics.json").is_file() for i, e in enumerate(episodes) if i != 1)
+
+
 def test_another_definition_is_refused(tmp_path, serial_reference):
     episodes, _, _ = serial_reference
     run_sweep(episodes[:1], tmp_path, executor="serial", progress=None)

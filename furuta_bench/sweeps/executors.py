@@ -15,11 +15,18 @@ and on its one retry. A crash is never blamed on a task that was merely queued:
   only queued, or that shared a chunk with the crashing one, passes its retry); a retry that
   breaks the pool again is ``worker_crash`` and the next one gets a new pool. Then the other
   tasks go on in that pool.
-* ``dask``: the scheduler's own ``allowed-failures`` (set to 1 for a local cluster) retries a task
-  whose worker died once; a second death is ``KilledWorker``. The local cluster runs without the
-  workers' profiler and with slow monitors (:data:`DASK_LOCAL_CONFIG`: they cost a sweep worker
-  15-20 % of its CPU).
-* ``ray``: ``max_retries=1`` on the remote function; a second death is ``WorkerCrashedError``.
+* ``dask``: the same chunks (:func:`chunks_of`), at most two per worker thread in flight. The
+  scheduler (``allowed-failures`` set to 1 for a local cluster) retries a chunk whose worker died
+  once; a second death is ``KilledWorker``, which the scheduler gives every task that was on the
+  dead worker, queued ones too. So each task of such a chunk is run again alone, when nothing else
+  is in flight; a task alone that dies twice is ``worker_crash``.
+* ``ray``: the same chunks, all submitted at once (Ray's queued tasks wait in the raylet, not in
+  a worker, so a death is blamed on the running task only). ``max_retries=1`` retries a chunk whose
+  worker died; a second death (``WorkerCrashedError``) sends each of its tasks again alone, and a
+  task alone that dies twice is ``worker_crash``.
+  Chunks divide the executors' per-task cost (scheduling, the worker's bookkeeping) by their
+  size. Dask's local cluster runs without the workers' profiler and with slow monitors
+  (:data:`DASK_LOCAL_CONFIG`: they cost a sweep worker 15-20 % of its CPU).
 
 Workers are started with one BLAS thread each (:data:`BLAS_ENV`); the
 process pool uses the ``spawn`` start method (no forked MuJoCo or BLAS state).
@@ -56,6 +63,7 @@ __all__ = [
     "default_workers",
     "check_address",
     "chunk_size",
+    "chunks_of",
     "run_tasks",
 ]
 
@@ -64,7 +72,7 @@ BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREAD
 """One BLAS thread per worker: on the 2-core machine two BLAS threads made small solves 6-15x slower
 (next-wave anchors, section D)."""
 MAX_CHUNK = 4
-"""Most episodes in one message to a pool worker: a 10 s episode returns ~110 kB, whose pickling and
+"""Most episodes in one message to a worker (process pool, Dask, Ray): a 10 s episode returns ~110 kB, whose pickling and
 pipe transfer cost the client ~0.3 ms one at a time and ~0.07 ms in chunks of 4 (measured on the
 2-core machine); more would only unbalance the end of a sweep."""
 
@@ -229,28 +237,62 @@ def _processes(tasks: Sequence[Task], workers: int) -> Iterator[tuple[Task, Outc
             pool.shutdown(wait=True, cancel_futures=True)
 
 
+def chunks_of(tasks: Sequence[Task], workers: int) -> list[tuple[Task, ...]]:
+    """The tasks cut into messages of :func:`chunk_size` episodes, in order (the cluster executors
+    submit them all at once)."""
+    queue, chunks = deque(tasks), []
+    while queue:
+        chunks.append(tuple(queue.popleft() for _ in range(min(len(queue), chunk_size(len(queue), workers)))))
+    return chunks
+
+
+def _chunk_key(chunk: tuple[Task, ...], attempt: str) -> str:
+    return f"furuta-episodes-{attempt}-{chunk[0].index}-{len(chunk)}-{chunk[0].episode.key[:16]}"
+
+
 def _dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
     try:
-        from distributed import Client, KilledWorker, as_completed
+        from distributed import Client, KilledWorker
+        from distributed import wait as wait_for
     except ImportError:
         raise ConfigError("--executor dask: needs the optional extra: pip install 'furuta-bench[sweeps]' (dask[distributed])") from None
-    from furuta_bench.sweeps.work import execute
+    from furuta_bench.sweeps.work import execute_chunk
 
     with contextlib.ExitStack() as stack:
         if address is None:
             client = stack.enter_context(Client(stack.enter_context(local_dask_cluster(workers))))
         else:
             client = stack.enter_context(Client(address, timeout="5s"))
-        futures = {client.submit(execute, task, pure=False, key=f"furuta-episode-{task.index}-{task.episode.key[:16]}"): task for task in tasks}
+        threads = workers if address is None else max(1, sum(client.nthreads().values()))
+        queue = deque(chunks_of(tasks, workers if address is None else threads))
+        suspects: deque = deque()  # tasks of chunks whose worker died: each goes again alone in an idle cluster
+        in_flight: dict = {}
         try:
-            for future in as_completed(futures):
-                task = futures[future]
-                try:
-                    yield task, future.result()
-                except KilledWorker as error:
-                    yield task, WorkerCrash(task.index, f"the dask worker died running this episode, and again on its retry ({error})")
+            while queue or suspects or in_flight:
+                if suspects and not in_flight:
+                    task = suspects.popleft()
+                    alone = client.submit(execute_chunk, (task,), pure=False, key=_chunk_key((task,), "alone"))
+                    try:
+                        yield task, alone.result()[0]
+                    except KilledWorker as error:
+                        yield task, WorkerCrash(task.index, f"the dask worker died running this episode alone, and again on its retry ({error})")
+                    continue
+                while queue and not suspects and len(in_flight) < 2 * threads:
+                    chunk = queue.popleft()
+                    in_flight[client.submit(execute_chunk, chunk, pure=False, key=_chunk_key(chunk, "first"))] = chunk
+                done, _ = wait_for(list(in_flight), return_when="FIRST_COMPLETED")
+                for future in done:
+                    chunk = in_flight.pop(future)
+                    try:
+                        outcomes = future.result()
+                    except KilledWorker:
+                        # The scheduler blames every task on a dead worker, queued ones too: which one
+                        # killed it is settled by running each of them alone (no other task in flight).
+                        suspects.extend(chunk)
+                        continue
+                    yield from zip(chunk, outcomes)
         finally:
-            client.cancel(list(futures))
+            client.cancel(list(in_flight))
 
 
 @contextlib.contextmanager
@@ -283,7 +325,7 @@ def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[t
         from ray.exceptions import WorkerCrashedError
     except ImportError:
         raise ConfigError("--executor ray: needs the optional extra: pip install 'furuta-bench[sweeps]' (ray)") from None
-    from furuta_bench.sweeps.work import execute
+    from furuta_bench.sweeps.work import execute_chunk
 
     started = not ray.is_initialized()
     if started:
@@ -291,18 +333,27 @@ def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[t
             ray.init(address=address, runtime_env={"env_vars": dict(BLAS_ENV)}, log_to_driver=False)
         else:
             start_local_ray(workers)
+    pending: dict = {}
     try:
-        remote = ray.remote(num_cpus=1, max_retries=1)(execute)
-        pending = {remote.remote(task): task for task in tasks}
+        remote = ray.remote(num_cpus=1, max_retries=1)(execute_chunk)
+        pending = {remote.remote(chunk): chunk for chunk in chunks_of(tasks, workers)}
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
-            task = pending.pop(ready[0])
+            chunk = pending.pop(ready[0])
             try:
-                yield task, ray.get(ready[0])
+                outcomes = ray.get(ready[0])
             except WorkerCrashedError as error:
-                yield task, WorkerCrash(task.index, f"the ray worker died running this episode, and again on its retry ({type(error).__name__})")
+                if len(chunk) == 1:
+                    yield (
+                        chunk[0],
+                        WorkerCrash(chunk[0].index, f"the ray worker died running this episode, and again on its retry ({type(error).__name__})"),
+                    )
+                else:  # each of the chunk's tasks goes again alone
+                    pending.update({remote.remote((task,)): (task,) for task in chunk})
+                continue
+            yield from zip(chunk, outcomes)
     finally:
-        for ref in list(locals().get("pending", {})):
+        for ref in list(pending):
             ray.cancel(ref, force=True)
         if started:
             ray.shutdown()
