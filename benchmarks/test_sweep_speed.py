@@ -23,8 +23,8 @@ warmed before the clock (every worker has run an episode: imports and compiled m
 on a cluster that serves many sweeps), so the number is the executor's own per-episode cost
 (scheduling, pickling, the result's transfer) plus, for W = 2, what two simulations at once cost
 this VM (the same cost the process pool pays: compare with its steady state). Serial and executor
-rounds alternate, ``FURUTA_CLUSTER_ROUNDS`` of them (2) per executor and worker count.
-``FURUTA_SWEEP_EPISODES`` (192), ``FURUTA_SWEEP_ROUNDS`` (3) and ``FURUTA_CLUSTER_EPISODES`` (96)
+rounds alternate, ``FURUTA_CLUSTER_ROUNDS`` of them (4) per executor and worker count.
+``FURUTA_SWEEP_EPISODES`` (192), ``FURUTA_SWEEP_ROUNDS`` (3) and ``FURUTA_CLUSTER_EPISODES`` (48)
 change the sizes.
 
 Run: ``.venv/bin/pytest benchmarks/test_sweep_speed.py -s --benchmark-disable``.
@@ -40,8 +40,8 @@ from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run
 
 EPISODES = int(os.environ.get("FURUTA_SWEEP_EPISODES", "192"))
 ROUNDS = int(os.environ.get("FURUTA_SWEEP_ROUNDS", "3"))
-CLUSTER_EPISODES = int(os.environ.get("FURUTA_CLUSTER_EPISODES", "96"))
-CLUSTER_ROUNDS = int(os.environ.get("FURUTA_CLUSTER_ROUNDS", "2"))
+CLUSTER_EPISODES = int(os.environ.get("FURUTA_CLUSTER_EPISODES", "48"))
+CLUSTER_ROUNDS = int(os.environ.get("FURUTA_CLUSTER_ROUNDS", "4"))
 WORKERS = 2
 SKIP = 4
 """Finished episodes left out of the steady-state rate (the pool's warm-up)."""
