@@ -11,7 +11,7 @@ per round:
 * the steady-state speedup: episodes per second between the 4th and the last finished episode
   (read from the progress stream's timestamps), pool over serial: the pool's start-up excluded,
   everything else (worker IPC, the client's commits) included;
-* the pool's start-up: time to its first finished episode minus one serial episode;
+* the pool's start-up: time to its first finished chunk minus that chunk's episodes run serially;
 * CPU seconds per episode: serial (the process) and pool (client + workers, from ``getrusage``);
   on a loaded machine the wall-time ratios fall with the share of the cores the run gets, the
   CPU per episode does not;
@@ -25,7 +25,7 @@ on a cluster that serves many sweeps), so the number is the executor's own per-e
 this VM (the same cost the process pool pays: compare with its steady state). Serial and executor
 rounds alternate, ``FURUTA_CLUSTER_ROUNDS`` of them (4) per executor and worker count.
 ``FURUTA_SWEEP_EPISODES`` (192), ``FURUTA_SWEEP_ROUNDS`` (3) and ``FURUTA_CLUSTER_EPISODES`` (48)
-change the sizes.
+change the sizes (``FURUTA_CLUSTER_ROUNDS=0``: the pool only).
 
 Run: ``.venv/bin/pytest benchmarks/test_sweep_speed.py -s --benchmark-disable``.
 """
@@ -37,6 +37,7 @@ import time
 import numpy as np
 
 from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
+from furuta_bench.sweeps.executors import chunk_size
 
 EPISODES = int(os.environ.get("FURUTA_SWEEP_EPISODES", "192"))
 ROUNDS = int(os.environ.get("FURUTA_SWEEP_ROUNDS", "3"))
@@ -130,7 +131,8 @@ def test_process_pool_speedup_and_cluster_overhead(benchmark, tmp_path):
         row = {
             "speedup": serial["wall_s"] / pool["wall_s"],
             "steady_speedup": pool["steady_rate"] / serial["steady_rate"],
-            "pool_startup_s": pool["first_s"] - serial["wall_s"] / len(episodes),
+            # The first result comes back with the first chunk: its episodes are not start-up.
+            "pool_startup_s": pool["first_s"] - chunk_size(len(episodes), WORKERS) * serial["wall_s"] / len(episodes),
             "serial_cpu_per_episode_s": serial["cpu_per_episode_s"],
             "pool_cpu_per_episode_s": pool["cpu_per_episode_s"],
             "serial_episodes_per_s": len(episodes) / serial["wall_s"],
@@ -148,7 +150,7 @@ def test_process_pool_speedup_and_cluster_overhead(benchmark, tmp_path):
             flush=True,
         )
     overhead = {}
-    for executor in ("dask", "ray"):
+    for executor in ("dask", "ray") if CLUSTER_ROUNDS > 0 else ():
         for workers in (1, WORKERS):
             with _cluster(executor, workers) as address:
                 warm = masses.episodes(2 * workers)
