@@ -12,6 +12,9 @@ per round:
   (read from the progress stream's timestamps), pool over serial: the pool's start-up excluded,
   everything else (worker IPC, the client's commits) included;
 * the pool's start-up: time to its first finished chunk minus that chunk's episodes run serially;
+* the ceiling: two independent warm processes running episodes through ``work.execute`` at the
+  same time (no pool, no IPC, no client) against one alone; the pool's steady state over it is the
+  share of what this machine allows for two simulations at once that the pool reaches;
 * CPU seconds per episode: serial (the process) and pool (client + workers, from ``getrusage``);
   on a loaded machine the wall-time ratios fall with the share of the cores the run gets, the
   CPU per episode does not;
@@ -117,6 +120,59 @@ def timed(episodes, out, **kwargs) -> dict:
     }
 
 
+CEILING_EPISODES = int(os.environ.get("FURUTA_CEILING_EPISODES", "64"))
+
+INDEPENDENT = (
+    """
+import json, sys, time
+from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid
+from furuta_bench.sweeps.work import Task, execute
+first, count = int(sys.argv[1]), int(sys.argv[2])
+values = ",".join(f"{0.020 + %r * (first + i):.6f}" for i in range(count + 1))
+episodes = build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid([f"mp={values}"])))
+execute(Task(0, episodes[0]))  # imports, compiled model: warm, as a pool worker after its first episode
+sys.stdin.readline()  # wait until every process is warm
+started = time.perf_counter()
+for i, episode in enumerate(episodes[1:]):
+    assert execute(Task(i, episode)).error is None
+print(json.dumps({"loop_s": time.perf_counter() - started}), flush=True)
+"""
+    % Masses.STEP
+)
+
+
+def independent_rate(masses: Masses, processes: int) -> float:
+    """Episodes per second of ``processes`` independent warm Python processes, each running
+    :data:`CEILING_EPISODES` episodes through ``work.execute`` at the same time: no pool, no IPC, no
+    client writing results. One process gives the machine's serial rate, two its ceiling for two
+    simulations at once."""
+    import json
+    import subprocess
+    import sys
+
+    children = []
+    for _ in range(processes):
+        first = masses.used
+        masses.used += CEILING_EPISODES + 1
+        children.append(
+            subprocess.Popen(
+                [sys.executable, "-c", INDEPENDENT, str(first), str(CEILING_EPISODES)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+            )
+        )
+    try:
+        for child in children:  # every child is warm once it reads its line; start them together
+            child.stdin.write("go\n")
+        for child in children:
+            child.stdin.flush()
+        loops = [json.loads(child.communicate(timeout=1200)[0].strip().splitlines()[-1])["loop_s"] for child in children]
+    finally:
+        for child in children:
+            if child.poll() is None:
+                child.kill()
+    assert all(child.returncode == 0 for child in children)
+    return processes * CEILING_EPISODES / max(loops)
+
+
 def summary(values) -> dict:
     return {"median": float(np.median(values)), "p99": float(np.percentile(values, 99)), "min": float(np.min(values))}
 
@@ -128,7 +184,10 @@ def test_process_pool_speedup_and_cluster_overhead(benchmark, tmp_path):
         episodes = masses.episodes(EPISODES)
         serial = timed(episodes, tmp_path / f"serial{r}", executor="serial")
         pool = timed(episodes, tmp_path / f"pool{r}", executor="processes", workers=WORKERS)
+        ceiling = independent_rate(masses, WORKERS) / independent_rate(masses, 1)
         row = {
+            "ceiling": ceiling,
+            "steady_speedup_over_ceiling": pool["steady_rate"] / serial["steady_rate"] / ceiling,
             "speedup": serial["wall_s"] / pool["wall_s"],
             "steady_speedup": pool["steady_rate"] / serial["steady_rate"],
             # The first result comes back with the first chunk: its episodes are not start-up.
@@ -144,7 +203,8 @@ def test_process_pool_speedup_and_cluster_overhead(benchmark, tmp_path):
         rounds.append(row)
         print(
             f"round {r}: serial {serial['wall_s']:.1f} s, pool {pool['wall_s']:.1f} s -> {row['speedup']:.2f}x "
-            f"(steady state {row['steady_speedup']:.2f}x, pool start-up {row['pool_startup_s']:.1f} s); CPU per episode "
+            f"(steady state {row['steady_speedup']:.2f}x, pool start-up {row['pool_startup_s']:.1f} s; two independent "
+            f"processes {ceiling:.2f}x one); CPU per episode "
             f"serial {row['serial_cpu_per_episode_s'] * 1e3:.0f} ms, pool {row['pool_cpu_per_episode_s'] * 1e3:.0f} ms; "
             f"load {' -> '.join(f'{v:.1f}' for v in row['load_1min'])}",
             flush=True,
@@ -188,6 +248,8 @@ def test_process_pool_speedup_and_cluster_overhead(benchmark, tmp_path):
         "workers": WORKERS,
         "speedup": summary([r["speedup"] for r in rounds]),
         "steady_speedup": summary([r["steady_speedup"] for r in rounds]),
+        "ceiling": summary([r["ceiling"] for r in rounds]),
+        "steady_speedup_over_ceiling": summary([r["steady_speedup_over_ceiling"] for r in rounds]),
         "pool_startup_s": summary([r["pool_startup_s"] for r in rounds]),
         "serial_cpu_per_episode_s": summary([r["serial_cpu_per_episode_s"] for r in rounds]),
         "pool_cpu_per_episode_s": summary([r["pool_cpu_per_episode_s"] for r in rounds]),
