@@ -26,7 +26,7 @@ and on its one retry. A crash is never blamed on a task that was merely queued:
   task alone that dies twice is ``worker_crash``.
   Chunks divide the executors' per-task cost (scheduling, the worker's bookkeeping) by their
   size. Dask's local cluster runs without the workers' profiler and with slow monitors
-  (:data:`DASK_LOCAL_CONFIG`: they cost a sweep worker 15-20 % of its CPU).
+  (:data:`DASK_LOCAL_CONFIG`: a default worker spends ~7 % more CPU on an episode).
 
 Workers are started with one BLAS thread each (:data:`BLAS_ENV`); the
 process pool uses the ``spawn`` start method (no forked MuJoCo or BLAS state).
@@ -73,8 +73,10 @@ BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREAD
 (next-wave anchors, section D)."""
 MAX_CHUNK = 4
 """Most episodes in one message to a worker (process pool, Dask, Ray): a 10 s episode returns ~110 kB, whose pickling and
-pipe transfer cost the client ~0.3 ms one at a time and ~0.07 ms in chunks of 4 (measured on the
-2-core machine); more would only unbalance the end of a sweep."""
+pipe transfer cost the pool's client ~0.3 ms one at a time and ~0.07 ms in chunks of 4; on Dask, 4
+episodes as 4 tasks cost a median 1.05x the CPU (client, scheduler, worker) of one task of 4
+(``benchmarks/test_dask_worker_cost.py``; both measured on the 2-core machine); more would only
+unbalance the end of a sweep."""
 
 
 DASK_LOCAL_CONFIG = {
@@ -86,11 +88,11 @@ DASK_LOCAL_CONFIG = {
     "distributed.worker.memory.monitor-interval": "1s",
 }
 """Dask settings of the local cluster: one retry of a task whose worker died; and no statistical
-profiler (it samples each task thread's stack every 10 ms), event-loop tick, system and memory
-monitors at 1-5 s instead of 20-500 ms. Measured on the 2-core machine, warm worker, 29 ten-second
-LQR episodes in one task: 153-163 ms of CPU per episode in a default worker against 127-133 ms
-in-process; with the profiler off 139-140 against 130-134; with all of these 133-142 against
-141-145, i.e. in-process speed. A cluster given by ``--address`` keeps its own settings (its
+profiler (it samples each task thread's stack every 10 ms, for the dashboard a sweep does not
+use), event-loop tick, system and memory monitors at 1-5 s instead of 20-500 ms. Measured
+(``benchmarks/test_dask_worker_cost.py``, 40 back-to-back pairs on the 2-core machine): a default
+worker spends a median 1.07x the CPU of a worker with these settings on a 10 s LQR episode (min
+0.83x, p99 1.62x: this VM's noise). A cluster given by ``--address`` keeps its own settings (its
 workers can be started with ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``)."""
 
 
