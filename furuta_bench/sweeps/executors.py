@@ -338,7 +338,8 @@ def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[t
     pending: dict = {}
     try:
         remote = ray.remote(num_cpus=1, max_retries=1)(execute_chunk)
-        pending = {remote.remote(chunk): chunk for chunk in chunks_of(tasks, workers)}
+        slots = workers if address is None else max(1, int(ray.cluster_resources().get("CPU", 1)))
+        pending = {remote.remote(chunk): chunk for chunk in chunks_of(tasks, slots)}
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             chunk = pending.pop(ready[0])
