@@ -142,7 +142,7 @@ def _suite(args: argparse.Namespace) -> int:
 
         require_rerun()
     try:
-        results = run_suite(pairs, args.out, settings=settings, seed=args.seed, rerun=not args.no_rerun, videos=args.videos)
+        results = run_suite(pairs, args.out, settings=settings, seed=args.seed, rerun=not args.no_rerun, videos=args.videos, jobs=args.jobs)
     except SuiteInterrupted as stop:
         print(
             f"\ninterrupted after {len(stop.results)} of {len(pairs)} episodes; the tables in {stop.out_dir}/ cover what "
@@ -309,6 +309,15 @@ def build_parser() -> argparse.ArgumentParser:
     suite.add_argument("--seed", type=int, default=0, help="random seed of the sensor noise (see run --seed)")
     suite.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/suite"), help="output directory")
     suite.add_argument("--videos", choices=("highlights", "all", "none"), default="highlights", help="which episodes get an MP4")
+    suite.add_argument(
+        "--jobs",
+        "--workers",
+        dest="jobs",
+        type=int,
+        default=1,
+        metavar="N",
+        help="run the episodes on a local process pool of N workers (default 1: in this process); the same results and tables",
+    )
     suite.add_argument("--no-rerun", action="store_true", help="do not write rerun recordings")
     suite.set_defaults(handler=_suite)
 

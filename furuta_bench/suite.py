@@ -289,14 +289,19 @@ def run_suite(
     rerun: bool = True,
     videos: str = "highlights",
     progress=sys.stderr,
+    jobs: int = 1,
 ) -> list[dict]:
     """Run every (scenario, controller) pair; resume from ``out_dir``; write the folder's tables.
 
     ``ctrl.X`` settings go to the controllers that declare option ``X`` (an option no selected
     controller declares is a ConfigError). Everything is validated before the disk is touched.
+    ``jobs`` > 1 runs the episodes on a process pool of that many workers (the sweep engine's
+    executor: crash retry, ``worker_crash``); the results and tables are the same as with one.
     """
     if videos not in ("all", "highlights", "none"):
         raise ConfigError(f"videos: expected all, highlights or none, got {videos!r}")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ConfigError(f"--jobs: expected a whole number >= 1, got {jobs!r}")
     settings = dict(settings or {})
     options = {k.removeprefix("ctrl."): v for k, v in settings.items() if k.startswith("ctrl.")}
     specs: dict[str, ControllerSpec] = {}
@@ -316,30 +321,79 @@ def run_suite(
         )
     out_dir = ensure_output_dir(out_dir)
     clean_output_dir(out_dir)
-    results: list[dict] = []
+    results: list[dict | None] = [None] * len(episodes)
     try:
         with watch_sigint():
-            for i, (episode, spec) in enumerate(episodes, start=1):
-                results.append(_suite_episode(i, len(episodes), episode, spec, out_dir, rerun, videos, progress))
+            if jobs == 1:
+                for i, (episode, spec) in enumerate(episodes):
+                    results[i] = _suite_episode(i + 1, len(episodes), episode, spec, out_dir, rerun, videos, progress)
+            else:
+                _run_on_pool(episodes, out_dir, rerun, videos, jobs, progress, results)
     except KeyboardInterrupt:
-        _write_tables(out_dir, results)
-        raise SuiteInterrupted(results, out_dir) from None
-    _write_tables(out_dir, results)
-    return results
+        finished = [r for r in results if r is not None]
+        _write_tables(out_dir, finished)
+        raise SuiteInterrupted(finished, out_dir) from None
+    finished = [r for r in results if r is not None]  # definition order, whatever order they finished in
+    _write_tables(out_dir, finished)
+    return finished
+
+
+def _wants_video(episode: Episode, videos: str) -> bool:
+    return videos == "all" or (videos == "highlights" and (episode.scenario.id, episode.controller) in VIDEO_HIGHLIGHTS)
+
+
+def _already_done(out_dir: pathlib.Path, episode: Episode, rerun: bool, video: bool) -> dict | None:
+    """The episode's verified metrics when its folder has every output this run asks for (or its reason why not)."""
+    want = [name for name, on in (("rerun", rerun), ("video", video)) if on]
+    done = verified_metrics(out_dir / episode.directory_name, episode.key)
+    if done is not None and all(name in done.get("outputs", {}) or name in done.get("output_errors", {}) for name in want):
+        return done
+    return None
+
+
+def _verdict(metrics: Mapping) -> str:
+    return "success" if metrics["success"] else f"failed ({metrics['status']})"
+
+
+def _run_on_pool(episodes, out_dir: pathlib.Path, rerun: bool, videos: str, jobs: int, progress, results: list) -> None:
+    """The suite's episodes on a process pool (:mod:`furuta_bench.sweeps.executors`), each result
+    put in its slot of ``results`` as it finishes (so an interrupt keeps the finished ones)."""
+    from furuta_bench.sweeps.engine import outcome_metrics
+    from furuta_bench.sweeps.executors import run_tasks
+    from furuta_bench.sweeps.work import SweepEpisode, Task
+
+    total = len(episodes)
+    tasks = []
+    for i, (episode, _spec) in enumerate(episodes):
+        video = _wants_video(episode, videos)
+        done = _already_done(out_dir, episode, rerun, video)
+        if done is not None:
+            print(f"[{i + 1}/{total}] {episode.scenario.id} x {episode.controller}: already done ({_verdict(done)})", file=progress, flush=True)
+            results[i] = done
+            continue
+        # The nominal signal perturbation: the same key and folder as the suite's own episode.
+        fields = {f.name: getattr(episode, f.name) for f in dataclasses.fields(Episode)}
+        tasks.append(Task(i, SweepEpisode(**fields), plot=True, rerun=rerun, video=video))
+    if not tasks:
+        return
+    print(f"{len(tasks)} episodes on {jobs} workers ...", file=progress, flush=True)
+    for count, (task, outcome) in enumerate(run_tasks(tasks, "processes", jobs), start=1):
+        metrics = results[task.index] = outcome_metrics(out_dir, task.episode, outcome)
+        label = f"[{task.index + 1}/{total}] {task.episode.scenario.id} x {task.episode.controller}"
+        wall = f", {metrics['wall_time_s']:.2f} s" if "wall_time_s" in metrics else ""
+        print(f"{label}: {_verdict(metrics)}{wall} ({count} of {len(tasks)} finished)", file=progress, flush=True)
 
 
 def _suite_episode(i: int, total: int, episode: Episode, spec: ControllerSpec, out_dir, rerun, videos, progress) -> dict:
     label = f"[{i}/{total}] {episode.scenario.id} x {episode.controller}"
-    video = videos == "all" or (videos == "highlights" and (episode.scenario.id, episode.controller) in VIDEO_HIGHLIGHTS)
-    want = [name for name, on in (("rerun", rerun), ("video", video)) if on]
-    done = verified_metrics(out_dir / episode.directory_name, episode.key)
-    if done is not None and all(name in done.get("outputs", {}) or name in done.get("output_errors", {}) for name in want):
-        print(f"{label}: already done ({'success' if done['success'] else 'failed'})", file=progress, flush=True)
+    video = _wants_video(episode, videos)
+    done = _already_done(out_dir, episode, rerun, video)
+    if done is not None:
+        print(f"{label}: already done ({_verdict(done)})", file=progress, flush=True)
         return done
     print(f"{label} ...", end="", file=progress, flush=True)
     metrics = run_episode(episode, out_dir, rerun=rerun, video=video, factory=spec.factory, log=lambda m: print(m, file=progress, flush=True))
-    verdict = "success" if metrics["success"] else f"failed ({metrics['status']})"
-    print(f" {verdict}, {metrics['wall_time_s']:.2f} s", file=progress, flush=True)
+    print(f" {_verdict(metrics)}, {metrics['wall_time_s']:.2f} s", file=progress, flush=True)
     return metrics
 
 

@@ -179,6 +179,21 @@ def test_a_crash_inside_a_chunk_on_a_cluster_blames_only_its_episode(tmp_path, c
     assert all((tmp_path / "out" / e.directory_name / "metrics.json").is_file() for i, e in enumerate(episodes) if i != 1)
 
 
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"executor": "processes", "workers": 0}, "--workers"),
+        ({"executor": "nosuch"}, "--executor"),
+        ({"executor": "processes", "address": "127.0.0.1:1"}, "--address"),
+    ],
+)
+def test_a_rejected_executor_setting_writes_nothing(tmp_path, settings, message):
+    episodes = build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["mp=0.021"]), settings=SHORT))
+    with pytest.raises(ConfigError, match=message):
+        run_sweep(episodes, tmp_path / "out", progress=None, **settings)
+    assert not (tmp_path / "out").exists()
+
+
 def test_another_definition_is_refused(tmp_path, serial_reference):
     episodes, _, _ = serial_reference
     run_sweep(episodes[:1], tmp_path, executor="serial", progress=None)

@@ -41,9 +41,9 @@ from furuta_bench.results import (
 )
 from furuta_bench.suite import csv_text, markdown_table
 from furuta_bench.sweeps.executors import WorkerCrash, run_tasks
-from furuta_bench.sweeps.work import SweepEpisode, Task
+from furuta_bench.sweeps.work import Outcome, SweepEpisode, Task
 
-__all__ = ["SweepResult", "definition_hash", "run_sweep", "FAILURE_STATUSES"]
+__all__ = ["SweepResult", "definition_hash", "outcome_metrics", "run_sweep", "FAILURE_STATUSES"]
 
 FAILURE_STATUSES = ("worker_crash", "worker_error")
 """Statuses the engine gives an episode that produced no result; each counts as a failure in every score."""
@@ -114,6 +114,16 @@ def _commit(out_dir: pathlib.Path, episode: SweepEpisode, files: Mapping[str, by
     return metrics
 
 
+def outcome_metrics(out_dir: pathlib.Path, episode: SweepEpisode, outcome: Outcome | WorkerCrash) -> dict:
+    """An executor's outcome as the episode's metrics: its folder committed into ``out_dir``, or the
+    ``worker_crash`` / ``worker_error`` failure (no folder) that counts as a failure everywhere."""
+    if isinstance(outcome, WorkerCrash):
+        return _failure(episode, "worker_crash", outcome.detail)
+    if outcome.error is not None:
+        return _failure(episode, "worker_error", outcome.error)
+    return _commit(out_dir, episode, outcome.files, outcome.worker)
+
+
 class _Progress:
     """One line per finished episode with the count, the rate and an ETA (to ``stream``; None: silent)."""
 
@@ -165,10 +175,9 @@ def run_sweep(
     keys = [e.key for e in episodes]
     if len(set(keys)) != len(keys):
         raise ConfigError("sweep: the same episode is listed twice (identical scenario, settings, controller and seed)")
-    if address is not None:
-        from furuta_bench.sweeps.executors import check_address
+    from furuta_bench.sweeps.executors import check_executor
 
-        check_address(address, executor)  # before the disk is touched
+    check_executor(executor, workers, address)  # before the disk is touched
     started = time.perf_counter()
     digest = definition_hash(name, episodes)
     out_dir = ensure_output_dir(out_dir)
@@ -184,13 +193,7 @@ def run_sweep(
         if tasks:
             for task, outcome in run_tasks(tasks, executor, workers, address):
                 episode = task.episode
-                if isinstance(outcome, WorkerCrash):
-                    results[task.index] = _failure(episode, "worker_crash", outcome.detail)
-                elif outcome.error is not None:
-                    results[task.index] = _failure(episode, "worker_error", outcome.error)
-                else:
-                    results[task.index] = _commit(out_dir, episode, outcome.files, outcome.worker)
-                done = results[task.index]
+                done = results[task.index] = outcome_metrics(out_dir, episode, outcome)
                 meter.update(f"{episode.scenario.id} x {episode.controller} seed {episode.seed}: {done['status']}")
     finally:
         finished = [r for r in results if r is not None]

@@ -62,6 +62,7 @@ __all__ = [
     "WorkerCrash",
     "default_workers",
     "check_address",
+    "check_executor",
     "chunk_size",
     "chunks_of",
     "run_tasks",
@@ -370,10 +371,10 @@ def _require(executor: str) -> None:
         raise ConfigError(f"--executor {executor}: {module} is not installed; pip install 'furuta-bench[sweeps]'")
 
 
-def run_tasks(
-    tasks: Sequence[Task], executor: str = "processes", workers: int | None = None, address: str | None = None
-) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
-    """Yield ``(task, outcome)`` for every task, in completion order, on the named executor."""
+def check_executor(executor: str, workers: int | None, address: str | None) -> int:
+    """The worker count to use (all cores for None), or a ConfigError naming what is wrong: the
+    executor, the worker count, an address for a local executor, a missing extra, or an address
+    that does not answer. Run before anything is written (a rejected command changes nothing)."""
     if executor not in EXECUTORS:
         raise ConfigError(f"--executor: expected one of {', '.join(EXECUTORS)}, got {executor!r}")
     workers = default_workers() if workers is None else workers
@@ -385,6 +386,14 @@ def run_tasks(
         _require(executor)
         if address is not None:
             check_address(address, executor)
+    return workers
+
+
+def run_tasks(
+    tasks: Sequence[Task], executor: str = "processes", workers: int | None = None, address: str | None = None
+) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
+    """Yield ``(task, outcome)`` for every task, in completion order, on the named executor."""
+    workers = check_executor(executor, workers, address)
     if executor == "serial":
         return _serial(tasks)
     if executor == "processes":

@@ -165,6 +165,10 @@ class Task:
     index: int
     episode: SweepEpisode
     plot: bool = False
+    rerun: bool = False
+    """Write ``run.rrd`` (the suite's recordings; sweeps leave them out)."""
+    video: bool = False
+    """Render ``video.mp4`` (the suite's videos; sweeps leave them out)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -249,7 +253,7 @@ def execute(task: Task) -> Outcome:
     try:
         factory = perturbed_factory(_factory(episode), episode.perturbation, episode.seed)
         with tempfile.TemporaryDirectory(prefix="furuta-sweep-", dir=_scratch_root()) as tmp:
-            run_episode(episode, pathlib.Path(tmp), plot=task.plot, rerun=False, video=False, factory=factory)
+            run_episode(episode, pathlib.Path(tmp), plot=task.plot, rerun=task.rerun, video=task.video, factory=factory)
             folder = pathlib.Path(tmp) / episode.directory_name
             files = {path.name: path.read_bytes() for path in sorted(folder.iterdir()) if path.is_file()}
         return Outcome(task.index, files, None, worker_environment())
