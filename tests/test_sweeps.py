@@ -194,6 +194,32 @@ def test_a_rejected_executor_setting_writes_nothing(tmp_path, settings, message)
     assert not (tmp_path / "out").exists()
 
 
+def test_recordings_and_videos_on_a_flag_rerun_the_episodes_that_lack_them(tmp_path):
+    """``--rerun`` / ``--video``: the workers write run.rrd and video.mp4 into the episode's folder; a
+    folder done before without them runs again, one that has them is resumed."""
+    from furuta_bench.viz.gl import RenderingUnavailable, choose_backend
+
+    try:
+        choose_backend()
+    except RenderingUnavailable as error:
+        if os.environ.get("CI") == "true":  # .ci/run installs the GL libraries: CI must render
+            raise
+        pytest.skip(str(error))
+    av = pytest.importorskip("av")
+    rr = pytest.importorskip("rerun")
+    episodes = build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["mp=0.021"]), settings=SHORT))
+    plain = run_sweep(episodes, tmp_path, executor="processes", workers=1, progress=None)
+    assert plain.ran == 1 and not (tmp_path / episodes[0].directory_name / "video.mp4").exists()
+    both = run_sweep(episodes, tmp_path, executor="processes", workers=1, rerun=True, video=True, progress=None)
+    assert (both.ran, both.resumed) == (1, 0) and both.episodes[0]["output_errors"] == {}
+    folder = tmp_path / episodes[0].directory_name
+    with av.open(str(folder / "video.mp4")) as container:
+        assert sum(1 for _ in container.decode(video=0)) > 10
+    assert [store.recording_id for store in rr.chunk.RrdReader(str(folder / "run.rrd")).recordings()] == [episodes[0].directory_name]
+    again = run_sweep(episodes, tmp_path, executor="processes", workers=1, rerun=True, video=True, progress=None)
+    assert (again.ran, again.resumed) == (0, 1)  # the swapped-in folder verifies
+
+
 def test_another_definition_is_refused(tmp_path, serial_reference):
     episodes, _, _ = serial_reference
     run_sweep(episodes[:1], tmp_path, executor="serial", progress=None)

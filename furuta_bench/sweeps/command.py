@@ -40,6 +40,8 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a fixed setting for every episode")
     parser.add_argument("--seeds", type=int, default=None, help="run seeds 0..N-1 (default: seed 0)")
     parser.add_argument("--plot", action="store_true", help="also save plot.png per episode (slower)")
+    parser.add_argument("--rerun", action="store_true", help="also save a rerun recording (run.rrd) per episode (needs rerun-sdk)")
+    parser.add_argument("--video", action="store_true", help="also render video.mp4 per episode (slow; needs a headless GL library)")
     add_executor_arguments(parser)
     parser.add_argument("--out", type=pathlib.Path, required=True, help="output directory (one per sweep definition)")
     return parser
@@ -66,6 +68,10 @@ def command(args: argparse.Namespace) -> int:
             settings=parse_set_arguments(args.set),
         )
     episodes = build_episodes(definition)
+    if args.rerun:
+        from furuta_bench.viz.recording import require_rerun
+
+        require_rerun()
     try:
         result = run_sweep(
             episodes,
@@ -75,6 +81,8 @@ def command(args: argparse.Namespace) -> int:
             workers=args.workers,
             address=args.address,
             plot=args.plot,
+            rerun=args.rerun,
+            video=args.video,
             extra={"command": getattr(args, "command_line", None)},
         )
     except KeyboardInterrupt:

@@ -114,6 +114,14 @@ def _commit(out_dir: pathlib.Path, episode: SweepEpisode, files: Mapping[str, by
     return metrics
 
 
+def _done(out_dir: pathlib.Path, episode: SweepEpisode, wanted: Sequence[str]) -> dict | None:
+    """The episode's verified metrics, when its folder has every output in ``wanted`` (or the reason it could not be made)."""
+    metrics = verified_metrics(out_dir / episode.directory_name, episode.key)
+    if metrics is None or not all(name in metrics.get("outputs", {}) or name in metrics.get("output_errors", {}) for name in wanted):
+        return None
+    return metrics
+
+
 def outcome_metrics(out_dir: pathlib.Path, episode: SweepEpisode, outcome: Outcome | WorkerCrash) -> dict:
     """An executor's outcome as the episode's metrics: its folder committed into ``out_dir``, or the
     ``worker_crash`` / ``worker_error`` failure (no folder) that counts as a failure everywhere."""
@@ -148,12 +156,17 @@ def run_sweep(
     workers: int | None = None,
     address: str | None = None,
     plot: bool = False,
+    rerun: bool = False,
+    video: bool = False,
     progress=sys.stderr,
     extra: Mapping[str, object] | None = None,
 ) -> SweepResult:
     """Run every episode not already complete in ``out_dir``; write ``sweep.json/.csv/.md``.
 
-    ``extra`` is recorded in ``sweep.json`` (e.g. the command line that made the sweep).
+    ``plot``, ``rerun`` and ``video`` add ``plot.png``, ``run.rrd`` and ``video.mp4`` to each
+    episode's folder; an episode done before without an output asked for now runs again (an output
+    that could not be made, e.g. no GL for the video, is in its ``output_errors`` and counts as
+    done). ``extra`` is recorded in ``sweep.json`` (e.g. the command line that made the sweep).
     """
     import multiprocessing
 
@@ -183,8 +196,9 @@ def run_sweep(
     out_dir = ensure_output_dir(out_dir)
     _check_definition(out_dir, name, digest, len(episodes))
     clean_output_dir(out_dir)
-    results: list[dict | None] = [verified_metrics(out_dir / e.directory_name, e.key) for e in episodes]
-    tasks = [Task(i, e, plot) for i, e in enumerate(episodes) if results[i] is None]
+    wanted = [name for name, on in (("plot", plot), ("rerun", rerun), ("video", video)) if on]
+    results: list[dict | None] = [_done(out_dir, e, wanted) for e in episodes]
+    tasks = [Task(i, e, plot, rerun, video) for i, e in enumerate(episodes) if results[i] is None]
     resumed = len(episodes) - len(tasks)
     if progress is not None and resumed:
         print(f"sweep {name}: {resumed} of {len(episodes)} episodes already done in {out_dir}", file=progress, flush=True)
