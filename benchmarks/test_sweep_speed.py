@@ -131,6 +131,7 @@ first, count = int(sys.argv[1]), int(sys.argv[2])
 values = ",".join(f"{0.020 + %r * (first + i):.6f}" for i in range(count + 1))
 episodes = build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid([f"mp={values}"])))
 execute(Task(0, episodes[0]))  # imports, compiled model: warm, as a pool worker after its first episode
+print("ready", flush=True)
 sys.stdin.readline()  # wait until every process is warm
 started = time.perf_counter()
 for i, episode in enumerate(episodes[1:]):
@@ -160,9 +161,10 @@ def independent_rate(masses: Masses, processes: int) -> float:
             )
         )
     try:
-        for child in children:  # every child is warm once it reads its line; start them together
-            child.stdin.write("go\n")
+        for child in children:  # wait until every child is warm, then start them together
+            assert child.stdout.readline().strip() == "ready"
         for child in children:
+            child.stdin.write("go\n")
             child.stdin.flush()
         loops = [json.loads(child.communicate(timeout=1200)[0].strip().splitlines()[-1])["loop_s"] for child in children]
     finally:
