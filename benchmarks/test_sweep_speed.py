@@ -12,9 +12,10 @@ per round:
   (read from the progress stream's timestamps), pool over serial: the pool's start-up excluded,
   everything else (worker IPC, the client's commits) included;
 * the pool's start-up: time to its first finished chunk minus that chunk's episodes run serially;
-* the ceiling: two independent warm processes running episodes through ``work.execute`` at the
-  same time (no pool, no IPC, no client) against one alone; the pool's steady state over it is the
-  share of what this machine allows for two simulations at once that the pool reaches;
+* the ceiling: two independent warm processes running episodes through ``work.execute`` during
+  the same 8 s window (no pool, no IPC, no client; the sum of their rates) against one alone; the
+  pool's steady state over it is the share of what this machine allows for two simulations at
+  once that the pool reaches;
 * CPU seconds per episode: serial (the process) and pool (client + workers, from ``getrusage``);
   on a loaded machine the wall-time ratios fall with the share of the cores the run gets, the
   CPU per episode does not;
@@ -120,33 +121,40 @@ def timed(episodes, out, **kwargs) -> dict:
     }
 
 
-CEILING_EPISODES = int(os.environ.get("FURUTA_CEILING_EPISODES", "64"))
+CEILING_SECONDS = float(os.environ.get("FURUTA_CEILING_SECONDS", "8"))
+CEILING_MAX_EPISODES = 400
+"""Masses reserved per ceiling process (more than it can run in the window)."""
 
 INDEPENDENT = (
     """
 import json, sys, time
 from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid
 from furuta_bench.sweeps.work import Task, execute
-first, count = int(sys.argv[1]), int(sys.argv[2])
-values = ",".join(f"{0.020 + %r * (first + i):.6f}" for i in range(count + 1))
+first, count, window = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3])
+values = ",".join(f"{0.020 + %r * (first + i):.6f}" for i in range(count))
 episodes = build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid([f"mp={values}"])))
 execute(Task(0, episodes[0]))  # imports, compiled model: warm, as a pool worker after its first episode
 print("ready", flush=True)
 sys.stdin.readline()  # wait until every process is warm
 started = time.perf_counter()
+done = 0
 for i, episode in enumerate(episodes[1:]):
     assert execute(Task(i, episode)).error is None
-print(json.dumps({"loop_s": time.perf_counter() - started}), flush=True)
+    done += 1
+    if time.perf_counter() - started >= window:
+        break
+print(json.dumps({"episodes": done, "seconds": time.perf_counter() - started}), flush=True)
 """
     % Masses.STEP
 )
 
 
 def independent_rate(masses: Masses, processes: int) -> float:
-    """Episodes per second of ``processes`` independent warm Python processes, each running
-    :data:`CEILING_EPISODES` episodes through ``work.execute`` at the same time: no pool, no IPC, no
-    client writing results. One process gives the machine's serial rate, two its ceiling for two
-    simulations at once."""
+    """Episodes per second of ``processes`` independent warm Python processes running episodes
+    through ``work.execute`` during the same window of :data:`CEILING_SECONDS` (no pool, no IPC, no
+    client writing results): the sum of their rates. One process gives the machine's serial rate,
+    two its ceiling for two simulations at once (a window, not a count, so that a process slowed by
+    the other's neighbour is weighed by what it did, as a pool's dynamic chunks weigh it)."""
     import json
     import subprocess
     import sys
@@ -154,25 +162,24 @@ def independent_rate(masses: Masses, processes: int) -> float:
     children = []
     for _ in range(processes):
         first = masses.used
-        masses.used += CEILING_EPISODES + 1
-        children.append(
-            subprocess.Popen(
-                [sys.executable, "-c", INDEPENDENT, str(first), str(CEILING_EPISODES)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
-            )
-        )
+        masses.used += CEILING_MAX_EPISODES
+        assert 0.020 + Masses.STEP * masses.used <= 0.028
+        command = [sys.executable, "-c", INDEPENDENT, str(first), str(CEILING_MAX_EPISODES), str(CEILING_SECONDS)]
+        children.append(subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True))
     try:
         for child in children:  # wait until every child is warm, then start them together
             assert child.stdout.readline().strip() == "ready"
         for child in children:
             child.stdin.write("go\n")
             child.stdin.flush()
-        loops = [json.loads(child.communicate(timeout=1200)[0].strip().splitlines()[-1])["loop_s"] for child in children]
+        reports = [json.loads(child.communicate(timeout=1200)[0].strip().splitlines()[-1]) for child in children]
     finally:
         for child in children:
             if child.poll() is None:
                 child.kill()
     assert all(child.returncode == 0 for child in children)
-    return processes * CEILING_EPISODES / max(loops)
+    assert all(r["episodes"] < CEILING_MAX_EPISODES - 1 for r in reports)  # the window ended the loop, not the masses
+    return sum(r["episodes"] / r["seconds"] for r in reports)
 
 
 def summary(values) -> dict:
