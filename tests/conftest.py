@@ -1,5 +1,6 @@
 """Shared fixtures: the Furuta plants (devices whose parameters are FurutaParams)."""
 
+import os
 import pathlib
 import shutil
 
@@ -76,3 +77,17 @@ def crasher_file(tmp_path):
         return path
 
     return write
+
+
+@pytest.fixture
+def rendering() -> str:
+    """The headless GL backend for a test that renders: skipped where none loads, except on CI
+    (``.ci/run`` installs the GL libraries, so there a missing one is a failure)."""
+    from furuta_bench.viz.gl import RenderingUnavailable, choose_backend
+
+    try:
+        return choose_backend()
+    except RenderingUnavailable as error:
+        if os.environ.get("CI") == "true":
+            raise
+        pytest.skip(str(error))

@@ -19,7 +19,6 @@ from furuta_bench.scenarios import get_scenario
 from furuta_bench.trajectory import Trajectory
 from furuta_bench.viz.gl import (
     RenderingUnavailable,
-    choose_backend,
     requested_backend_problem,
 )
 
@@ -87,13 +86,7 @@ def test_writing_many_recordings_leaves_no_thread_or_stream_behind(short_swingup
     assert [store.recording_id for store in reader.recordings()] == ["run3"]
 
 
-def test_rendered_video_frames_are_not_blank(short_swingup, tmp_path):
-    try:
-        choose_backend()
-    except RenderingUnavailable as error:
-        if os.environ.get("CI") == "true":  # .ci/run installs the GL libraries: CI must render
-            raise
-        pytest.skip(str(error))
+def test_rendered_video_frames_are_not_blank(short_swingup, tmp_path, rendering):
     av = pytest.importorskip("av")
     from furuta_bench.viz.video import render_video
 

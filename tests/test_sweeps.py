@@ -194,17 +194,9 @@ def test_a_rejected_executor_setting_writes_nothing(tmp_path, settings, message)
     assert not (tmp_path / "out").exists()
 
 
-def test_recordings_and_videos_on_a_flag_rerun_the_episodes_that_lack_them(tmp_path):
+def test_recordings_and_videos_on_a_flag_rerun_the_episodes_that_lack_them(tmp_path, rendering):
     """``--rerun`` / ``--video``: the workers write run.rrd and video.mp4 into the episode's folder; a
     folder done before without them runs again, one that has them is resumed."""
-    from furuta_bench.viz.gl import RenderingUnavailable, choose_backend
-
-    try:
-        choose_backend()
-    except RenderingUnavailable as error:
-        if os.environ.get("CI") == "true":  # .ci/run installs the GL libraries: CI must render
-            raise
-        pytest.skip(str(error))
     av = pytest.importorskip("av")
     rr = pytest.importorskip("rerun")
     episodes = build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["mp=0.021"]), settings=SHORT))
