@@ -19,9 +19,17 @@ it never imports ``furuta_controllers``, the judge does not depend on the contes
 - :func:`load_controller` (registered names), :func:`resolve_controller` (also ``file.py:factory``).
 - :func:`get_device`, :func:`all_devices`, :class:`Device`; :class:`Status`, :class:`Event`.
 - :func:`check_controller`: the conformance check of your own controller.
+
+Importing the package pins the numeric environment (:mod:`furuta_bench.numeric_env`): one OpenBLAS
+kernel and thread, numpy's baseline loops. Import it before numpy, or results record that the pin
+could not apply in this process (``docs/determinism.md``).
 """
 
-from furuta_bench._source_guard import check_installed
+from furuta_bench import numeric_env as _numeric_env
+
+_numeric_env.apply_to_environ()  # before anything below loads numpy: OpenBLAS and numpy read it when they load
+
+from furuta_bench._source_guard import check_installed  # noqa: E402
 
 check_installed()
 

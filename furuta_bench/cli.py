@@ -142,7 +142,16 @@ def _suite(args: argparse.Namespace) -> int:
 
         require_rerun()
     try:
-        results = run_suite(pairs, args.out, settings=settings, seed=args.seed, rerun=not args.no_rerun, videos=args.videos, jobs=args.jobs)
+        results = run_suite(
+            pairs,
+            args.out,
+            settings=settings,
+            seed=args.seed,
+            rerun=not args.no_rerun,
+            videos=args.videos,
+            jobs=args.jobs,
+            allow_mixed_env=args.allow_mixed_env,
+        )
     except SuiteInterrupted as stop:
         print(
             f"\ninterrupted after {len(stop.results)} of {len(pairs)} episodes; the tables in {stop.out_dir}/ cover what "
@@ -319,6 +328,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the episodes on a local process pool of N workers (default 1: in this process); the same results and tables",
     )
     suite.add_argument("--no-rerun", action="store_true", help="do not write rerun recordings")
+    from furuta_bench.sweeps.command import add_mixed_environment_argument
+
+    add_mixed_environment_argument(suite)
     suite.set_defaults(handler=_suite)
 
     identify = commands.add_parser(
@@ -408,7 +420,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_SIMULATING = frozenset({"run", "suite", "sweep", "robustness", "fidelity", "identify", "ilc", "gp-train", "reproduce"})
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    if argv is None:  # the process's own command line: start it in the pinned numeric environment
+        from furuta_bench import numeric_env
+
+        numeric_env.exec_pinned_if_needed()
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
@@ -416,6 +435,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     from furuta_bench.mujoco_log import route_mujoco_log_to_logging
 
     route_mujoco_log_to_logging()  # no MUJOCO_LOG.TXT in the current directory when a simulation blows up
+    if args.command in _SIMULATING:  # the start-up check: say in one line when the pin is not in force
+        from furuta_bench import numeric_env
+
+        numeric_env.notice_once(numeric_env.current())
     try:
         return args.handler(args)
     except ConfigError as error:

@@ -46,7 +46,13 @@ __all__ = [
     "commit_staging",
     "flush_to_disk",
     "clean_output_dir",
+    "ALLOW_MIXED_FLAG",
+    "folder_numeric_environments",
+    "check_numeric_environment",
 ]
+
+ALLOW_MIXED_FLAG = "--allow-numeric-env-mismatch"
+"""The flag that lets one folder (resume) or one comparison hold results of two numeric environments."""
 
 SCHEMA_VERSION = 2
 """Version of the layout of metrics.json, trajectory.json, suite.json (1: the first wave's, unversioned)."""
@@ -164,3 +170,42 @@ def clean_output_dir(directory: pathlib.Path) -> None:
             else:
                 os.replace(entry, original)
     remove_stale_temporaries(directory, recursive=True)
+
+
+def folder_numeric_environments(directory: pathlib.Path) -> dict[str, tuple[str, str]]:
+    """numeric-environment id -> (its summary, one episode folder holding it) over the episodes in
+    ``directory`` (``unrecorded`` for results made before environments were recorded)."""
+    found: dict[str, tuple[str, str]] = {}
+    if not directory.is_dir():
+        return found
+    for entry in sorted(directory.iterdir()):
+        if entry.name.startswith(".") or not entry.is_dir():
+            continue
+        try:
+            metrics = json.loads((entry / "metrics.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if not isinstance(metrics, dict) or "key" not in metrics:
+            continue
+        record = metrics.get("numeric_environment")
+        if not isinstance(record, dict):
+            record = {"id": "unrecorded", "summary": "not recorded"}
+        found.setdefault(str(record.get("id")), (str(record.get("summary")), entry.name))
+    return found
+
+
+def check_numeric_environment(directory: pathlib.Path, expected: Mapping[str, object], allow: bool) -> None:
+    """Refuse to resume into ``directory`` when it holds episodes of another numeric environment than
+    ``expected`` (the tag of the processes that will run this one): their bits are not this run's.
+    Read-only, so a refused command changes nothing."""
+    from furuta_bench.errors import ConfigError
+
+    if allow:
+        return
+    others = {k: v for k, v in folder_numeric_environments(directory).items() if k != expected.get("id")}
+    if others:
+        other, (text, example) = next(iter(others.items()))
+        raise ConfigError(
+            f"{directory}: holds results of numeric environment {other} ({text}; e.g. {example}), this run's is "
+            f"{expected.get('id')} ({expected.get('summary')}): use another --out, or {ALLOW_MIXED_FLAG} to mix them"
+        )

@@ -36,6 +36,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from furuta_bench import numeric_env
 from furuta_bench.errors import ConfigError
 from furuta_bench.events import Event, Status
 from furuta_bench.interfaces import Controller, ControllerContext
@@ -430,6 +431,7 @@ class EpisodeLoop:
             "true_params": self.plant.params.as_dict(),
             "prior_params": context.prior.as_dict(),
             "environment": environment_metadata(),
+            "numeric_environment": _numeric_environment(),
         }
         single = self.n_inputs == 1
         u_cmd, u = self.U_cmd[:ticks], self.U[:ticks]
@@ -462,3 +464,11 @@ def run(
         if loop.ended or not loop.tick(k):
             break
     return loop.finish()
+
+
+def _numeric_environment() -> dict[str, object]:
+    """The numeric environment this episode really ran in (:mod:`furuta_bench.numeric_env`); outside the pin,
+    one line says so, once per process."""
+    record = numeric_env.current()
+    numeric_env.notice_once(record)
+    return record

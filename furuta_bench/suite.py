@@ -22,6 +22,7 @@ import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 
+from furuta_bench import numeric_env
 from furuta_bench.controller_specs import ControllerSpec, check_supports, resolve_controller
 from furuta_bench.errors import ConfigError
 from furuta_bench.frozen import FrozenMap
@@ -30,6 +31,7 @@ from furuta_bench.io import ensure_output_dir, write_atomic, write_json_atomic
 from furuta_bench.metrics import TIMING_KEYS, episode_metrics
 from furuta_bench.results import (
     SCHEMA_VERSION,
+    check_numeric_environment,
     clean_output_dir,
     commit_staging,
     file_record,
@@ -205,6 +207,7 @@ def run_episode(
         real_time_factor=float(trajectory.t[-1] / elapsed) if elapsed > 0 else None,
         key=episode.key,
         output_dir=str(target),
+        numeric_environment=numeric_env.tag(trajectory.metadata.get("numeric_environment")),
     )
     outputs = {"trajectory": "trajectory.npz"}
     errors: dict[str, str] = {}
@@ -290,6 +293,7 @@ def run_suite(
     videos: str = "highlights",
     progress=sys.stderr,
     jobs: int = 1,
+    allow_mixed_env: bool = False,
 ) -> list[dict]:
     """Run every (scenario, controller) pair; resume from ``out_dir``; write the folder's tables.
 
@@ -297,6 +301,7 @@ def run_suite(
     controller declares is a ConfigError). Everything is validated before the disk is touched.
     ``jobs`` > 1 runs the episodes on a process pool of that many workers (the sweep engine's
     executor: crash retry, ``worker_crash``); the results and tables are the same as with one.
+    A folder holding episodes of another numeric environment is refused unless ``allow_mixed_env``.
     """
     if videos not in ("all", "highlights", "none"):
         raise ConfigError(f"videos: expected all, highlights or none, got {videos!r}")
@@ -319,6 +324,8 @@ def run_suite(
             f"--set {', '.join('ctrl.' + u for u in unused)}: no selected controller declares this option "
             f"(controllers: {', '.join(specs)}; see furuta-bench list --controller NAME)"
         )
+    expected = numeric_env.tag(numeric_env.current()) if jobs == 1 else numeric_env.expected_for_workers()
+    check_numeric_environment(pathlib.Path(out_dir), expected, allow_mixed_env)
     out_dir = ensure_output_dir(out_dir)
     clean_output_dir(out_dir)
     results: list[dict | None] = [None] * len(episodes)

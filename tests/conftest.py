@@ -1,4 +1,5 @@
-"""Shared fixtures: the Furuta plants (devices whose parameters are FurutaParams)."""
+"""Shared fixtures: the Furuta plants (devices whose parameters are FurutaParams); the test session in the
+pinned numeric environment (furuta_bench.numeric_env: the goldens' bits hold on every supported CPU)."""
 
 import os
 import pathlib
@@ -6,10 +7,21 @@ import shutil
 
 import pytest
 
+from furuta_bench import numeric_env  # first: pins OpenBLAS and numpy before anything below loads numpy
 from furuta_bench.devices import all_devices
 from furuta_bench.params import FurutaParams
 
 PLANTS = sorted(name for name, device in all_devices().items() if isinstance(device.params, FurutaParams))
+
+
+def pytest_configure(config):
+    """Start the session again in the pinned numeric environment when it began outside it in a way that
+    cannot be fixed in-process (a glibc.cpu.hwcaps tunable; numpy loaded before furuta_bench)."""
+    if numeric_env.needs_exec():
+        capture = config.pluginmanager.getplugin("capturemanager")
+        if capture is not None:
+            capture.stop_global_capturing()  # the new session writes to the real terminal, not a capture file
+        numeric_env.exec_pinned_if_needed()
 
 
 @pytest.fixture(params=PLANTS)
@@ -26,7 +38,6 @@ def _browse(page_path, actions):
     and every console error, page error, request that is not a local file, and failed request."""
     from playwright.sync_api import sync_playwright
 
-    assert CHROMIUM, "no chromium on PATH (apt-get install chromium)"
     problems = []
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
@@ -46,7 +57,13 @@ def _browse(page_path, actions):
 
 @pytest.fixture
 def browse():
-    """``browse(page_path, actions) -> (actions' result, problems)`` in a real headless chromium."""
+    """``browse(page_path, actions) -> (actions' result, problems)`` in a real headless chromium: skipped
+    with one line where no chromium is installed, except on CI (``.ci/run`` installs it: a failure there)."""
+    if not CHROMIUM:
+        message = "no chromium on PATH: apt-get install chromium (the results-page tests drive it headless)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(message)
+        pytest.skip(message)
     return _browse
 
 

@@ -199,8 +199,11 @@ def test_planner_gradient_matches_finite_differences(analytic_model, variance_co
     ev = planner._evaluate(W, (0.05, 0.1), theta_d, inner, True)
     gradient = ev.gradient
     fd = np.zeros_like(W)
+    # h = 1e-4: the central difference's round-off (eps * cost / h, cost ~ 1e3 here) is then ~1e-9 of the
+    # gradient and its truncation smaller still; at h = 1e-6 the reference itself was off by 1e-6 of its
+    # largest entry, the tolerance, on some BLAS kernels (docs/determinism.md).
     for i in range(len(W)):
-        h = 1e-6
+        h = 1e-4
         Wp, Wn = W.copy(), W.copy()
         Wp[i] += h
         Wn[i] -= h

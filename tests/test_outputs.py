@@ -168,9 +168,10 @@ def test_suite_resumes_without_rerunning_finished_episodes(tmp_path):
 UNUSABLE_GL = ["no-such-backend", *(b for b in ("osmesa", "egl") if requested_backend_problem(b) is not None)]
 
 
-@pytest.mark.parametrize("backend", UNUSABLE_GL)
+@pytest.mark.parametrize("backend", ["no-such-backend"])
 def test_an_unusable_mujoco_gl_breaks_a_bare_mujoco_import(backend, tmp_path):
-    # The control: this is the 30-line traceback the guard below exists for (mujoco 4.0.1).
+    # The control: this is the 30-line traceback the guard below exists for (mujoco 4.0.1). With PyOpenGL
+    # 4.0 a missing libOSMesa no longer breaks the import itself (it did with 3.1), an unknown name still does.
     env = dict(os.environ, MUJOCO_GL=backend)
     result = subprocess.run([sys.executable, "-c", "import mujoco"], env=env, cwd=tmp_path, capture_output=True, text=True, check=False, timeout=120)
     assert result.returncode != 0 and "Traceback" in result.stderr

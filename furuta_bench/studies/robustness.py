@@ -391,6 +391,7 @@ def run_robustness(
     plot: bool = True,
     progress=sys.stderr,
     command_line: str | None = None,
+    allow_mixed_env: bool = False,
 ) -> dict:
     """Run (or resume) the study and write ``robustness.json/.csv/.md`` (+ plots); returns the JSON data."""
     from furuta_bench.io import write_atomic, write_json_atomic
@@ -408,7 +409,16 @@ def run_robustness(
             file=progress,
             flush=True,
         )
-    sweep = run_sweep(unique, out_dir, name=f"robustness:{scenario.id}", executor=executor, workers=workers, address=address, progress=progress)
+    sweep = run_sweep(
+        unique,
+        out_dir,
+        name=f"robustness:{scenario.id}",
+        executor=executor,
+        workers=workers,
+        address=address,
+        progress=progress,
+        allow_mixed_env=allow_mixed_env,
+    )
     results = {e["key"]: e for e in sweep.episodes}
     board = scores(rows, results)
     data = {
@@ -484,6 +494,7 @@ def command(args: argparse.Namespace) -> int:
             address=args.address,
             plot=not args.no_plot,
             command_line=line,
+            allow_mixed_env=args.allow_mixed_env,
         )
     except KeyboardInterrupt:
         print(f"robustness interrupted; run the same command again to resume from {args.out}", file=sys.stderr)

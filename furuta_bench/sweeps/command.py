@@ -27,6 +27,19 @@ def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--executor", default="processes", choices=EXECUTORS, help="where episodes run (default: a local process pool)")
     parser.add_argument("--workers", "--jobs", type=int, default=None, dest="workers", help="worker processes (default: all cores)")
     parser.add_argument("--address", default=None, help="a running dask scheduler (tcp://HOST:PORT) or ray cluster (HOST:PORT)")
+    add_mixed_environment_argument(parser)
+
+
+def add_mixed_environment_argument(parser: argparse.ArgumentParser) -> None:
+    """``--allow-numeric-env-mismatch`` (sweep, robustness, suite, report; docs/determinism.md)."""
+    from furuta_bench.results import ALLOW_MIXED_FLAG
+
+    parser.add_argument(
+        ALLOW_MIXED_FLAG,
+        action="store_true",
+        dest="allow_mixed_env",
+        help="accept results of another numeric environment in the same folder or comparison (their bits differ)",
+    )
 
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
@@ -84,6 +97,7 @@ def command(args: argparse.Namespace) -> int:
             rerun=args.rerun,
             video=args.video,
             extra={"command": getattr(args, "command_line", None)},
+            allow_mixed_env=args.allow_mixed_env,
         )
     except KeyboardInterrupt:
         print(f"sweep interrupted; the tables in {args.out} cover the finished episodes; run the same command again to resume", file=sys.stderr)

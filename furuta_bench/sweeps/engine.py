@@ -28,10 +28,12 @@ import sys
 import time
 from collections.abc import Mapping, Sequence
 
+from furuta_bench import numeric_env
 from furuta_bench.errors import ConfigError
 from furuta_bench.io import ensure_output_dir, write_atomic, write_json_atomic
 from furuta_bench.results import (
     SCHEMA_VERSION,
+    check_numeric_environment,
     clean_output_dir,
     commit_staging,
     flush_to_disk,
@@ -160,6 +162,7 @@ def run_sweep(
     video: bool = False,
     progress=sys.stderr,
     extra: Mapping[str, object] | None = None,
+    allow_mixed_env: bool = False,
 ) -> SweepResult:
     """Run every episode not already complete in ``out_dir``; write ``sweep.json/.csv/.md``.
 
@@ -167,6 +170,8 @@ def run_sweep(
     episode's folder; an episode done before without an output asked for now runs again (an output
     that could not be made, e.g. no GL for the video, is in its ``output_errors`` and counts as
     done). ``extra`` is recorded in ``sweep.json`` (e.g. the command line that made the sweep).
+    A folder holding episodes of another numeric environment than the workers' is refused unless
+    ``allow_mixed_env`` (:func:`furuta_bench.results.check_numeric_environment`).
     """
     import multiprocessing
 
@@ -191,6 +196,8 @@ def run_sweep(
     from furuta_bench.sweeps.executors import check_executor
 
     check_executor(executor, workers, address)  # before the disk is touched
+    expected = numeric_env.tag(numeric_env.current()) if executor == "serial" else numeric_env.expected_for_workers(local=address is None)
+    check_numeric_environment(pathlib.Path(out_dir), expected, allow_mixed_env)
     started = time.perf_counter()
     digest = definition_hash(name, episodes)
     out_dir = ensure_output_dir(out_dir)
@@ -214,7 +221,24 @@ def run_sweep(
         if tasks:
             flush_to_disk(out_dir)
         _write_tables(out_dir, name, digest, finished, extra)
+    _say_foreign_environments([results[t.index] for t in tasks], expected, progress)
     return SweepResult(out_dir, [r for r in results if r is not None], len(tasks), resumed, time.perf_counter() - started)
+
+
+def _say_foreign_environments(ran: Sequence[Mapping | None], expected: Mapping[str, object], stream) -> None:
+    """One line when episodes of this run came back from workers of another numeric environment than
+    expected (a remote worker started without the pin): recorded as they ran, never as pinned."""
+    foreign = [
+        r["numeric_environment"]
+        for r in ran
+        if r and isinstance(r.get("numeric_environment"), dict) and r["numeric_environment"].get("id") != expected.get("id")
+    ]
+    if foreign and stream is not None:
+        print(
+            f"sweep: {len(foreign)} episode(s) ran in numeric environment {foreign[0].get('summary')}, not {expected.get('id')}",
+            file=stream,
+            flush=True,
+        )
 
 
 def _write_tables(out_dir: pathlib.Path, name: str, digest: str, results: list[dict], extra) -> None:

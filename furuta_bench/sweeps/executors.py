@@ -28,8 +28,9 @@ and on its one retry. A crash is never blamed on a task that was merely queued:
   size. Dask's local cluster runs without the workers' profiler and with slow monitors
   (:data:`DASK_LOCAL_CONFIG`: a default worker spends ~7 % more CPU on an episode).
 
-Workers are started with one BLAS thread each (:data:`BLAS_ENV`); the
-process pool uses the ``spawn`` start method (no forked MuJoCo or BLAS state).
+Workers are started in the pinned numeric environment (:mod:`furuta_bench.numeric_env`: one
+OpenBLAS kernel family and thread, numpy's baseline loops, libm's FMA variant), so a pool gives the
+bits of one process; the process pool uses the ``spawn`` start method (no forked MuJoCo or BLAS state).
 """
 
 from __future__ import annotations
@@ -53,7 +54,6 @@ if TYPE_CHECKING:
 
 __all__ = [
     "EXECUTORS",
-    "BLAS_ENV",
     "DASK_LOCAL_CONFIG",
     "MAX_CHUNK",
     "START_UP_FAILURE",
@@ -69,9 +69,6 @@ __all__ = [
 ]
 
 EXECUTORS = ("serial", "processes", "dask", "ray")
-BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-"""One BLAS thread per worker: on the 2-core machine two BLAS threads made small solves 6-15x slower
-(next-wave anchors, section D)."""
 MAX_CHUNK = 4
 """Most episodes in one message to a worker (process pool, Dask, Ray): a 10 s episode returns ~110 kB, whose pickling and
 pipe transfer cost the pool's client ~0.3 ms one at a time and ~0.07 ms in chunks of 4; on Dask, 4
@@ -126,18 +123,23 @@ def check_address(address: str, executor: str, timeout_s: float = 3.0) -> None:
 
 
 @contextlib.contextmanager
-def _blas_environment():
-    """Workers inherit one-BLAS-thread variables (set for the pool's life, then restored)."""
-    saved = {name: os.environ.get(name) for name in BLAS_ENV}
-    os.environ.update(BLAS_ENV)
+def _pinned_environment():
+    """Workers started meanwhile inherit the pinned numeric environment (this process's environment is
+    put back afterwards). One BLAS thread also matters for speed: on the 2-core machine two BLAS threads
+    made small solves 6-15x slower (next-wave anchors, section D)."""
+    from furuta_bench import numeric_env
+
+    saved = dict(os.environ)
+    pinned = numeric_env.pinned_environ(saved)
+    for name in [n for n in saved if n not in pinned]:
+        del os.environ[name]
+    os.environ.update(pinned)
     try:
         yield
     finally:
-        for name, value in saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value
+        for name in [n for n in os.environ if n not in saved]:
+            del os.environ[name]
+        os.environ.update(saved)
 
 
 def _serial(tasks: Sequence[Task]) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
@@ -193,7 +195,7 @@ def _processes(tasks: Sequence[Task], workers: int) -> Iterator[tuple[Task, Outc
     queue = deque(tasks)
     retries: deque = deque()  # tasks whose pool broke: run one at a time, each alone in the pool
     crashed = False
-    with _blas_environment():
+    with _pinned_environment():
         pool = _pool(workers, started)
         in_flight: dict = {}
         try:
@@ -305,10 +307,19 @@ def local_dask_cluster(workers: int):
     import dask
     from distributed import LocalCluster
 
+    from furuta_bench import numeric_env
+
     with dask.config.set(DASK_LOCAL_CONFIG):
-        cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None, env=dict(BLAS_ENV), silence_logs=40
-        )
+        with _pinned_environment():  # the nannies and their workers start pinned
+            cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                env=numeric_env.pinned_variables(),
+                silence_logs=40,
+            )
         with cluster:
             yield cluster
 
@@ -317,9 +328,10 @@ def start_local_ray(workers: int) -> None:
     """The local Ray a sweep without ``--address`` starts (``ray.init`` with ``workers`` CPUs on loopback)."""
     import ray
 
-    # No runtime_env here: it starts Ray's runtime-environment agent (seconds); the workers pin BLAS
-    # to one thread themselves (work._pin_blas).
-    ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1", configure_logging=False)
+    # No runtime_env here: it starts Ray's runtime-environment agent (seconds); the local raylet and its
+    # workers inherit the pinned environment from this process instead.
+    with _pinned_environment():
+        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1", configure_logging=False)
 
 
 def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
@@ -333,7 +345,10 @@ def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[t
     started = not ray.is_initialized()
     if started:
         if address is not None:
-            ray.init(address=address, runtime_env={"env_vars": dict(BLAS_ENV)}, log_to_driver=False)
+            from furuta_bench import numeric_env
+
+            # Ray starts its workers with these variables: a remote worker runs pinned where the pin applies.
+            ray.init(address=address, runtime_env={"env_vars": numeric_env.pinned_variables()}, log_to_driver=False)
         else:
             start_local_ray(workers)
     pending: dict = {}

@@ -38,7 +38,6 @@ from furuta_bench.errors import ConfigError
 from furuta_bench.results import run_key
 from furuta_bench.runner import controller_options
 from furuta_bench.suite import Episode
-from furuta_bench.sweeps.executors import BLAS_ENV
 
 __all__ = [
     "SignalPerturbation",
@@ -186,26 +185,26 @@ _CONTROLLERS: dict[str, object] = {}
 
 
 def _pin_blas() -> None:
+    """One BLAS thread in this worker even if it was started without the pin (a remote worker): the
+    kernels cannot change once loaded, and the episode's record says which ran."""
     global _PINNED
     if _PINNED:
         return
-    for name, value in BLAS_ENV.items():
-        os.environ.setdefault(name, value)
-    try:
-        from threadpoolctl import threadpool_limits
+    from furuta_bench import numeric_env
 
-        threadpool_limits(1)
-    except ImportError:  # threadpoolctl is scipy's/scikit-learn's; without it the environment variables act
-        pass
+    numeric_env.limit_threads()
     _PINNED = True
 
 
 def worker_environment() -> dict[str, object]:
-    """Who ran an episode: host, process, Python and the versions that decide its numbers."""
+    """Who ran an episode: host, process, Python, the versions and the numeric environment that decide its numbers."""
+    from furuta_bench import numeric_env
     from furuta_bench.trajectory import environment_metadata
 
     env = environment_metadata()
-    env.update(host=socket.gethostname(), pid=os.getpid(), python=platform.python_version())
+    env.update(
+        host=socket.gethostname(), pid=os.getpid(), python=platform.python_version(), numeric_environment=numeric_env.tag(numeric_env.current())
+    )
     return env
 
 
