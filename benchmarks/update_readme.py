@@ -5,7 +5,8 @@
 
 Each table sits between ``<!-- BEGIN name -->`` and ``<!-- END name -->`` markers; the text
 around them is the README's. The suite table's deterministic columns are the same on every
-machine; the columns marked * are this machine's timing.
+supported CPU in the pinned numeric environment (docs/determinism.md; the script refuses to run
+outside it); the columns marked * are this machine's timing.
 """
 
 from __future__ import annotations
@@ -67,6 +68,13 @@ def fidelity_block() -> str:
 
 
 def main() -> None:
+    from furuta_bench import numeric_env
+
+    env = numeric_env.current()
+    if not env["pinned"]:
+        raise SystemExit(
+            f"update_readme: not in the pinned numeric environment ({numeric_env.summary(env)}): the table would hold one machine's bits"
+        )
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--suite-dir", type=pathlib.Path, default=None, help="a suite output folder to read (or resume)")
     args = parser.parse_args()

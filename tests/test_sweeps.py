@@ -14,6 +14,7 @@ import time
 import numpy as np
 import pytest
 
+from furuta_bench import numeric_env
 from furuta_bench.errors import ConfigError
 from furuta_bench.sweeps import SignalPerturbation, SweepDefinition, build_episodes, parse_grid, run_sweep
 from furuta_bench.sweeps.executors import check_address
@@ -289,6 +290,8 @@ def test_dask_local_cluster_gives_the_serial_results(tmp_path, serial_reference)
     result = run_sweep(episodes, tmp_path, executor="dask", workers=2, progress=None)
     assert result.ran == 2 and [r["status"] for r in result.episodes] == ["completed", "completed"]
     assert {r["worker"]["pid"] for r in result.episodes} != {os.getpid()}
+    assert {r["worker"]["numeric_environment"]["id"] for r in result.episodes} == {numeric_env.expected_for_workers()["id"]}
+    assert all(r["numeric_environment"]["pinned"] for r in result.episodes) or not numeric_env.expected_for_workers()["pinned"]
     for e in episodes:
         assert arrays(tmp_path / e.directory_name) == arrays(serial_out / e.directory_name)
 
@@ -299,6 +302,7 @@ def test_local_ray_gives_the_serial_results(tmp_path, serial_reference, monkeypa
     result = run_sweep(episodes, tmp_path, executor="ray", workers=2, progress=None)
     assert result.ran == 2 and [r["status"] for r in result.episodes] == ["completed", "completed"]
     assert {r["worker"]["pid"] for r in result.episodes} != {os.getpid()}
+    assert {r["worker"]["numeric_environment"]["id"] for r in result.episodes} == {numeric_env.expected_for_workers()["id"]}
     for e in episodes:
         assert arrays(tmp_path / e.directory_name) == arrays(serial_out / e.directory_name)
 
@@ -352,3 +356,23 @@ def test_the_sweep_command_runs_a_grid_and_refuses_files_on_a_remote_cluster(tmp
     with pytest.raises(ConfigError, match="not shipped to a remote cluster"):
         command.command(args)
     assert not (tmp_path / "remote").exists()
+
+
+def test_a_dask_wait_on_a_cluster_without_workers_ends_with_the_reason(monkeypatch):
+    """The Dask crash test once waited forever when the local cluster lost its workers: every wait is bounded."""
+    from distributed import Client
+
+    from furuta_bench.sweeps import executors
+
+    monkeypatch.setattr(executors, "DASK_STALL_S", 3.0)
+    with executors.local_dask_cluster(1) as cluster, Client(cluster) as client:
+        assert client.submit(sum, [1, 2], pure=False).result(timeout=60) == 3
+        cluster.scale(0)
+        deadline = time.monotonic() + 60
+        while client.scheduler_info(n_workers=-1)["workers"] and time.monotonic() < deadline:
+            time.sleep(0.2)
+        future = client.submit(sum, [3, 4], pure=False)
+        started = time.monotonic()
+        with pytest.raises(ConfigError, match="no worker left in the cluster for 3 s while waiting for the test's task"):
+            executors._bounded_wait(client, [future], "the test's task")
+        assert time.monotonic() - started < 30

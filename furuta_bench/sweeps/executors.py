@@ -39,6 +39,7 @@ import contextlib
 import dataclasses
 import os
 import socket
+import time
 from collections import deque
 from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING
@@ -255,10 +256,37 @@ def _chunk_key(chunk: tuple[Task, ...], attempt: str) -> str:
     return f"furuta-episodes-{attempt}-{chunk[0].index}-{len(chunk)}-{chunk[0].episode.key[:16]}"
 
 
+DASK_STALL_S = 60.0
+"""How long a Dask wait may go on with no worker in the cluster before the sweep stops with the reason
+(a local cluster that lost its workers under load hung forever on a result before)."""
+_DASK_POLL_S = 2.0
+
+
+def _bounded_wait(client, futures: list, what: str) -> set:
+    """The futures of ``futures`` done so far, waiting until at least one is; a cluster with no worker
+    for :data:`DASK_STALL_S` ends the wait with a ConfigError naming what it waited for (never a hang)."""
+    from distributed import wait as wait_for
+
+    stalled_since = None
+    while True:
+        try:
+            done, _ = wait_for(futures, timeout=_DASK_POLL_S, return_when="FIRST_COMPLETED")
+            return done
+        except TimeoutError:
+            pass
+        workers = client.scheduler_info(n_workers=-1).get("workers", {}) if client.status == "running" else {}
+        if workers:
+            stalled_since = None
+            continue
+        now = time.monotonic()
+        stalled_since = stalled_since if stalled_since is not None else now
+        if now - stalled_since >= DASK_STALL_S:
+            raise ConfigError(f"--executor dask: no worker left in the cluster for {DASK_STALL_S:.0f} s while waiting for {what}")
+
+
 def _dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
     try:
         from distributed import Client, KilledWorker
-        from distributed import wait as wait_for
     except ImportError:
         raise ConfigError("--executor dask: needs the optional extra: pip install 'furuta-bench[sweeps]' (dask[distributed])") from None
     from furuta_bench.sweeps.work import execute_chunk
@@ -278,6 +306,7 @@ def _dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[
                     task = suspects.popleft()
                     alone = client.submit(execute_chunk, (task,), pure=False, key=_chunk_key((task,), "alone"))
                     try:
+                        _bounded_wait(client, [alone], f"episode {task.index} ({task.episode.directory_name}) alone")
                         yield task, alone.result()[0]
                     except KilledWorker as error:
                         yield task, WorkerCrash(task.index, f"the dask worker died running this episode alone, and again on its retry ({error})")
@@ -285,7 +314,7 @@ def _dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[
                 while queue and not suspects and len(in_flight) < 2 * threads:
                     chunk = queue.popleft()
                     in_flight[client.submit(execute_chunk, chunk, pure=False, key=_chunk_key(chunk, "first"))] = chunk
-                done, _ = wait_for(list(in_flight), return_when="FIRST_COMPLETED")
+                done = _bounded_wait(client, list(in_flight), f"{len(in_flight)} chunk(s) of episodes")
                 for future in done:
                     chunk = in_flight.pop(future)
                     try:
