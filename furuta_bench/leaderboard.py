@@ -198,7 +198,24 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
         help=f"comparison: at most this many overlay plots, differing first (default {DEFAULT_OVERLAYS})",
     )
     parser.add_argument("--no-draw", action="store_true", help="do not draw plots from trajectory.npz for episodes saved without plot.png")
+    from furuta_bench.sweeps.command import add_mixed_environment_argument
+
+    add_mixed_environment_argument(parser)
     return parser
+
+
+def check_comparable(dir_a: pathlib.Path, dir_b: pathlib.Path, allow: bool) -> None:
+    """Two folders are compared only when their episodes ran in the same numeric environment(s): otherwise
+    their differences are the machines', not the controllers' (docs/determinism.md)."""
+    from furuta_bench.results import ALLOW_MIXED_FLAG, folder_numeric_environments
+
+    if allow:
+        return
+    env_a, env_b = folder_numeric_environments(dir_a), folder_numeric_environments(dir_b)
+    if env_a and env_b and set(env_a) != set(env_b):
+        name_a = ", ".join(f"{k} ({v[0]})" for k, v in env_a.items())
+        name_b = ", ".join(f"{k} ({v[0]})" for k, v in env_b.items())
+        raise ConfigError(f"report: {dir_a} ran in numeric environment {name_a}, {dir_b} in {name_b}: {ALLOW_MIXED_FLAG} compares them anyway")
 
 
 def command(args: argparse.Namespace) -> int:
@@ -211,5 +228,6 @@ def command(args: argparse.Namespace) -> int:
         return 0
     if len(directories) != 2:
         raise ConfigError(f"report: give one results folder (its pages) or two (their comparison), not {len(directories)}")
+    check_comparable(directories[0], directories[1], args.allow_mixed_env)
     print(write_comparison(directories[0], directories[1], args.out, rtol=args.rtol, atol=args.atol, overlays=args.overlays))
     return 0

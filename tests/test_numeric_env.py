@@ -163,3 +163,16 @@ def test_an_unpinned_record_never_claims_the_pin():
     record = dict(numeric_env.current(), problems=["numpy's OpenBLAS runs SkylakeX kernels"], pinned=False, id="unpinned-1")
     assert numeric_env.summary(record).startswith("unpinned-1") and "SkylakeX" in numeric_env.summary(record)
     assert numeric_env.tag(record)["pinned"] is False and numeric_env.tag(None)["id"] == "unrecorded"
+
+
+def test_a_comparison_of_two_environments_is_refused_unless_allowed(tmp_path):
+    _fake_episode(tmp_path / "a" / "episode", "unpinned-aaaaaaaaaaaaaaaa")
+    _fake_episode(tmp_path / "b" / "episode", "unpinned-bbbbbbbbbbbbbbbb")
+    assert main(["report", str(tmp_path / "a"), str(tmp_path / "b")]) == 2
+    assert not (tmp_path / "compare-a-vs-b").exists()
+    from furuta_bench.leaderboard import check_comparable
+
+    with pytest.raises(ConfigError, match="unpinned-aaaaaaaaaaaaaaaa.*unpinned-bbbbbbbbbbbbbbbb.*--allow-numeric-env-mismatch"):
+        check_comparable(tmp_path / "a", tmp_path / "b", allow=False)
+    check_comparable(tmp_path / "a", tmp_path / "b", allow=True)
+    check_comparable(tmp_path / "a", tmp_path / "a", allow=False)
