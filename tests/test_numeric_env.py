@@ -50,8 +50,9 @@ def _run_cli(tmp_path: pathlib.Path, name: str, extra_env: dict[str, str], argum
     out = tmp_path / name.replace(" ", "_").replace(",", "")
     env = {k: v for k, v in os.environ.items() if k not in ("GLIBC_TUNABLES", "FURUTA_BENCH_PINNED_EXEC")}
     env.update(extra_env)
-    result = subprocess.run([*CLI, *arguments, "--out", str(out)], env=env, capture_output=True, text=True, timeout=300, check=False)
-    assert result.returncode in (0, 1), result.stderr  # run: 0 met its criteria, 1 not
+    # cwd: outside the source tree (python -m would import ./furuta_bench uninstalled there)
+    result = subprocess.run([*CLI, *arguments, "--out", str(out)], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300, check=False)
+    assert result.returncode in (0, 1) and "Traceback" not in result.stderr, result.stderr  # run: 0 met its criteria, 1 not
     assert "not pinned" not in result.stderr, result.stderr
     (folder,) = [p for p in out.iterdir() if p.is_dir() and not p.name.startswith(".")]
     return folder
