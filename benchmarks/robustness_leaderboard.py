@@ -83,6 +83,10 @@ def run_study(task: str, controller: str, work: pathlib.Path, workers: int) -> d
     result = json.loads((out / "robustness.json").read_text())
     result["leaderboard_command"] = " ".join(command).replace(str(work), "DIR")
     result["leaderboard_wall_time_s"] = result["wall_time_s"]  # the study's own clock (robustness.json)
+    from furuta_bench.results import folder_numeric_environments
+
+    # the numeric environment(s) its episodes ran in (docs/determinism.md): one board, one environment
+    result["numeric_environments"] = {k: v[0] for k, v in folder_numeric_environments(out).items()}
     return result
 
 
@@ -114,6 +118,26 @@ def board(task: str, results: list[dict]) -> list[str]:
     return lines
 
 
+def _environment_lines(results: dict[str, list[dict]]) -> list[str]:
+    """Which numeric environments the studies' episodes ran in: the scores hold on every supported CPU
+    only for the pinned one (docs/determinism.md); a study saved before environments were recorded says so."""
+    found: dict[str, list[str]] = {}
+    for task_results in results.values():
+        for result in task_results:
+            (name,) = result["controllers"]
+            for identity, text in (result.get("numeric_environments") or {"unrecorded": "made before numeric environments were recorded"}).items():
+                found.setdefault(f"{identity}: {text}", []).append(name)
+    if not found:
+        return []
+    if len(found) == 1:
+        return [f"Numeric environment of every study: {next(iter(found))}.", ""]
+    return (
+        ["Numeric environments (the studies differ: compare rows of one environment only):", ""]
+        + [f"- {k} ({', '.join(sorted(v))})" for k, v in found.items()]
+        + [""]
+    )
+
+
 def write_docs(results: dict[str, list[dict]], workers: int, missing: list[tuple[str, str]]) -> None:
     DATA.mkdir(parents=True, exist_ok=True)
     lines = [
@@ -131,6 +155,7 @@ def write_docs(results: dict[str, list[dict]], workers: int, missing: list[tuple
         f"Machine: {platform.node() or 'unknown'} ({os.cpu_count()} cores, Python {platform.python_version()}), "
         f"{workers} workers; `*` wall times are machine- and load-dependent (a shared 2-core machine here).",
         "",
+        *_environment_lines(results),
     ]
     for task, scenario in SCENARIOS.items():
         if not results.get(task):

@@ -73,7 +73,11 @@ _TUNABLES = "GLIBC_TUNABLES"
 NOTICE_VARIABLE = "FURUTA_BENCH_QUIET_NUMERIC_ENV"
 """Set to 1 to silence the one-line notice of a process that runs outside the pinned environment."""
 _REEXEC_MARK = "FURUTA_BENCH_PINNED_EXEC"
-_NUMERIC_PACKAGES = ("numpy", "scipy", "mujoco-core", "daqp", "osqp", "casadi", "scikit-learn", "threadpoolctl")
+_DECIDING_PACKAGES = ("numpy", "scipy", "mujoco-core", "daqp", "osqp")
+"""The wheels every episode's bits depend on (pinned exactly in pyproject.toml): part of the identity."""
+_OPTIONAL_PACKAGES = ("casadi", "scikit-learn")
+"""Wheels only some results depend on (the NMPC rows, gp-train): recorded, not part of the identity, so
+an install without an extra is the same environment for every result it can make."""
 _NUMPY_BASELINE = "X86_V2"
 
 # libm canaries: inputs where glibc 2.36's FMA variant and its SSE2 variant differ in the last bit
@@ -236,9 +240,9 @@ def _versions_cached() -> tuple[tuple[str, str | None], ...]:
     return tuple(_versions().items())
 
 
-def _versions() -> dict[str, str | None]:
+def _versions(names=_DECIDING_PACKAGES) -> dict[str, str | None]:
     found: dict[str, str | None] = {}
-    for name in _NUMERIC_PACKAGES:
+    for name in names:
         try:
             found[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
@@ -306,6 +310,7 @@ def _measured() -> dict[str, object]:
         "numpy_simd": [name for name in __cpu_dispatch__ if __cpu_features__.get(name)],
         "numpy_version": np.__version__,
         "libm": _libm_variant(),
+        "optional_packages": _versions(_OPTIONAL_PACKAGES),
     }
 
 
@@ -345,8 +350,8 @@ def current() -> dict[str, object]:
     same on every supported CPU. Otherwise ``problems`` says why and ``id`` also covers the CPU, the
     kernels, the SIMD loops and the libm variant that decided this process's bits.
     """
-    measured = _measured()
-    problems = _problems(measured) + _threads_problems(_measured_threads(measured))
+    measured = _measured_threads(_measured())
+    problems = _problems(measured) + _threads_problems(measured)
     record: dict[str, object] = {**_base_facts(), **measured, "pin": PIN_VERSION, "pinned": not problems, "problems": problems}
     if not problems:
         record["id"] = pinned_identity()
