@@ -81,7 +81,7 @@ an install without an extra is the same environment for every result it can make
 _NUMPY_BASELINE = "X86_V2"
 
 # libm canaries: inputs where glibc 2.36's FMA variant and its SSE2 variant differ in the last bit
-# (found by comparing 50,000 random arguments per function under both; docs/determinism.md).
+# (found by `python benchmarks/libm_variants.py`: 50,000 random arguments per function under both).
 _LIBM_CANARIES = {
     "sin": ("0x1.720dc197cadc0p-1", "0x1.52aaa0ebe1262p-1", "0x1.52aaa0ebe1261p-1"),
     "cos": ("0x1.ff96934d042a8p+2", "-0x1.1cf0add4189efp-3", "-0x1.1cf0add4189eep-3"),
@@ -219,7 +219,23 @@ def _libm_variant() -> str:
 
 
 def _casadi_blas_threads() -> int | None:
-    """Threads of CasADi's own OpenBLAS (IPOPT's MUMPS), when this process has loaded it."""
+    """Threads of CasADi's own OpenBLAS (IPOPT's MUMPS), when this process has loaded it (only after
+    ``import casadi``; the library, once found, is kept)."""
+    if "casadi" not in sys.modules:
+        return None
+    library = _STATE.get("casadi_blas")
+    if library is None:
+        library = _STATE["casadi_blas"] = _find_casadi_blas()
+    if not library:
+        _STATE.pop("casadi_blas")  # not loaded yet: look again next time
+        return None
+    try:
+        return int(library.openblas_get_num_threads())  # type: ignore[union-attr]
+    except AttributeError:
+        return None
+
+
+def _find_casadi_blas():
     try:
         with open("/proc/self/maps", encoding="utf-8") as handle:
             paths = {line.split()[-1] for line in handle if "casadi-tp-openblas" in line}
@@ -230,8 +246,8 @@ def _casadi_blas_threads() -> int | None:
     import ctypes
 
     try:
-        return int(ctypes.CDLL(sorted(paths)[0]).openblas_get_num_threads())
-    except (OSError, AttributeError):
+        return ctypes.CDLL(sorted(paths)[0])
+    except OSError:
         return None
 
 
@@ -362,13 +378,20 @@ def current() -> dict[str, object]:
     return record
 
 
+@functools.lru_cache(maxsize=1)
+def _blas_controllers() -> tuple:
+    """threadpoolctl's handles on the loaded BLAS libraries (found once: asking a handle its thread count
+    is a C call, a fresh search of the loaded libraries costs ~1 ms, too much per episode)."""
+    try:
+        from threadpoolctl import ThreadpoolController
+    except ImportError:
+        return ()
+    return tuple(lib for lib in ThreadpoolController().lib_controllers if lib.user_api == "blas")
+
+
 def _measured_threads(measured: Mapping[str, object]) -> dict[str, object]:
     """``measured`` with the BLAS thread counts read now (threadpoolctl may have changed them since)."""
-    try:
-        from threadpoolctl import threadpool_info
-    except ImportError:
-        return dict(measured)
-    threads = {str(info.get("filepath")): info.get("num_threads") for info in threadpool_info() if info.get("user_api") == "blas"}
+    threads = {str(lib.filepath): lib.num_threads for lib in _blas_controllers()}
     blas = []
     for entry in measured["blas"]:  # type: ignore[union-attr]
         count = next((n for path, n in threads.items() if entry["library"] in path), entry["threads"])
