@@ -38,14 +38,26 @@ def _evaluate(tunables: str | None) -> dict:
     return json.loads(done.stdout)
 
 
-def main() -> None:
+def table() -> str:
+    """The Markdown table of the two variants' differences on this machine's glibc."""
+    import platform
+
     fma, sse2 = _evaluate(None), _evaluate("glibc.cpu.hwcaps=-FMA,-AVX2")
-    print(f"| function | results differing of {COUNT} | first such argument: FMA variant / SSE2 variant |")
-    print("|---|---|---|")
+    lines = [
+        f"{' '.join(platform.libc_ver())}; `python benchmarks/libm_variants.py`.",
+        "",
+        f"| function | results differing of {COUNT} | first such argument: FMA variant / SSE2 variant |",
+        "|---|---|---|",
+    ]
     for name, values in fma["out"].items():
         differing = [i for i, (a, b) in enumerate(zip(values, sse2["out"][name])) if a != b]
         example = f"{fma['xs'][differing[0]]}: {values[differing[0]]} / {sse2['out'][name][differing[0]]}" if differing else "-"
-        print(f"| {name} | {len(differing)} ({100.0 * len(differing) / COUNT:.3f} %) | {example} |")
+        lines.append(f"| {name} | {len(differing)} ({100.0 * len(differing) / COUNT:.3f} %) | {example} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    print(table())
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """What decides a trajectory's last bits: episodes under every start-up variant this machine supports, without and with the pin.
 
-    python benchmarks/numeric_variants.py            # prints the table
-    python benchmarks/numeric_variants.py --write    # and writes it into docs/determinism.md
+    python benchmarks/numeric_variants.py                          # prints the table
+    python benchmarks/regenerate_docs.py --part variants           # writes it into docs/determinism.md
 
 Each variant starts a fresh process with some of OpenBLAS's kernel and thread variables, numpy's
 CPU-feature variables and glibc's hwcaps tunable (the libm variant) set. "unpinned" imports numpy
@@ -16,8 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import pathlib
-import re
 import subprocess
 import sys
 
@@ -74,7 +72,6 @@ for scenario_id, controller, duration in json.loads(sys.argv[1]):
 env = numeric_env.current()
 print(json.dumps({{"cells": out, "env": numeric_env.summary(env)}}))
 """
-DOC = pathlib.Path(__file__).resolve().parent.parent / "docs" / "determinism.md"
 
 
 def _run(first: str, variant: dict[str, str], exec_rule: bool) -> dict:
@@ -104,17 +101,8 @@ def table() -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--write", action="store_true", help="write the table into docs/determinism.md")
-    args = parser.parse_args()
-    text = table()
-    print(text)
-    if args.write:
-        doc = DOC.read_text(encoding="utf-8")
-        pattern = re.compile(r"(<!-- BEGIN variants -->\n).*?(<!-- END variants -->)", re.S)
-        if not pattern.search(doc):
-            raise SystemExit("docs/determinism.md has no <!-- BEGIN variants --> ... <!-- END variants --> block")
-        DOC.write_text(pattern.sub(lambda m: m.group(1) + text + "\n" + m.group(2), doc), encoding="utf-8")
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
+    print(table())
 
 
 if __name__ == "__main__":

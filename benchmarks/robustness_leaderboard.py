@@ -139,7 +139,31 @@ def _environment_lines(results: dict[str, list[dict]]) -> list[str]:
 
 
 def write_docs(results: dict[str, list[dict]], workers: int, missing: list[tuple[str, str]]) -> None:
+    """docs/leaderboard.md and each study's docs/leaderboard/<task>__<controller>.json."""
     DATA.mkdir(parents=True, exist_ok=True)
+    for task_results in results.values():
+        for result in task_results:
+            (name,) = result["controllers"]
+            task = next(t for t, rs in results.items() if result in rs)
+            (DATA / f"{task}__{name}.json").write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+    DOC.write_text(render_docs(results, workers, missing))
+
+
+def saved_studies() -> tuple[dict[str, list[dict]], list[tuple[str, str]]]:
+    """The committed studies of every planned (task, controller) and the planned ones without one."""
+    results: dict[str, list[dict]] = {}
+    missing = []
+    for task, controller in studies():
+        saved = DATA / f"{task}__{controller}.json"
+        if saved.is_file():
+            results.setdefault(task, []).append(json.loads(saved.read_text()))
+        else:
+            missing.append((task, controller))
+    return results, missing
+
+
+def render_docs(results: dict[str, list[dict]], workers: int, missing: list[tuple[str, str]]) -> str:
+    """The text of docs/leaderboard.md (the ``Machine:`` line and the ``*`` column are this machine's)."""
     lines = [
         "# Robustness leaderboard (QUBE-Servo 2)",
         "",
@@ -165,9 +189,6 @@ def write_docs(results: dict[str, list[dict]], workers: int, missing: list[tuple
         lines += ["", "Commands (each resumable):", "", "```"]
         lines += sorted(r["leaderboard_command"] for r in results[task])
         lines += ["```", ""]
-        for result in results[task]:
-            (name,) = result["controllers"]
-            (DATA / f"{task}__{name}.json").write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
     if missing:
         lines += [
             "## Not on the board yet",
@@ -177,7 +198,7 @@ def write_docs(results: dict[str, list[dict]], workers: int, missing: list[tuple
         ]
         lines += [f"- `{name}` ({task}{', reduced level set' if name in REDUCED else ''})" for task, name in missing]
         lines.append("")
-    DOC.write_text("\n".join(lines))
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:

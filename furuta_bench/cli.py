@@ -160,6 +160,15 @@ def _suite(args: argparse.Namespace) -> int:
         )
         return 130
     everything = _folder_table(args.out)
+    if args.knife_edge:
+        from furuta_bench.io import write_atomic
+        from furuta_bench.knife_edge import knife_edge_verdicts
+
+        print(f"knife-edge check: {2 * len(everything)} more episodes (every row from a start shifted by +-1/2 count) ...", file=sys.stderr)
+        verdicts = knife_edge_verdicts(everything, seed=args.seed)
+        everything = [dict(r, knife_edge=verdicts[r["key"]]) for r in everything]
+        table = markdown_table(everything)
+        write_atomic(args.out / "suite.md", lambda temp: temp.write_text(table + "\n", encoding="utf-8"))
     print(markdown_table(everything))
     successes = sum(1 for r in results if r["success"])
     print(f"\n{successes}/{len(results)} episodes of this run met their success criteria.")
@@ -328,6 +337,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the episodes on a local process pool of N workers (default 1: in this process); the same results and tables",
     )
     suite.add_argument("--no-rerun", action="store_true", help="do not write rerun recordings")
+    suite.add_argument(
+        "--knife-edge",
+        action="store_true",
+        help="also run every row from starts shifted by +-1/2 encoder count and flag the rows whose success flips (3x the episodes)",
+    )
     from furuta_bench.sweeps.command import add_mixed_environment_argument
 
     add_mixed_environment_argument(suite)

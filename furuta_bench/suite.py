@@ -442,7 +442,9 @@ TABLE_COLUMNS = (
     ("max_abs_voltage", "max abs V", "{:.1f}"),
     ("saturated_fraction", "saturated (%)", "{:.1%}"),
 )
-"""Deterministic columns: the same on every machine."""
+"""Deterministic columns: the same on every supported CPU in the pinned numeric environment (docs/determinism.md)."""
+KNIFE_EDGE_COLUMN = ("knife_edge", "knife-edge (+-1/2 count start)", "{}")
+"""Shown when the rows carry a :mod:`furuta_bench.knife_edge` verdict (``suite --knife-edge``)."""
 TIMING_COLUMNS = (
     ("compute_p99_us", "compute p99 (us) *", "{:.1f}"),
     ("deadline_misses_after_warmup", "deadline misses *", "{}"),
@@ -461,6 +463,8 @@ def markdown_table(results: Sequence[Mapping]) -> str:
     columns = list(TABLE_COLUMNS)
     if any(r.get("settings") for r in results):
         columns.insert(2, ("settings", "settings", "{}"))
+    if any("knife_edge" in r for r in results):
+        columns.insert(columns.index(("success", "success", "{}")) + 1, KNIFE_EDGE_COLUMN)
     columns += TIMING_COLUMNS
     header = "| " + " | ".join(title for _, title, _ in columns) + " |"
     rule = "|" + "---|" * len(columns)
