@@ -376,3 +376,26 @@ def test_a_dask_wait_on_a_cluster_without_workers_ends_with_the_reason(monkeypat
         with pytest.raises(ConfigError, match="no worker left in the cluster for 3 s while waiting for the test's task"):
             executors._bounded_wait(client, [future], "the test's task")
         assert time.monotonic() - started < 30
+
+
+def test_a_ray_wait_without_a_live_node_ends_with_the_reason(tmp_path, monkeypatch):
+    """Ray's waits are bounded too. Losing the only node would end this test's own driver, so the node list is
+    the one thing replaced here: a real local Ray, a real task that does not finish, no node reported alive."""
+    import ray
+
+    from furuta_bench.sweeps import executors
+
+    monkeypatch.chdir(tmp_path)
+    executors.start_local_ray(1)
+    try:
+        pending = ray.remote(num_cpus=1)(lambda seconds: time.sleep(seconds)).remote(120)  # by value: no test module on the worker
+        assert executors._ray_bounded_wait([ray.remote(num_cpus=0)(lambda x: -x).remote(2)], "a quick task") != []
+        monkeypatch.setattr(executors, "RAY_STALL_S", 3.0)
+        monkeypatch.setattr(ray, "nodes", lambda: [{"Alive": False, "Resources": {"CPU": 1.0}}])
+        started = time.monotonic()
+        with pytest.raises(ConfigError, match="no node with a CPU left in the cluster for 3 s while waiting for the sleeper"):
+            executors._ray_bounded_wait([pending], "the sleeper")
+        assert time.monotonic() - started < 30
+        ray.cancel(pending, force=True)
+    finally:
+        ray.shutdown()

@@ -363,6 +363,30 @@ def start_local_ray(workers: int) -> None:
         ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1", configure_logging=False)
 
 
+RAY_STALL_S = 60.0
+"""How long a Ray wait may go on with no CPU left in the cluster before the sweep stops with the reason."""
+
+
+def _ray_bounded_wait(refs: list, what: str) -> list:
+    """At least one finished ref of ``refs``; a cluster with no CPU for :data:`RAY_STALL_S` ends the wait
+    with a ConfigError naming what it waited for (never a hang)."""
+    import ray
+
+    stalled_since = None
+    while True:
+        ready, _ = ray.wait(refs, num_returns=1, timeout=_DASK_POLL_S)
+        if ready:
+            return ready
+        alive = any(node.get("Alive") and node.get("Resources", {}).get("CPU", 0) > 0 for node in ray.nodes())
+        if alive:
+            stalled_since = None
+            continue
+        now = time.monotonic()
+        stalled_since = stalled_since if stalled_since is not None else now
+        if now - stalled_since >= RAY_STALL_S:
+            raise ConfigError(f"--executor ray: no node with a CPU left in the cluster for {RAY_STALL_S:.0f} s while waiting for {what}")
+
+
 def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
     try:
         import ray
@@ -386,7 +410,7 @@ def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[t
         slots = workers if address is None else max(1, int(ray.cluster_resources().get("CPU", 1)))
         pending = {remote.remote(chunk): chunk for chunk in chunks_of(tasks, slots)}
         while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
+            ready = _ray_bounded_wait(list(pending), f"{len(pending)} chunk(s) of episodes")
             chunk = pending.pop(ready[0])
             try:
                 outcomes = ray.get(ready[0])
