@@ -183,6 +183,38 @@ def _leaderboard(check: bool) -> str:
     return robustness_leaderboard.render_docs(results, int(sorted(workers)[0]), missing)
 
 
+def _speed(check: bool) -> str:
+    """Every committed pytest-benchmark JSON (``benchmarks/results/<machine>/*.json``) as tables: the
+    machine-dependent numbers, each with the CPU, the date and the command that measured it."""
+    import json
+    import statistics
+
+    lines = []
+    for folder in sorted(p for p in (ROOT / "benchmarks" / "results").iterdir() if p.is_dir()):
+        for path in sorted(folder.glob("*.json")):
+            data = json.loads(path.read_text(encoding="utf-8"))
+            info = data.get("machine_info", {})
+            cpu = info.get("cpu", {}).get("brand_raw") or info.get("processor") or "unknown CPU"
+            lines += [
+                f"### `{folder.name}/{path.name}`",
+                "",
+                f"{cpu}, {info.get('cpu', {}).get('count', '?')} cores, Python {info.get('python_version', '?')}, "
+                f"{str(data.get('datetime', '?'))[:16].replace('T', ' ')} UTC. Times are wall time per call (us).",
+                "",
+                "| benchmark | rounds | median | p99 | max |",
+                "|---|---|---|---|---|",
+            ]
+            for bench in data.get("benchmarks", []):
+                stats = bench["stats"]
+                samples = sorted(stats.get("data") or [])
+                p99 = samples[min(len(samples) - 1, int(0.99 * len(samples)))] if samples else None
+                median = statistics.median(samples) if samples else stats["median"]
+                cells = [f"{1e6 * v:.1f}" if v is not None else "-" for v in (median, p99, stats["max"])]
+                lines.append(f"| `{bench['name']}` | {stats['rounds']} | " + " | ".join(cells) + " |")
+            lines.append("")
+    return "\n".join(lines)
+
+
 def _variants(check: bool) -> str:
     import numeric_variants
 
@@ -201,6 +233,7 @@ PARTS = (
     Part("reproduction", DOCS / "reproduction.md", None, _reproduction, True, "every seed's headline numbers (about 100 s)"),
     Part("leaderboard", DOCS / "leaderboard.md", None, _leaderboard, True, "the robustness board from its committed studies (seconds)"),
     Part("libm", DOCS / "determinism.md", "libm", _libm, True, "where glibc's libm variants differ (seconds)"),
+    Part("speed", DOCS / "speed.md", "speed-tables", _speed, True, "the committed benchmark JSON as tables (seconds)"),
     Part("variants", DOCS / "determinism.md", "variants", _variants, False, "18 processes under every numeric variant (about 2 minutes)"),
 )
 
