@@ -177,3 +177,15 @@ def test_a_comparison_of_two_environments_is_refused_unless_allowed(tmp_path):
         check_comparable(tmp_path / "a", tmp_path / "b", allow=False)
     check_comparable(tmp_path / "a", tmp_path / "b", allow=True)
     check_comparable(tmp_path / "a", tmp_path / "a", allow=False)
+
+
+def test_a_gymnasium_env_reports_the_environment_it_runs():
+    import gymnasium
+
+    import furuta_bench.gym  # noqa: F401
+
+    env = gymnasium.make("FurutaBench/QubeBalance-v1")
+    _, info = env.reset(seed=0)
+    assert info["numeric_environment"]["id"] == numeric_env.current()["id"]
+    assert info["numeric_environment"]["pinned"] is numeric_env.current()["pinned"]
+    env.close()

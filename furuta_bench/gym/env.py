@@ -45,6 +45,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from furuta_bench import numeric_env
 from furuta_bench.errors import ConfigError
 from furuta_bench.events import Status
 from furuta_bench.gym.observation import observation_layout
@@ -143,6 +144,10 @@ class FurutaBenchEnv(gymnasium.Env):
         self.episode_scenario = self.scenario
         self.trajectory = None
         """The last finished episode's Trajectory (the record ``furuta-bench run`` saves)."""
+        record = numeric_env.current()
+        numeric_env.notice_once(record)  # one line when gymnasium (so numpy) was imported before furuta_bench
+        self.numeric_environment = numeric_env.tag(record)
+        """The numeric environment this process runs (docs/determinism.md); also in ``reset``'s info."""
 
     # --- Gymnasium API -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
@@ -166,7 +171,7 @@ class FurutaBenchEnv(gymnasium.Env):
         else:
             self._obs = self.layout.encode(y, self._reference(0.0))
             info = self._info(0)
-        info.update(seed=episode_seed, settings=settings)
+        info.update(seed=episode_seed, settings=settings, numeric_environment=dict(self.numeric_environment))
         return self._obs.copy(), info
 
     def step(self, action):
