@@ -259,29 +259,43 @@ def _chunk_key(chunk: tuple[Task, ...], attempt: str) -> str:
 DASK_STALL_S = 60.0
 """How long a Dask wait may go on with no worker in the cluster before the sweep stops with the reason
 (a local cluster that lost its workers under load hung forever on a result before)."""
-_DASK_POLL_S = 2.0
+_POLL_S = 2.0
+"""How often a bounded wait looks at the cluster (s)."""
 
 
-def _bounded_wait(client, futures: list, what: str) -> set:
-    """The futures of ``futures`` done so far, waiting until at least one is; a cluster with no worker
-    for :data:`DASK_STALL_S` ends the wait with a ConfigError naming what it waited for (never a hang)."""
-    from distributed import wait as wait_for
-
+def _wait_while_workers(poll, has_workers, stall_s: float, stalled: str):
+    """``poll()`` (waits up to :data:`_POLL_S`, returns a result or None) until it returns one; when
+    ``has_workers()`` stays false for ``stall_s`` seconds, a ConfigError with ``stalled`` (never a hang)."""
     stalled_since = None
     while True:
-        try:
-            done, _ = wait_for(futures, timeout=_DASK_POLL_S, return_when="FIRST_COMPLETED")
-            return done
-        except TimeoutError:
-            pass
-        workers = client.scheduler_info(n_workers=-1).get("workers", {}) if client.status == "running" else {}
-        if workers:
+        result = poll()
+        if result is not None:
+            return result
+        if has_workers():
             stalled_since = None
             continue
         now = time.monotonic()
         stalled_since = stalled_since if stalled_since is not None else now
-        if now - stalled_since >= DASK_STALL_S:
-            raise ConfigError(f"--executor dask: no worker left in the cluster for {DASK_STALL_S:.0f} s while waiting for {what}")
+        if now - stalled_since >= stall_s:
+            raise ConfigError(stalled)
+
+
+def _bounded_wait(client, futures: list, what: str) -> set:
+    """The futures of ``futures`` done so far, waiting until at least one is; a cluster with no worker
+    for :data:`DASK_STALL_S` ends the wait with a ConfigError naming what it waited for."""
+    from distributed import wait as wait_for
+
+    def poll():
+        try:
+            return wait_for(futures, timeout=_POLL_S, return_when="FIRST_COMPLETED")[0]
+        except TimeoutError:
+            return None
+
+    def has_workers() -> bool:
+        return client.status == "running" and bool(client.scheduler_info(n_workers=-1).get("workers"))
+
+    stalled = f"--executor dask: no worker left in the cluster for {DASK_STALL_S:.0f} s while waiting for {what}"
+    return _wait_while_workers(poll, has_workers, DASK_STALL_S, stalled)
 
 
 def _dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
@@ -368,23 +382,18 @@ RAY_STALL_S = 60.0
 
 
 def _ray_bounded_wait(refs: list, what: str) -> list:
-    """At least one finished ref of ``refs``; a cluster with no CPU for :data:`RAY_STALL_S` ends the wait
-    with a ConfigError naming what it waited for (never a hang)."""
+    """At least one finished ref of ``refs``; a cluster with no live node with a CPU for :data:`RAY_STALL_S`
+    ends the wait with a ConfigError naming what it waited for."""
     import ray
 
-    stalled_since = None
-    while True:
-        ready, _ = ray.wait(refs, num_returns=1, timeout=_DASK_POLL_S)
-        if ready:
-            return ready
-        alive = any(node.get("Alive") and node.get("Resources", {}).get("CPU", 0) > 0 for node in ray.nodes())
-        if alive:
-            stalled_since = None
-            continue
-        now = time.monotonic()
-        stalled_since = stalled_since if stalled_since is not None else now
-        if now - stalled_since >= RAY_STALL_S:
-            raise ConfigError(f"--executor ray: no node with a CPU left in the cluster for {RAY_STALL_S:.0f} s while waiting for {what}")
+    def poll():
+        return ray.wait(refs, num_returns=1, timeout=_POLL_S)[0] or None
+
+    def has_workers() -> bool:
+        return any(node.get("Alive") and node.get("Resources", {}).get("CPU", 0) > 0 for node in ray.nodes())
+
+    stalled = f"--executor ray: no node with a CPU left in the cluster for {RAY_STALL_S:.0f} s while waiting for {what}"
+    return _wait_while_workers(poll, has_workers, RAY_STALL_S, stalled)
 
 
 def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[tuple[Task, Outcome | WorkerCrash]]:
