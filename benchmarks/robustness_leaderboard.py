@@ -39,7 +39,8 @@ SCENARIOS = {"balance": "balance-v1", "swingup": "swingup-v1"}
 REDUCED_ARGS = ("--levels", "6", "--repetitions", "4", "--perturbation-episodes", "10")
 """The reduced level set: 6 levels per criterion (delay: the 5 whole-period levels), 4 repetitions per noise level, 10 pulse episodes."""
 REDUCED = {"mpc_osqp_sparse", "nmpc", "nmpc_ipopt", "tvmpc_case_a", "tvmpc_case_b", "gp_mpc", "eic"}
-"""Controllers of 1 ms or more per tick (README: MPC solve times, `compute p99`): 737 ten-second episodes would take an hour or more each here."""
+"""Controllers of 1 ms or more per tick (docs/speed.md: MPC solve times; docs/suite.md: `compute p99`): 737
+ten-second episodes would take an hour or more each here."""
 
 CRITERIA = ("model", "velocity_noise", "voltage_noise", "actuator_response", "delay", "perturbations")
 
