@@ -271,11 +271,13 @@ def deterministic(text: str) -> list[str]:
         if line.startswith(("Machine:", "CPU:")):
             continue
         if line.startswith("|"):
+            if line.startswith(("|---", "|:")):  # the rule under a header: no content
+                continue
             cells = line.strip().strip("|").split("|")
             following = lines[i + 1] if i + 1 < len(lines) else ""
-            if following.startswith("|---") or following.startswith("|:"):  # a header row: which columns are timing
+            if following.startswith(("|---", "|:")):  # a header row: which columns are timing
                 drop = [j for j, cell in enumerate(cells) if cell.strip().endswith("*")]
-            kept.append("|".join(c.strip() for j, c in enumerate(cells) if j not in drop and not set(c.strip()) <= {"-"}))
+            kept.append("|".join(c.strip() for j, c in enumerate(cells) if j not in drop))
             continue
         drop = []
         kept.append(line.rstrip())

@@ -165,7 +165,7 @@ def _suite(args: argparse.Namespace) -> int:
         from furuta_bench.knife_edge import knife_edge_verdicts
 
         print(f"knife-edge check: {2 * len(everything)} more episodes (every row from a start shifted by +-1/2 count) ...", file=sys.stderr)
-        verdicts = knife_edge_verdicts(everything, seed=args.seed)
+        verdicts = knife_edge_verdicts(everything, default_seed=args.seed)
         everything = [dict(r, knife_edge=verdicts[r["key"]]) for r in everything]
         table = markdown_table(everything)
         write_atomic(args.out / "suite.md", lambda temp: temp.write_text(table + "\n", encoding="utf-8"))

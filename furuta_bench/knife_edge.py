@@ -31,10 +31,14 @@ def shifted_scenario(scenario, offset: float):
     return dataclasses.replace(scenario, initial_state=tuple(state))
 
 
-def knife_edge_verdicts(rows: Sequence[Mapping], seed: int = 0, offsets: Sequence[float] = OFFSETS) -> dict[str, str]:
+_NOT_RERUN = ("worker_crash", "worker_error")
+
+
+def knife_edge_verdicts(rows: Sequence[Mapping], default_seed: int = 0, offsets: Sequence[float] = OFFSETS) -> dict[str, str]:
     """For each finished suite row (its metrics, with ``key``, ``scenario``, ``controller``, ``settings``,
     ``controller_options``, ``success``): ``"flips at +-1/2 count"`` when a shifted start changes its
-    success, else ``"-"``; keyed by the row's key. A shifted episode that cannot run is a flip."""
+    success, else ``"-"``; keyed by the row's key. A shifted episode that cannot run is a flip; a row whose
+    worker crashed is not run again here (its controller may end the process)."""
     from furuta_bench.controller_specs import resolve_controller
     from furuta_bench.metrics import episode_metrics
     from furuta_bench.runner import run
@@ -42,6 +46,10 @@ def knife_edge_verdicts(rows: Sequence[Mapping], seed: int = 0, offsets: Sequenc
 
     verdicts: dict[str, str] = {}
     for row in rows:
+        if row.get("status") in _NOT_RERUN:  # its controller killed a worker: not run again in this process
+            verdicts[row["key"]] = f"not checked ({row['status']})"
+            continue
+        seed = int(row["seed"]) if row.get("seed") is not None else default_seed
         scenario = get_scenario(row["scenario"]).with_settings(dict(row.get("settings") or {}))
         flipped = []
         for offset in offsets:

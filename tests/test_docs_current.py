@@ -36,4 +36,6 @@ def test_the_check_sees_a_changed_number_and_ignores_timing():
     same = GENERATOR.deterministic(table.replace("| 20 |", "| 35 |").replace("here", "there"))
     assert GENERATOR.deterministic(table) == same
     assert GENERATOR.deterministic(table) != GENERATOR.deterministic(table.replace("1.5", "1.6"))
+    moved = "| a | b | c * |\n|---|---|---|\n| - | 2 | 9 |\n"
+    assert GENERATOR.deterministic(moved) != GENERATOR.deterministic(moved.replace("| - | 2 |", "| 2 | - |"))
     assert part.name == "t"

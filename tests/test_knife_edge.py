@@ -34,3 +34,8 @@ def test_suite_knife_edge_adds_the_column(tmp_path, capsys):
     assert code == 0
     table = (out / "suite.md").read_text()
     assert "knife-edge (+-1/2 count start)" in table and "| qube/balance-v1 | lqr | True | - |" in table
+
+
+def test_a_row_whose_worker_crashed_is_not_run_again_here():
+    row = {"key": "k", "scenario": "qube/balance-v1", "controller": "crasher.py:make", "status": "worker_crash", "success": False}
+    assert knife_edge_verdicts([row]) == {"k": "not checked (worker_crash)"}
