@@ -9,7 +9,9 @@ The parts (``PARTS``): the default suite with its knife-edge check (``docs/suite
 models against MuJoCo (``docs/fidelity.md``), every seed paper's headline numbers
 (``docs/reproduction.md``), the robustness leaderboard from its committed studies
 (``docs/leaderboard.md``; the studies themselves: ``python benchmarks/robustness_leaderboard.py``),
-the numeric-variant and libm tables of ``docs/determinism.md``. It refuses to run outside the
+the numeric-variant and libm tables of ``docs/determinism.md``; and each doc's own parts from
+``benchmarks/docs_parts/<doc>.py`` (a part with a slow study commits its measurement as ``docs/data/<part>.json``
+and renders from it: ``--render-only`` skips the studies, ``--check`` never runs one). It refuses to run outside the
 pinned numeric environment (``docs/determinism.md``), where the tables would hold one machine's bits.
 
 Machine-dependent text is marked and left out of ``--check``: table columns whose header ends in
@@ -20,29 +22,17 @@ Machine-dependent text is marked and left out of ``--check``: table columns whos
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import pathlib
 import re
 import sys
 import tempfile
-from collections.abc import Callable
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))  # the other generators beside this file
 
 
-@dataclasses.dataclass(frozen=True)
-class Part:
-    """One generated piece of text: a whole file, or the block between ``<!-- BEGIN block -->`` and ``<!-- END block -->``."""
-
-    name: str
-    path: pathlib.Path
-    block: str | None
-    make: Callable[[bool], str]
-    """Makes the text; given True when only checking (nothing may be written then)."""
-    checked_by_tests: bool
-    about: str
+from docs_parts import Part, discover, save_data  # noqa: E402  (the per-doc parts, beside this file)
 
 
 def _suite(check: bool) -> str:
@@ -227,7 +217,7 @@ def _libm(check: bool) -> str:
     return libm_variants.table()
 
 
-PARTS = (
+BUILTIN_PARTS = (
     Part("suite", DOCS / "suite.md", None, _suite, True, "the default suite and its knife-edge check (about 2 minutes)"),
     Part("fidelity", DOCS / "fidelity.md", None, _fidelity, True, "analytic models against MuJoCo, QUBE and SRV02 (seconds)"),
     Part("reproduction", DOCS / "reproduction.md", None, _reproduction, True, "every seed's headline numbers (about 100 s)"),
@@ -236,6 +226,7 @@ PARTS = (
     Part("speed", DOCS / "speed.md", "speed-tables", _speed, True, "the committed benchmark JSON as tables (seconds)"),
     Part("variants", DOCS / "determinism.md", "variants", _variants, False, "18 processes under every numeric variant (about 2 minutes)"),
 )
+PARTS = BUILTIN_PARTS + discover()
 
 
 def _block_pattern(block: str) -> re.Pattern:
@@ -299,10 +290,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--part", action="append", default=[], choices=[p.name for p in PARTS], help="only this part (repeatable)")
     parser.add_argument("--check", action="store_true", help="compare with the committed text instead of writing it (exit 1 when stale)")
     parser.add_argument("--list", action="store_true", help="list the parts")
+    parser.add_argument(
+        "--render-only", action="store_true", help="render the parts with a slow study from its committed docs/data/*.json instead of rerunning it"
+    )
     args = parser.parse_args(argv)
     if args.list:
         for part in PARTS:
-            print(f"{part.name:13} {part.path.relative_to(ROOT)}{'#' + part.block if part.block else ''}: {part.about}")
+            study = f" (study: {part.data_path.relative_to(ROOT)})" if part.study else ""
+            print(f"{part.name:13} {part.path.relative_to(ROOT)}{'#' + part.block if part.block else ''}: {part.about}{study}")
         return 0
     from furuta_bench import numeric_env
 
@@ -316,6 +311,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.part and part.name not in args.part:
             continue
         print(f"{part.name}: {part.about} ...", file=sys.stderr, flush=True)
+        if part.study is not None and not args.check and not args.render_only:
+            save_data(part, part.study())
+            print(f"{part.name}: wrote {part.data_path.relative_to(ROOT)}", file=sys.stderr)
         fresh = part.make(args.check)
         if args.check:
             difference = stale(part, fresh)
