@@ -1,14 +1,15 @@
 """What decides a trajectory's last bits: episodes under every start-up variant this machine supports, without and with the pin.
 
     python benchmarks/numeric_variants.py                          # prints the table
-    python benchmarks/regenerate_docs.py --part variants           # writes it into docs/determinism.md
+    python benchmarks/regenerate_docs.py --part variants           # commits docs/data/variants.json, writes docs/determinism.md
 
 Each variant starts a fresh process with some of OpenBLAS's kernel and thread variables, numpy's
 CPU-feature variables and glibc's hwcaps tunable (the libm variant) set. "unpinned" imports numpy
 before furuta_bench, so the variables act as given (what a machine of that kind would run);
 "pinned" starts through the CLI's entry (``python -m furuta_bench.cli``'s exec rule and
 ``import furuta_bench`` first), so the pin overrides them. Each cell is the control effort (V^2 s)
-and the first digits of the sha256 of the arrays x, y, u_applied.
+and the first digits of the sha256 of the arrays x, y, u_applied; the CPU time of the four episodes is
+machine-dependent (the pin's cost: the matrices are tiny).
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ _CLEARED = (
     "GLIBC_TUNABLES",
 )
 _CHILD = """
-import json, sys
+import json, sys, time
 {first}
 from furuta_bench import numeric_env
 from furuta_bench.goldens import array_hash
@@ -63,6 +64,7 @@ from furuta_bench.registry import load_controller
 from furuta_bench.runner import run
 from furuta_bench.scenarios import get_scenario
 out = []
+started = time.process_time()
 for scenario_id, controller, duration in json.loads(sys.argv[1]):
     scenario = get_scenario(scenario_id)
     if duration is not None:
@@ -70,7 +72,7 @@ for scenario_id, controller, duration in json.loads(sys.argv[1]):
     t = run(scenario, load_controller(controller), 0, controller_name=controller)
     out.append([episode_metrics(t, scenario)["control_effort_V2s"], array_hash(t.x, t.y, t.u_applied)[:8]])
 env = numeric_env.current()
-print(json.dumps({{"cells": out, "env": numeric_env.summary(env)}}))
+print(json.dumps({{"cells": out, "cpu_s": time.process_time() - started, "env": numeric_env.summary(env)}}))
 """
 
 
@@ -84,25 +86,43 @@ def _run(first: str, variant: dict[str, str], exec_rule: bool) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def table() -> str:
+MODES = (("unpinned", "import numpy, scipy.linalg", False), ("pinned", "", True))
+
+
+def measure() -> dict:
+    """Every variant's cells, unpinned and pinned (18 processes, about 2 minutes on 2 cores)."""
     import platform
 
-    from furuta_bench.numeric_env import _cpu_model
+    from furuta_bench.numeric_env import cpu_model
 
-    header = "| started with | " + " | ".join(f"{s} x {c}" for s, c, _ in CASES) + " |"
-    lines = [f"CPU: {_cpu_model()} ({platform.machine()}); `python benchmarks/numeric_variants.py`.", "", header, "|---|" + "---|" * len(CASES)]
-    for mode, first, exec_rule in (("unpinned", "import numpy, scipy.linalg", False), ("pinned", "", True)):
+    rows = []
+    for mode, first, exec_rule in MODES:
         for name, variant in VARIANTS.items():
             result = _run(first, variant, exec_rule)
-            cells = " | ".join(f"{effort:.4f} `{digest}`" for effort, digest in result["cells"])
-            lines.append(f"| {mode}: {name} | {cells} |")
-            print(lines[-1], "  #", result["env"], file=sys.stderr, flush=True)
+            rows.append({"mode": mode, "variant": name, "cells": result["cells"], "cpu_s": result["cpu_s"], "environment": result["env"]})
+            print(f"{mode}: {name}: {result['cells']}  # {result['env']}", file=sys.stderr, flush=True)
+    return {"cpu": f"{cpu_model()} ({platform.machine()})", "cases": [f"{s} x {c}" for s, c, _ in CASES], "rows": rows}
+
+
+def effort(data: dict, mode: str, variant: str, case: int) -> float:
+    """The control effort of one cell of :func:`measure`'s result."""
+    (row,) = [r for r in data["rows"] if r["mode"] == mode and r["variant"] == variant]
+    return row["cells"][case][0]
+
+
+def table(data: dict) -> str:
+    """:func:`measure`'s result as a Markdown table (the CPU-time column is this machine's)."""
+    header = "| started with | " + " | ".join(data["cases"]) + " | CPU s, 4 episodes * |"
+    lines = [f"CPU: {data['cpu']}; `python benchmarks/numeric_variants.py`.", "", header, "|---|" + "---|" * (len(data["cases"]) + 1)]
+    for row in data["rows"]:
+        cells = " | ".join(f"{e:.4f} `{digest}`" for e, digest in row["cells"])
+        lines.append(f"| {row['mode']}: {row['variant']} | {cells} | {row['cpu_s']:.2f} |")
     return "\n".join(lines)
 
 
 def main() -> None:
     argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
-    print(table())
+    print(table(measure()))
 
 
 if __name__ == "__main__":

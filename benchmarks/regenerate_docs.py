@@ -32,6 +32,7 @@ DOCS = ROOT / "docs"
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))  # the other generators beside this file
 
 
+import furuta_bench  # noqa: E402, F401  (its import sets the numeric pin: before any part imports numpy)
 from docs_parts import Part, discover, save_data  # noqa: E402  (the per-doc parts, beside this file)
 
 
@@ -205,12 +206,6 @@ def _speed(check: bool) -> str:
     return "\n".join(lines)
 
 
-def _variants(check: bool) -> str:
-    import numeric_variants
-
-    return numeric_variants.table()
-
-
 def _libm(check: bool) -> str:
     import libm_variants
 
@@ -224,7 +219,6 @@ BUILTIN_PARTS = (
     Part("leaderboard", DOCS / "leaderboard.md", None, _leaderboard, True, "the robustness board from its committed studies (seconds)"),
     Part("libm", DOCS / "determinism.md", "libm", _libm, True, "where glibc's libm variants differ (seconds)"),
     Part("speed", DOCS / "speed.md", "speed-tables", _speed, True, "the committed benchmark JSON as tables (seconds)"),
-    Part("variants", DOCS / "determinism.md", "variants", _variants, False, "18 processes under every numeric variant (about 2 minutes)"),
 )
 PARTS = BUILTIN_PARTS + discover()
 

@@ -199,7 +199,8 @@ def _cpu_flags() -> frozenset[str]:
     return frozenset()
 
 
-def _cpu_model() -> str:
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``; ``platform.processor()`` where there is none): recorded, never part of the pinned id."""
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as handle:
             return next((line.split(":", 1)[1].strip() for line in handle if line.startswith("model name")), platform.processor())
@@ -320,7 +321,7 @@ def _measured() -> dict[str, object]:
         blas = []
     flags = _cpu_flags()
     return {
-        "cpu": _cpu_model(),
+        "cpu": cpu_model(),
         "cpu_has_avx2_fma": {"avx2", "fma"} <= flags,
         "blas": sorted(blas, key=lambda b: str(b["library"])),
         "numpy_simd": [name for name in __cpu_dispatch__ if __cpu_features__.get(name)],
