@@ -31,9 +31,9 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))  # the other generators beside this file
 
+from docs_parts import Part, discover, save_data  # noqa: E402  (the per-doc parts, beside this file; discover() runs below)
 
-import furuta_bench  # noqa: E402, F401  (its import sets the numeric pin: before any part imports numpy)
-from docs_parts import Part, discover, save_data  # noqa: E402  (the per-doc parts, beside this file)
+import furuta_bench  # noqa: E402, F401  (its import sets the numeric pin: before discover() imports parts that import numpy)
 
 
 def _suite(check: bool) -> str:
@@ -258,7 +258,7 @@ def deterministic(text: str) -> list[str]:
         if line.startswith("|"):
             if line.startswith(("|---", "|:")):  # the rule under a header: no content
                 continue
-            cells = line.strip().strip("|").split("|")
+            cells = re.split(r"(?<!\\)\|", line.strip().strip("|"))  # an escaped \| is inside a cell
             following = lines[i + 1] if i + 1 < len(lines) else ""
             if following.startswith(("|---", "|:")):  # a header row: which columns are timing
                 drop = [j for j, cell in enumerate(cells) if cell.strip().endswith("*")]

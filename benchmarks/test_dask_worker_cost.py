@@ -92,12 +92,13 @@ def test_dask_worker_cost(benchmark):
     import dask
     from distributed import Client, LocalCluster
 
-    from furuta_bench.sweeps.executors import BLAS_ENV, local_dask_cluster
+    from furuta_bench.numeric_env import pinned_variables
+    from furuta_bench.sweeps.executors import local_dask_cluster
 
     supply = Episodes()
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
         plain = LocalCluster(
-            n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None, env=dict(BLAS_ENV), silence_logs=40
+            n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None, env=pinned_variables(), silence_logs=40
         )
     with plain, local_dask_cluster(1) as tuned, Client(plain) as defaults, Client(tuned) as configured:
         for client in (defaults, configured):

@@ -54,6 +54,7 @@ import concurrent.futures
 import json
 import multiprocessing
 import os
+import shlex
 import sys
 import time
 
@@ -146,10 +147,12 @@ def train(
     features: str = "none",
     settings: dict | None = None,
     log=print,
+    history: list[float] | None = None,
 ) -> np.ndarray:
     """ARS V1-t from zero; returns the parameters ``[W | c]`` (n_inputs x (n_features + 1)).
 
     ``settings`` (``--set`` keys) change the training episodes only, e.g. ``{"arm_trip": 1000}``.
+    ``history``, if given, receives the return of each iteration's own policy (the learning curve).
     """
     probe = FurutaBenchEnv(scenario)
     feature_map = make_features(features, probe.scenario)
@@ -177,6 +180,8 @@ def train(
             episode_seed = seed * 100_003 + iteration
             jobs = [(params + sign * noise * d, episode_seed) for d in deltas for sign in (1.0, -1.0)] + [(params, episode_seed)]
             *perturbed, central = evaluate(rollout, jobs)
+            if history is not None:
+                history.append(float(central))
             if central > best_return:  # keep the best policy actually rolled out, not the last step's
                 best_return, best_params = central, params
             returns = np.array(perturbed).reshape(directions, 2)
@@ -203,7 +208,8 @@ def _settings(pairs: list[str]) -> dict[str, object]:
     return settings
 
 
-def main(argv=None) -> int:
+def argument_parser() -> argparse.ArgumentParser:
+    """The command line of this script (also parses a policy file's recorded ``info["command"]``, :func:`retrain`)."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", default="qube/balance-v1")
     parser.add_argument("--iterations", type=int, default=40)
@@ -220,9 +226,12 @@ def main(argv=None) -> int:
     parser.add_argument("--odd", action=argparse.BooleanOptionalAction, default=True, help="odd policy: no weight on the cosines, no bias")
     parser.add_argument("--features", choices=FEATURE_SETS, default="none", help="fixed features under the linear policy (module docstring)")
     parser.add_argument("--out", required=True, help="policy file to write (.json or .npz)")
-    args = parser.parse_args(argv)
-    started = time.perf_counter()
-    params = train(
+    return parser
+
+
+def train_from_arguments(args: argparse.Namespace, **extra) -> np.ndarray:
+    """:func:`train` with the parsed command line ``args`` (``extra``: ``log``, ``history``)."""
+    return train(
         args.scenario,
         iterations=args.iterations,
         directions=args.directions,
@@ -235,7 +244,35 @@ def main(argv=None) -> int:
         odd=args.odd,
         features=args.features,
         settings=_settings(args.train_set),
+        **extra,
     )
+
+
+def retrain(command: str, workers: int | None = None) -> dict:
+    """Reruns a recorded training ``command`` (a policy file's ``info["command"]``) without writing the policy file.
+
+    So the docs can show the learning curve and check that the committed weights are what the command makes.
+    ``workers`` replaces the command's ``--workers`` (the result must not depend on it). Returns the parsed
+    settings, the weights ``[W | c]``, each iteration's return and the wall time of the training (s).
+    """
+    args = argument_parser().parse_args(shlex.split(command)[2:])  # after "python benchmarks/train_linear_policy.py"
+    if workers is not None:
+        args.workers = workers
+    history: list[float] = []
+    started = time.perf_counter()
+    params = train_from_arguments(args, log=lambda line: None, history=history)
+    return {
+        "settings": {key: value for key, value in vars(args).items() if key != "out"},
+        "params": params.tolist(),
+        "returns": history,
+        "train_seconds": time.perf_counter() - started,
+    }
+
+
+def main(argv=None) -> int:
+    args = argument_parser().parse_args(argv)
+    started = time.perf_counter()
+    params = train_from_arguments(args)
     elapsed = time.perf_counter() - started
     env = FurutaBenchEnv(args.scenario)
     scenario = env.scenario

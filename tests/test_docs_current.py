@@ -38,4 +38,6 @@ def test_the_check_sees_a_changed_number_and_ignores_timing():
     assert GENERATOR.deterministic(table) != GENERATOR.deterministic(table.replace("1.5", "1.6"))
     moved = "| a | b | c * |\n|---|---|---|\n| - | 2 | 9 |\n"
     assert GENERATOR.deterministic(moved) != GENERATOR.deterministic(moved.replace("| - | 2 |", "| 2 | - |"))
+    escaped = "| max \\|x\\| | t (us) * |\n|---|---|\n| 1 | 20 |\n"
+    assert GENERATOR.deterministic(escaped) == GENERATOR.deterministic(escaped.replace("| 20 |", "| 35 |"))
     assert part.name == "t"

@@ -24,6 +24,7 @@ from furuta_controllers.disk.pid import make_disk_pid, ultimate_gain, ziegler_ni
 from furuta_bench.devices import get_device
 from furuta_bench.devices.qube_disk import DiskSensorSpec, make_disk_sensor
 from furuta_bench.devices.qube_disk_dynamics import analytic_model
+from furuta_bench.devices.qube_disk_fidelity import mujoco_open_loop, random_steps, rk4_open_loop, zoh_open_loop
 from furuta_bench.devices.qube_disk_params import QUBE_DISK, DiskParams
 from furuta_bench.dynamics import FurutaDynamics, discretize_zoh
 from furuta_bench.errors import ConfigError
@@ -107,41 +108,12 @@ def test_motor_torque_is_the_dc_motor_law(voltage, rate):
     assert data.qfrc_actuator[0] == pytest.approx(p.kt * (applied - p.km * rate) / p.Rm, rel=1e-12, abs=1e-15)
 
 
-def _mujoco_open_loop(voltages, options=ModelOptions(), params=QUBE_DISK, period=1e-3):
-    model, _ = load_model("qube_disk", params, options=options)
-    data = mujoco.MjData(model)
-    n_sub = int(round(period / model.opt.timestep))
-    states = np.zeros((len(voltages) + 1, 2))
-    for k, v in enumerate(voltages):
-        data.ctrl[0] = v
-        mujoco.mj_step(model, data, nstep=n_sub)
-        states[k + 1] = data.qpos[0], data.qvel[0]
-    return states
-
-
-def _rk4_open_loop(model, voltages, h=1e-3):
-    x, states, zero = np.zeros(2), np.zeros((len(voltages) + 1, 2)), np.zeros(1)
-    for k, v in enumerate(voltages):
-        u = np.array([v])
-        k1 = model.f(x, u, zero)
-        k2 = model.f(x + 0.5 * h * k1, u, zero)
-        k3 = model.f(x + 0.5 * h * k2, u, zero)
-        k4 = model.f(x + h * k3, u, zero)
-        x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        states[k + 1] = x
-    return states
-
-
-def _random_steps(seed=0, n=3000, hold=50):
-    return np.repeat(np.random.default_rng(seed).uniform(-10.0, 10.0, n // hold), hold)
-
-
 @pytest.mark.parametrize("variant", ["exact", "first_order"])
 def test_mujoco_and_analytic_models_agree_open_loop(variant):
     """3 s of random +-10 V steps: RK4 at 1 ms on both sides; measured max error 9e-15 rad, 3e-14 rad/s."""
-    voltages = _random_steps()
-    simulated = _mujoco_open_loop(voltages)
-    analytic = _rk4_open_loop(analytic_model(QUBE_DISK, variant), voltages)
+    voltages = random_steps()
+    simulated = mujoco_open_loop(voltages)
+    analytic = rk4_open_loop(analytic_model(QUBE_DISK, variant), voltages)
     assert np.max(np.abs(simulated[:, 0])) > 10.0  # it really turned (36 rad)
     assert np.max(np.abs(analytic[:, 0] - simulated[:, 0])) < 1e-10
     assert np.max(np.abs(analytic[:, 1] - simulated[:, 1])) < 1e-9
@@ -149,23 +121,17 @@ def test_mujoco_and_analytic_models_agree_open_loop(variant):
 
 def test_mujoco_matches_the_exact_zero_order_hold_solution():
     """RK4's own error against the exact ZOH solution of the linear model: measured 8e-10 rad."""
-    voltages = _random_steps(seed=1)
-    simulated = _mujoco_open_loop(voltages)
-    A, B = analytic_model(QUBE_DISK).linear()
-    Ad, Bd = discretize_zoh(A, B, 1e-3)
-    x, exact = np.zeros(2), [np.zeros(2)]
-    for v in voltages:
-        x = Ad @ x + Bd[:, 0] * v
-        exact.append(x)
-    assert np.max(np.abs(np.array(exact)[:, 0] - simulated[:, 0])) < 1e-8
+    voltages = random_steps(seed=1)
+    simulated = mujoco_open_loop(voltages)
+    assert np.max(np.abs(zoh_open_loop(voltages)[:, 0] - simulated[:, 0])) < 1e-8
 
 
 def test_armature_current_is_a_small_lag():
     """With the optional electrical state (Lm / Rm = 0.14 ms, 25 us steps) the angle moves by about
     0.01 rad over 1 s of random steps (measured over 3 s: 0.012 rad of 36): a small, nonzero effect."""
-    voltages = _random_steps(n=1000)
-    plain = _mujoco_open_loop(voltages)
-    electrical = _mujoco_open_loop(voltages, ModelOptions(motor_inductance=True))
+    voltages = random_steps(samples=1000)
+    plain = mujoco_open_loop(voltages)
+    electrical = mujoco_open_loop(voltages, ModelOptions(motor_inductance=True))
     difference = np.max(np.abs(electrical[:, 0] - plain[:, 0]))
     assert 1e-3 < difference < 0.05
 

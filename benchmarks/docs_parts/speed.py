@@ -94,7 +94,39 @@ def _rows(machine: pathlib.Path) -> list[tuple[str, str, str, str]]:
         rows.append((f"`gp_mpc` step ({kind}), p99 CPU ms", _cell(None if cpu is None else cpu / 1e3, ".2f"), "-", "gp.json"))
     fit = _median(gp.get("test_gp_fit_800_points"))
     rows.append(("one GP hyperparameter fit on 800 points, s", _cell(fit, ".1f"), "-", "gp.json"))
-    return rows
+    return rows + _executor_rows(machine)
+
+
+def _executor_rows(machine: pathlib.Path) -> list[tuple[str, str, str, str]]:
+    """The sweep executors' medians over rounds (``benchmarks/test_sweep_speed.py``, ``test_dask_worker_cost.py``)."""
+    sweep = _benchmarks(machine / "sweeps.json").get("test_process_pool_speedup_and_cluster_overhead", {}).get("extra_info", {})
+    dask = _benchmarks(machine / "dask.json").get("test_dask_worker_cost", {}).get("extra_info", {})
+
+    def median(info: dict, *path: str) -> float | None:
+        for key in path:
+            info = info.get(key, {}) if isinstance(info, dict) else {}
+        return info.get("median") if isinstance(info, dict) else None
+
+    rows = [
+        ("2-worker process pool / serial, whole sweep (start-up included)", median(sweep, "speedup"), ".2f"),
+        ("the same, steady state (start-up excluded)", median(sweep, "steady_speedup"), ".2f"),
+        ("ceiling: two warm processes without a pool / one", median(sweep, "ceiling"), ".2f"),
+        ("pool start-up, s", median(sweep, "pool_startup_s"), ".2f"),
+    ]
+    for cluster in ("dask_1", "dask_2", "ray_1", "ray_2"):
+        executor, workers = cluster.split("_")
+        rows.append(
+            (
+                f"{executor.capitalize()}, {workers} worker(s): overhead per episode / serial episode",
+                median(sweep, "cluster_overhead", cluster, "overhead_fraction_of_serial_episode"),
+                ".2f",
+            )
+        )
+    rows += [
+        ("a default Dask worker's CPU / `DASK_LOCAL_CONFIG`'s, per episode (paired)", median(dask, "defaults_over_config"), ".2f"),
+        ("4 episodes as 4 Dask tasks / as one task of 4, CPU (paired)", median(dask, "singles_over_chunk"), ".2f"),
+    ]
+    return [(q, _cell(v, fmt), "-", "sweeps.json" if "Dask worker" not in q and "Dask tasks" not in q else "dask.json") for q, v, fmt in rows]
 
 
 def _derived(check: bool) -> str:

@@ -36,7 +36,8 @@ STATE_NAMES = ("theta", "psi", "phi", "dtheta", "dpsi", "dphi")
 yaw, then their rates (rad, rad/s)."""
 
 SLIDE_JOINTS = ("x", "y", "z")
-_WHEEL_PAIRS = ("floor_left", "floor_right")
+WHEEL_PAIRS = ("floor_left", "floor_right")
+"""The two tyre-floor contact pairs of the MJCF, whose impedance `CONTACT_SOLIMP` sets."""
 CONTACT_SOLIMP = (0.99, 0.999, 0.0001, 0.5, 2.0)
 """Tyre contact impedance: near-rigid from 0.1 mm of penetration (MuJoCo's default 0.9/0.95/1 mm
 lets the robot sink 5 um and slip more at the start of a step; docs/nxt.md)."""
@@ -85,7 +86,7 @@ def apply_params(spec: mujoco.MjSpec, params: NXTParams, options: ModelOptions =
         motor.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
     timestep = spec.option.timestep
-    for name in _WHEEL_PAIRS:
+    for name in WHEEL_PAIRS:
         pair = spec.pair(name)
         pair.friction = [p.floor_friction, p.floor_friction, 0.0, 0.0, 0.0]
         pair.solref = [2.0 * timestep, 1.0]

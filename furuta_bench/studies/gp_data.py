@@ -49,7 +49,19 @@ from furuta_bench.errors import ConfigError
 from furuta_bench.runner import run
 from furuta_bench.scenarios import Disturbance, Scenario, get_scenario
 
-__all__ = ["ExcitationController", "ExcitationSettings", "GPData", "collect_gp_data", "excitation_scenario", "main", "push_times", "train_gp_model"]
+__all__ = [
+    "ExcitationController",
+    "ExcitationSettings",
+    "GPData",
+    "collect_gp_data",
+    "excitation_scenario",
+    "excitation_trajectory",
+    "gp_data_from_trajectory",
+    "main",
+    "push_times",
+    "train_gp_model",
+    "true_midpoint_rates",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,8 +83,8 @@ class ExcitationSettings:
     savgol_window: int = 5
     """Savitzky-Golay window, samples (50 ms at 100 Hz)."""
     savgol_order: int = 2
-    """Savitzky-Golay polynomial order. 5 / 2 predicts the held-out voltage best of 5/2, 7/3,
-    9/3 (0.25 / 0.28 / 0.38 V RMS with the exact GP, 800 training points; docs/gp.md)."""
+    """Savitzky-Golay polynomial order. 5 / 2 against 7 / 3 and 9 / 3: the held-out voltage error
+    of each, docs/gp.md (``python benchmarks/regenerate_docs.py --part gp-window``)."""
     push_period: float = 3.0
     """Seconds between the hand's pushes (the pendulum is calmed to rest hanging in between)."""
     push_duration: float = 0.02
@@ -263,7 +275,17 @@ def collect_gp_data(plant: str = "qube", settings: ExcitationSettings = Excitati
     infeasible excitation), or if ``max_duration`` gives fewer in-band samples than asked.
     """
     scenario = excitation_scenario(plant, settings, overrides)
-    trajectory = run(scenario, lambda context: ExcitationController(context, settings), seed, controller_name="gp_excitation")
+    trajectory = excitation_trajectory(scenario, settings, seed)
+    return gp_data_from_trajectory(trajectory, scenario, settings, plant=plant, seed=seed, overrides=overrides)
+
+
+def excitation_trajectory(scenario: Scenario, settings: ExcitationSettings, seed: int = 0):
+    """The data experiment's episode on ``scenario`` (:func:`excitation_scenario`): the whole log, in band or not."""
+    return run(scenario, lambda context: ExcitationController(context, settings), seed, controller_name="gp_excitation")
+
+
+def gp_data_from_trajectory(trajectory, scenario: Scenario, settings: ExcitationSettings, *, plant: str, seed: int, overrides=None) -> GPData:
+    """The first ``settings.points`` in-band samples of an experiment's log (:func:`collect_gp_data` without the run)."""
     T = settings.sample_period
     if trajectory.status != "completed":
         # the experiment is over once it has its points; a trip after that does not matter
@@ -317,6 +339,12 @@ def collect_gp_data(plant: str = "qube", settings: ExcitationSettings = Excitati
         voltage=trajectory.u_applied[k].copy(),
         metadata=metadata,
     )
+
+
+def true_midpoint_rates(trajectory, data: GPData) -> np.ndarray:
+    """The simulator's true (dtheta, dalpha) at each sample's interval midpoint, (n, 2): what the filtered rates estimate."""
+    k = np.rint(data.t / data.metadata["settings"]["sample_period"] - 0.5).astype(int)
+    return 0.5 * (trajectory.x[k, 2:4] + trajectory.x[k + 1, 2:4])
 
 
 def train_gp_model(data: GPData, *, inducing: int = 100, seed: int = 0, restarts: int = 0):

@@ -33,7 +33,16 @@ from furuta_bench.runner import run
 from furuta_bench.scenarios import builtin_scenarios, get_scenario
 from furuta_bench.studies.experiments import chirp, coloured_prbs, prbs, record_open_loop, square_wave
 
-__all__ = ["IdentificationSettings", "ModelLQR", "STAGES", "identification_study", "plot_validation", "markdown_report"]
+__all__ = [
+    "IdentificationSettings",
+    "ModelLQR",
+    "STAGES",
+    "identification_study",
+    "plot_validation",
+    "markdown_report",
+    "markdown_sections",
+    "experiment_summary",
+]
 
 STAGES = ("experiment", "identification", "validation", "prediction-error comparison", "closed loops", "calibration")
 """The stages ``identification_study`` announces through ``progress``, in order (the
@@ -289,16 +298,34 @@ def plot_validation(report: dict, path) -> None:
 
 
 def markdown_report(report: dict) -> str:
-    """The study as Markdown (what ``furuta-bench identify`` prints and writes to report.md)."""
-    g = report["ground_truth"]
-    lines = [
-        f"# Identification of the {report['plant']} plant (seed 002 Algorithm 1)",
-        "",
+    """The study as Markdown (what ``furuta-bench identify`` prints and writes to report.md): a title, the
+    experiment with the run times, and :func:`markdown_sections`. ``report`` may be the study's dict or its JSON."""
+    return "\n".join(
+        [
+            f"# Identification of the {report['plant']} plant (seed 002 Algorithm 1)",
+            "",
+            f"{experiment_summary(report)}; fit {report['fit_time_s']:.2f} s, whole study {report['total_time_s']:.2f} s.",
+            "",
+            markdown_sections(report),
+        ]
+    )
+
+
+def experiment_summary(report: dict) -> str:
+    """One clause describing the identification experiment (no machine-dependent number)."""
+    return (
         f"PRBS +-{report['settings']['amplitude']} V about hanging, {report['identification_data']['samples']} samples at "
-        f"{report['settings']['period'] * 1e3:g} ms, encoder-quantised angles; fit {report['fit_time_s']:.2f} s, whole study "
-        f"{report['total_time_s']:.2f} s.",
-        "",
-        "## Identified model against the true plant's linearisation",
+        f"{report['settings']['period'] * 1e3:g} ms, encoder-quantised angles"
+    )
+
+
+def markdown_sections(report: dict, level: int = 2) -> str:
+    """The study's results as Markdown sections headed at ``level`` (ground truth, validation, closed loops,
+    dead zone, grey box): every number of the report except the run times, so a doc can embed it."""
+    g = report["ground_truth"]
+    heading = "#" * level
+    lines = [
+        f"{heading} Identified model against the true plant's linearisation",
         "",
         "| model | max rel. error of A entries | of B entries | max rel. pole error |",
         "|---|---|---|---|",
@@ -314,7 +341,7 @@ def markdown_report(report: dict) -> str:
         lines.append(f"| {p_id[0]:.3f} {p_id[1]:+.3f}j | {p_true[0]:.3f} {p_true[1]:+.3f}j |")
     lines += [
         "",
-        "## Validation on independent data (free-run simulation)",
+        f"{heading} Validation on independent data (free-run simulation)",
         "",
         "| experiment | VAF arm (%) | VAF pendulum (%) | same, prediction-error model (%) | residual autocorrelation "
         "outside 99 % band (arm, pendulum) | input cross-correlation outside band |",
@@ -330,7 +357,7 @@ def markdown_report(report: dict) -> str:
         )
     lines += [
         "",
-        "## Closing the loop",
+        f"{heading} Closing the loop",
         "",
         "| episode | success | RMS theta error (rad) | max abs alpha (rad) | max abs theta (rad) | arm settling (s) |",
         "|---|---|---|---|---|---|",
@@ -341,12 +368,12 @@ def markdown_report(report: dict) -> str:
     dz, gb = report["dead_zone"], report["grey_box"]
     lines += [
         "",
-        "## Dead-zone calibration (seed 002 sec. III-B)",
+        f"{heading} Dead-zone calibration (seed 002 sec. III-B)",
         "",
         f"Plant with {dz['arm_friction_N_m']:g} N m of dry friction on the arm: true dead zone {dz['true_dead_zone_V']:.3f} V, "
         f"square-wave calibration {dz['estimated_dead_zone_V']:.3f} V (steps of {dz['step_V']:g} V).",
         "",
-        "## Grey-box fit (km tied to kt)" if gb["km_tied_to_kt"] else "## Grey-box fit",
+        f"{heading} Grey-box fit (km tied to kt)" if gb["km_tied_to_kt"] else f"{heading} Grey-box fit",
         "",
         "| parameter | fitted | true |",
         "|---|---|---|",

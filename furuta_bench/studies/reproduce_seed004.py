@@ -317,9 +317,9 @@ def rows_seed004(seed: int = 0) -> list[Row]:
                 "800 = the shipped model controllers/gp/models/qube.npz (same experiment and fit)",
                 "rho = 1 (the paper's settings table)",
                 "the trend depends on the fit: with 4 restarts of the marginal-likelihood fit for every size "
-                "(benchmarks/gp_tracking.py --restarts 4 --rhos 0,60, ~15 min of fits, not run here) the errors are "
-                "200: 0.204, 400: 0.550, 600: 0.411, 800: 0.182 rad: not monotone, the default fit's 200-point model is a local "
-                "optimum (the experiment of the next row); the 800-point model is the same either way",
+                "(benchmarks/gp_tracking.py --restarts 4 --rhos 0,60, not run here; its errors: docs/gp.md, part gp-restarts) "
+                "it is not monotone, the default fit's 200-point model being a local optimum (the experiment of the next row); "
+                "the 800-point model is the same either way",
             ),
         )
     )
@@ -342,8 +342,8 @@ def rows_seed004(seed: int = 0) -> list[Row]:
                     f"the 200-point model fitted with {RESTARTS} restarts of the marginal-likelihood fit (the other sizes as before)",
                     "mujoco_cited",
                     bool(restarted["completed"] and restarted["rms_e_theta"] >= max(errors[1:])),
-                    f"{_text(restarted)} (no restarts: {small['rms_e_theta']:.3f}); 400 points with the same restarts: 0.550 "
-                    "(benchmarks/gp_tracking.py --restarts 4, docs/gp.md)",
+                    f"{_text(restarted)} (no restarts: {small['rms_e_theta']:.3f}); 400 points with the same restarts: "
+                    "docs/gp.md, part gp-restarts (benchmarks/gp_tracking.py --restarts 4)",
                 ),
             ),
         )
