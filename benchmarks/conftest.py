@@ -2,9 +2,7 @@
 headless GL backend chosen before mujoco is imported (MuJoCo reads MUJOCO_GL at import), and
 the fixtures the benchmark files share.
 
-benchmarks/ is not a package (no ``__init__.py``): with one, pytest would put the repository
-root on ``sys.path`` and import the uninstalled source tree instead of the installed package.
-So the files share code through fixtures here, never by importing each other.
+benchmarks/ is not a package (no ``__init__.py``): the files share code through fixtures here.
 
 Tests marked ``slow`` (the memory soak) stay out of a plain run (``-m 'not slow'`` in
 pyproject.toml's addopts); ``pytest benchmarks/test_soak.py -m slow`` runs them.
@@ -18,7 +16,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from furuta_bench.viz.gl import RenderingUnavailable, choose_backend  # noqa: E402  (no mujoco import)
+from furuta_bench.reporting.viz.gl import RenderingUnavailable, choose_backend  # noqa: E402  (no mujoco import)
 
 try:
     os.environ.setdefault("MUJOCO_GL", choose_backend())

@@ -30,17 +30,17 @@ import time
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
-from furuta_controllers.gp.controller import make_eic, make_gp_mpc
 
-from furuta_bench.registry import load_controller
-from furuta_bench.runner import run
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.execution.registry import load_controller
+from furuta_bench.sim.runner import run
+from furuta_bench.sim.scenarios import get_scenario
 from furuta_bench.studies.gp_data import (
     ExcitationSettings,
     collect_gp_data,
     train_gp_model,
 )
 from furuta_bench.studies.reproduce_seed004 import mismatch_study
+from furuta_controllers.gp.controller import make_eic, make_gp_mpc
 
 
 def _say(text: str) -> None:

@@ -1,4 +1,4 @@
-"""Which MuJoCo integrator and timestep for the Furuta plants? (numbers in models/README.md)
+"""Which MuJoCo integrator and timestep for the Furuta plants? (numbers in src/furuta_bench/models/README.md)
 
 For each plant: free swing (0 V, motor shorted through the amplifier) from alpha = pi - 1 and
 a +-2 V square wave, 1.5 s, simulated by MuJoCo with each integrator and step, compared with
@@ -16,8 +16,8 @@ import time
 import mujoco
 import numpy as np
 
-from furuta_bench.mjcf import ModelOptions
-from furuta_bench.plant import MujocoPlant, OdePlant, SimulationDiverged
+from furuta_bench.devices.mjcf import ModelOptions
+from furuta_bench.sim.plant import MujocoPlant, OdePlant, SimulationDiverged
 
 DURATION = 1.5
 HOLD = 1e-3  # voltage is held per millisecond

@@ -1,4 +1,4 @@
-"""Where glibc's two x86-64 libm variants (FMA and SSE2) differ: the source of furuta_bench.numeric_env's libm canaries.
+"""Where glibc's two x86-64 libm variants (FMA and SSE2) differ: the source of furuta_bench.core.numeric_env's libm canaries.
 
     python benchmarks/libm_variants.py
 

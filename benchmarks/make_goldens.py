@@ -17,12 +17,12 @@ import json
 import pathlib
 import sys
 
-from furuta_bench import numeric_env
-from furuta_bench.goldens import golden_record, load_voltages, quantised_voltages, replay_record
-from furuta_bench.registry import load_controller
-from furuta_bench.runner import run
-from furuta_bench.scenarios import builtin_scenarios
-from furuta_bench.suite import DEFAULT_SUITE
+from furuta_bench.core import numeric_env
+from furuta_bench.execution.goldens import golden_record, load_voltages, quantised_voltages, replay_record
+from furuta_bench.execution.registry import load_controller
+from furuta_bench.execution.suite import DEFAULT_SUITE
+from furuta_bench.sim.runner import run
+from furuta_bench.sim.scenarios import builtin_scenarios
 
 GOLDEN = pathlib.Path(__file__).resolve().parent.parent / "tests" / "golden"
 SCENARIO_FILE, CONTROLLER_FILE, VOLTAGES = GOLDEN / "scenarios.json", GOLDEN / "controllers.json", GOLDEN / "voltages"

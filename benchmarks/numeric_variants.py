@@ -6,7 +6,7 @@
 Each variant starts a fresh process with some of OpenBLAS's kernel and thread variables, numpy's
 CPU-feature variables and glibc's hwcaps tunable (the libm variant) set. "unpinned" imports numpy
 before furuta_bench, so the variables act as given (what a machine of that kind would run);
-"pinned" starts through the CLI's entry (``python -m furuta_bench.cli``'s exec rule and
+"pinned" starts through the CLI's entry (``python -m furuta_bench``'s exec rule and
 ``import furuta_bench`` first), so the pin overrides them. Each cell is the control effort (V^2 s)
 and the first digits of the sha256 of the arrays x, y, u_applied; the CPU time of the four episodes is
 machine-dependent (the pin's cost: the matrices are tiny).
@@ -57,12 +57,12 @@ _CLEARED = (
 _CHILD = """
 import json, sys, time
 {first}
-from furuta_bench import numeric_env
-from furuta_bench.goldens import array_hash
-from furuta_bench.metrics import episode_metrics
-from furuta_bench.registry import load_controller
-from furuta_bench.runner import run
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.core import numeric_env
+from furuta_bench.execution.goldens import array_hash
+from furuta_bench.sim.metrics import episode_metrics
+from furuta_bench.execution.registry import load_controller
+from furuta_bench.sim.runner import run
+from furuta_bench.sim.scenarios import get_scenario
 out = []
 started = time.process_time()
 for scenario_id, controller, duration in json.loads(sys.argv[1]):
@@ -93,7 +93,7 @@ def measure() -> dict:
     """Every variant's cells, unpinned and pinned (18 processes, about 2 minutes on 2 cores)."""
     import platform
 
-    from furuta_bench.numeric_env import cpu_model
+    from furuta_bench.core.numeric_env import cpu_model
 
     rows = []
     for mode, first, exec_rule in MODES:

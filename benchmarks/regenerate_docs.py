@@ -37,8 +37,8 @@ import furuta_bench  # noqa: E402, F401  (its import sets the numeric pin: befor
 
 
 def _suite(check: bool) -> str:
-    from furuta_bench.knife_edge import HALF_COUNT_RAD, knife_edge_verdicts
-    from furuta_bench.suite import DEFAULT_SUITE, markdown_table, run_suite
+    from furuta_bench.execution.knife_edge import HALF_COUNT_RAD, knife_edge_verdicts
+    from furuta_bench.execution.suite import DEFAULT_SUITE, markdown_table, run_suite
 
     with tempfile.TemporaryDirectory(prefix="furuta-docs-suite-") as tmp:
         results = run_suite(DEFAULT_SUITE, pathlib.Path(tmp), rerun=False, videos="none", progress=None, jobs=2)
@@ -73,10 +73,10 @@ def _suite(check: bool) -> str:
 
 def _suite_findings(rows: list[dict]) -> str:
     """The failures explained, with the numbers read from this run (and one more episode for the Kalman weights)."""
-    from furuta_bench.metrics import episode_metrics
-    from furuta_bench.registry import load_controller
-    from furuta_bench.runner import run
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.execution.registry import load_controller
+    from furuta_bench.sim.metrics import episode_metrics
+    from furuta_bench.sim.runner import run
+    from furuta_bench.sim.scenarios import get_scenario
 
     def value(scenario: str, controller: str, key: str) -> float:
         return next(r[key] for r in rows if r["scenario"] == scenario and r["controller"] == controller)
@@ -107,7 +107,7 @@ def _suite_findings(rows: list[dict]) -> str:
 
 def fidelity_table(plant: str) -> str:
     """``furuta-bench fidelity --plant PLANT``'s errors as a Markdown table, and the linearisation's."""
-    from furuta_bench.fidelity import run_fidelity
+    from furuta_bench.devices.furuta.fidelity import run_fidelity
 
     report = run_fidelity(plant)
     lines = [
@@ -293,7 +293,7 @@ def main(argv: list[str] | None = None) -> int:
             study = f" (study: {part.data_path.relative_to(ROOT)})" if part.study else ""
             print(f"{part.name:13} {part.path.relative_to(ROOT)}{'#' + part.block if part.block else ''}: {part.about}{study}")
         return 0
-    from furuta_bench import numeric_env
+    from furuta_bench.core import numeric_env
 
     env = numeric_env.current()
     if not env["pinned"]:

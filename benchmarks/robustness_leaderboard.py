@@ -27,8 +27,8 @@ import platform
 import subprocess
 import sys
 
+from furuta_bench.execution.registry import controller_statuses
 from furuta_bench.interfaces import supports_of
-from furuta_bench.registry import controller_statuses
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "leaderboard.md"
@@ -78,13 +78,13 @@ def run_study(task: str, controller: str, work: pathlib.Path, workers: int) -> d
         "--out",
         str(out),
     ]
-    done = subprocess.run([sys.executable, "-P", "-m", "furuta_bench.cli", *command[1:]], check=False)
+    done = subprocess.run([sys.executable, "-P", "-m", "furuta_bench", *command[1:]], check=False)
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(command)}: exit {done.returncode}")
     result = json.loads((out / "robustness.json").read_text())
     result["leaderboard_command"] = " ".join(command).replace(str(work), "DIR")
     result["leaderboard_wall_time_s"] = result["wall_time_s"]  # the study's own clock (robustness.json)
-    from furuta_bench.results import folder_numeric_environments
+    from furuta_bench.execution.results import folder_numeric_environments
 
     # the numeric environment(s) its episodes ran in (docs/determinism.md): one board, one environment
     result["numeric_environments"] = {k: v[0] for k, v in folder_numeric_environments(out).items()}

@@ -2,7 +2,7 @@
 
 Two one-worker LocalClusters on loopback at once, both warm (each worker has run an
 episode): one with Dask's defaults (but one retry), one with
-:data:`furuta_bench.sweeps.executors.DASK_LOCAL_CONFIG`; 10 s LQR balance episodes
+:data:`furuta_bench.execution.sweeps.executors.DASK_LOCAL_CONFIG`; 10 s LQR balance episodes
 (``qube/balance-v1``, distinct true ``mp``). This VM's speed drifts by tens of percent within a
 minute, so every measurement is a *pair* taken back to back, and the result is the median of the
 pairs' ratios:
@@ -28,8 +28,8 @@ import pytest
 
 pytest.importorskip("distributed")
 
-from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid  # noqa: E402
-from furuta_bench.sweeps.work import Task, execute, execute_chunk  # noqa: E402
+from furuta_bench.execution.sweeps import SweepDefinition, build_episodes, parse_grid  # noqa: E402
+from furuta_bench.execution.sweeps.work import Task, execute, execute_chunk  # noqa: E402
 
 PAIRS = int(os.environ.get("FURUTA_DASK_PAIRS", "24"))
 
@@ -92,8 +92,8 @@ def test_dask_worker_cost(benchmark):
     import dask
     from distributed import Client, LocalCluster
 
-    from furuta_bench.numeric_env import pinned_variables
-    from furuta_bench.sweeps.executors import local_dask_cluster
+    from furuta_bench.core.numeric_env import pinned_variables
+    from furuta_bench.execution.sweeps.executors import local_dask_cluster
 
     supply = Episodes()
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):

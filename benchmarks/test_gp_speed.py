@@ -21,14 +21,14 @@ import time
 
 import numpy as np
 import pytest
+
+from furuta_bench.execution.registry import load_controller
+from furuta_bench.sim.runner import controller_context, run
+from furuta_bench.sim.scenarios import get_scenario
 from furuta_controllers.gp.controller import GPMPC, GPMPCSettings, default_model_path
 from furuta_controllers.gp.horizon import GPHorizon
 from furuta_controllers.gp.learned import LearnedModel
 from furuta_controllers.gp.regression import fit_hyperparameters
-
-from furuta_bench.registry import load_controller
-from furuta_bench.runner import controller_context, run
-from furuta_bench.scenarios import get_scenario
 
 REFERENCE = 200
 """Size of the reference matmul (``REFERENCE x REFERENCE`` float64, 16 MFLOP)."""

@@ -36,8 +36,8 @@ class _Zero:
 
 def test_runner_tick(benchmark):
     """The baseline: ``EpisodeLoop.tick`` with a controller that returns 0 V (qube/balance-v1)."""
-    from furuta_bench.runner import EpisodeLoop
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.sim.runner import EpisodeLoop
+    from furuta_bench.sim.scenarios import get_scenario
 
     scenario = get_scenario("qube/balance-v1")
     state = {"loop": None, "k": 0}
@@ -103,9 +103,8 @@ def _rollout_init() -> None:
     global _ROLLOUT
     import importlib.resources
 
-    from furuta_controllers.learned import load_policy
-
     from furuta_bench.gym import FurutaBenchEnv
+    from furuta_controllers.learned import load_policy
 
     with importlib.resources.as_file(importlib.resources.files("furuta_controllers") / "policies/ars_balance.json") as path:
         policy = load_policy(path)

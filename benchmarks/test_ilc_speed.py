@@ -9,9 +9,9 @@ Run:  pytest benchmarks/test_ilc_speed.py --benchmark-json=benchmarks/results/<m
 
 import numpy as np
 import pytest
-from furuta_controllers.disk.ilc import disk_lifted_model, make_learner
 
-from furuta_bench.devices.qube_disk_params import QUBE_DISK
+from furuta_bench.devices.qube_disk.params import QUBE_DISK
+from furuta_controllers.disk.ilc import disk_lifted_model, make_learner
 
 N = 400
 PERIOD = 0.01

@@ -12,9 +12,9 @@ Run:  pytest benchmarks/test_mpc_speed.py --benchmark-json=benchmarks/results/<m
 
 import pytest
 
-from furuta_bench.registry import load_controller
-from furuta_bench.runner import controller_context, run
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.execution.registry import load_controller
+from furuta_bench.sim.runner import controller_context, run
+from furuta_bench.sim.scenarios import get_scenario
 
 
 @pytest.fixture(scope="module")

@@ -19,11 +19,11 @@ import time
 import mujoco
 import numpy as np
 import pytest
-from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 
-from furuta_bench.plant import MujocoPlant
-from furuta_bench.runner import run
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.sim.plant import MujocoPlant
+from furuta_bench.sim.runner import run
+from furuta_bench.sim.scenarios import get_scenario
+from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 
 SCENARIO = get_scenario("nxt/balance-v1")
 GROUP = "NXT episode: 10 s simulated, 4 ms control, 1 ms RK4, wheel contacts"

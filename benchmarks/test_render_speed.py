@@ -11,7 +11,7 @@ import pytest
 def test_render_frame_640x480(benchmark, rendering_backend, plant):
     import mujoco
 
-    from furuta_bench.mjcf import load_model
+    from furuta_bench.devices.mjcf import load_model
 
     model, _ = load_model(plant)
     data = mujoco.MjData(model)

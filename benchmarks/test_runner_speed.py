@@ -15,11 +15,11 @@ import time
 import mujoco
 import numpy as np
 import pytest
-from furuta_controllers.lqr import make_lqr
 
-from furuta_bench.plant import MujocoPlant
-from furuta_bench.runner import run
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.sim.plant import MujocoPlant
+from furuta_bench.sim.runner import run
+from furuta_bench.sim.scenarios import get_scenario
+from furuta_controllers.lqr import make_lqr
 
 SCENARIO = get_scenario("qube/balance-v1")
 GROUP = "episode: 10 s simulated, 10 ms control, 1 ms RK4"

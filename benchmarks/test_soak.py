@@ -7,7 +7,7 @@ from the registry, the fixed-rate loop, metrics, trajectory and metrics files), 
 through controllers of different families (LQR, observer, PID, condensed MPC on DAQP and
 OSQP) on 0.5 s scenarios; every fifth episode also writes its rerun recording (as ``suite``
 does by default: rerun-sdk 0.41 leaked 1.3 MB and two threads per recording before
-``furuta_bench.viz.recording`` closed its streams) and every 25th its PNG plot. The resident
+``furuta_bench.reporting.viz.recording`` closed its streams) and every 25th its PNG plot. The resident
 set size after a warm-up must stay within +50 MB.
 
 Measured on the 2-core dev machine (shared), episode path with a rerun recording each time:
@@ -26,8 +26,8 @@ import os
 import numpy as np
 import pytest
 
-from furuta_bench.scenarios import get_scenario
-from furuta_bench.suite import Episode, run_episode
+from furuta_bench.execution.suite import Episode, run_episode
+from furuta_bench.sim.scenarios import get_scenario
 
 WARM_UP_EPISODES = 200
 BUDGET_MB = 50.0

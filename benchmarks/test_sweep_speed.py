@@ -40,8 +40,8 @@ import time
 
 import numpy as np
 
-from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
-from furuta_bench.sweeps.executors import chunk_size
+from furuta_bench.execution.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
+from furuta_bench.execution.sweeps.executors import chunk_size
 
 EPISODES = int(os.environ.get("FURUTA_SWEEP_EPISODES", "192"))
 ROUNDS = int(os.environ.get("FURUTA_SWEEP_ROUNDS", "3"))
@@ -128,8 +128,8 @@ CEILING_MAX_EPISODES = 400
 INDEPENDENT = (
     """
 import json, sys, time
-from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid
-from furuta_bench.sweeps.work import Task, execute
+from furuta_bench.execution.sweeps import SweepDefinition, build_episodes, parse_grid
+from furuta_bench.execution.sweeps.work import Task, execute
 first, count, window = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3])
 values = ",".join(f"{0.020 + %r * (first + i):.6f}" for i in range(count))
 episodes = build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid([f"mp={values}"])))
@@ -285,7 +285,7 @@ class _cluster:
         self.executor, self.workers = executor, workers
 
     def __enter__(self):
-        from furuta_bench.sweeps.executors import local_dask_cluster, start_local_ray
+        from furuta_bench.execution.sweeps.executors import local_dask_cluster, start_local_ray
 
         if self.executor == "dask":
             self._context = local_dask_cluster(self.workers)

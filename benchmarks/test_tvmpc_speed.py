@@ -6,9 +6,9 @@ decomposition, SDRE, Omega and psi, as the controller does). Target: p99 < 2 ms 
 
 import pytest
 
-from furuta_bench.registry import load_controller
-from furuta_bench.runner import controller_context, run
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.execution.registry import load_controller
+from furuta_bench.sim.runner import controller_context, run
+from furuta_bench.sim.scenarios import get_scenario
 
 
 @pytest.fixture(scope="module")

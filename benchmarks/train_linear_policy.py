@@ -58,19 +58,19 @@ import shlex
 import sys
 import time
 
-# One BLAS thread here and in the spawned workers (furuta_bench.sweeps.executors.BLAS_ENV).
+# One BLAS thread here and in the spawned workers (furuta_bench.execution.sweeps.executors.BLAS_ENV).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import numpy as np
-from furuta_controllers.learned import Policy, ProductFeatures, policy_factory, save_policy
 
+from furuta_bench.execution.registry import load_controller
 from furuta_bench.gym import FurutaBenchEnv
-from furuta_bench.metrics import episode_metrics
-from furuta_bench.registry import load_controller
-from furuta_bench.runner import run
-from furuta_bench.scenarios import Scenario
+from furuta_bench.sim.metrics import episode_metrics
+from furuta_bench.sim.runner import run
+from furuta_bench.sim.scenarios import Scenario
+from furuta_controllers.learned import Policy, ProductFeatures, policy_factory, save_policy
 
 SWINGUP_FEATURES = (
     ("gate", "sin(theta)"),

@@ -1,5 +1,5 @@
 """Shared fixtures: the Furuta plants (devices whose parameters are FurutaParams); the test session in the
-pinned numeric environment (furuta_bench.numeric_env: the goldens' bits hold on every supported CPU)."""
+pinned numeric environment (furuta_bench.core.numeric_env: the goldens' bits hold on every supported CPU)."""
 
 import os
 import pathlib
@@ -7,9 +7,9 @@ import shutil
 
 import pytest
 
-from furuta_bench import numeric_env  # first: pins OpenBLAS and numpy before anything below loads numpy
+from furuta_bench.core import numeric_env  # first: pins OpenBLAS and numpy before anything below loads numpy
 from furuta_bench.devices import all_devices
-from furuta_bench.params import FurutaParams
+from furuta_bench.devices.furuta.params import FurutaParams
 
 PLANTS = sorted(name for name, device in all_devices().items() if isinstance(device.params, FurutaParams))
 
@@ -100,7 +100,7 @@ def crasher_file(tmp_path):
 def rendering() -> str:
     """The headless GL backend for a test that renders: skipped where none loads, except on CI
     (``.ci/run`` installs the GL libraries, so there a missing one is a failure)."""
-    from furuta_bench.viz.gl import RenderingUnavailable, choose_backend
+    from furuta_bench.reporting.viz.gl import RenderingUnavailable, choose_backend
 
     try:
         return choose_backend()

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from furuta_bench.mjcf import ModelOptions, load_model
+from furuta_bench.devices.mjcf import ModelOptions, load_model
 
 
 def datasheet_torque(p, voltage, dtheta):

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from furuta_bench.events import Status
-from furuta_bench.fidelity import HOLD, Episode, default_episodes, run_fidelity
-from furuta_bench.mjcf import ModelOptions
-from furuta_bench.plant import MujocoPlant, OdePlant
+from furuta_bench.core.events import Status
+from furuta_bench.devices.furuta.fidelity import HOLD, Episode, default_episodes, run_fidelity
+from furuta_bench.devices.mjcf import ModelOptions
+from furuta_bench.sim.plant import MujocoPlant, OdePlant
 
 
 @pytest.fixture(scope="module", params=["qube", "srv02"])
@@ -56,7 +56,7 @@ def test_divergence_is_detected_not_silently_reset():
 
 
 def test_bad_initial_state_is_rejected():
-    from furuta_bench.errors import ConfigError
+    from furuta_bench.core.errors import ConfigError
 
     with pytest.raises(ConfigError, match="initial state: expected 4 finite numbers"):
         MujocoPlant("qube").reset([0.0, float("nan"), 0.0, 0.0])

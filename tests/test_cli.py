@@ -6,8 +6,8 @@ import sys
 
 import pytest
 
-from furuta_bench.cli import main, parse_set_arguments
-from furuta_bench.errors import ConfigError
+from furuta_bench.commands.cli import main, parse_set_arguments
+from furuta_bench.core.errors import ConfigError
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +59,7 @@ def test_bad_input_gives_one_line_and_exit_code_2(argv, message, capsys, tmp_pat
 
 
 def test_unknown_plant_exits_2():
-    result = subprocess.run([sys.executable, "-P", "-m", "furuta_bench.cli", "fidelity", "--plant", "furuta"], capture_output=True, text=True)
+    result = subprocess.run([sys.executable, "-P", "-m", "furuta_bench", "fidelity", "--plant", "furuta"], capture_output=True, text=True)
     assert result.returncode == 2 and "invalid choice: 'furuta'" in result.stderr
 
 

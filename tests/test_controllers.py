@@ -5,17 +5,17 @@ import math
 
 import numpy as np
 import pytest
+
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.devices import device_names
+from furuta_bench.execution.registry import controller_names, load_controller
+from furuta_bench.interfaces import supports_of
+from furuta_bench.sim.references import Constant
+from furuta_bench.testing import check_controller, default_context
 from furuta_controllers._model import upright_model
 from furuta_controllers.compose import Switch
 from furuta_controllers.lqr import LQR, LQRSettings
 from furuta_controllers.observers import SteadyStateKalman
-
-from furuta_bench.devices import device_names
-from furuta_bench.errors import ConfigError
-from furuta_bench.interfaces import supports_of
-from furuta_bench.references import Constant
-from furuta_bench.registry import controller_names, load_controller
-from furuta_bench.testing import check_controller, default_context
 
 REGISTERED = controller_names()
 

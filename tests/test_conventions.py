@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from furuta_bench.conventions import from_seed002_state, to_seed002_state, wrap_to_pi
-from furuta_bench.dynamics import HANGING, UPRIGHT, VARIANTS, FurutaDynamics
-from furuta_bench.plant import MujocoPlant
+from furuta_bench.devices.furuta.conventions import from_seed002_state, to_seed002_state, wrap_to_pi
+from furuta_bench.devices.furuta.dynamics import HANGING, UPRIGHT, VARIANTS, FurutaDynamics
+from furuta_bench.sim.plant import MujocoPlant
 
 
 @pytest.mark.parametrize("x0", [UPRIGHT, HANGING], ids=["upright", "hanging"])

@@ -1,7 +1,7 @@
 """The generic fidelity report: any device's analytic models against MuJoCo through the Plant protocol."""
 
-from furuta_bench.cli import main
-from furuta_bench.device_fidelity import default_device_episodes, run_device_fidelity
+from furuta_bench.commands.cli import main
+from furuta_bench.sim.fidelity import default_device_episodes, run_device_fidelity
 
 
 def test_the_disk_models_agree_with_mujoco_and_the_report_says_so(tmp_path, capsys):

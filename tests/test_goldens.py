@@ -1,6 +1,6 @@
 """Scenario versions are enforced: every built-in scenario behaves as its committed golden records.
 
-The records are made by `python benchmarks/make_goldens.py`; see furuta_bench/goldens.py for what
+The records are made by `python benchmarks/make_goldens.py`; see src/furuta_bench/execution/goldens.py for what
 is compared where (every bit in the pinned numeric environment that made them, on any supported CPU).
 """
 
@@ -10,9 +10,9 @@ import pathlib
 import numpy as np
 import pytest
 
-from furuta_bench import numeric_env
-from furuta_bench.goldens import ReplayController, compare_records, golden_record, load_voltages, replay_record
-from furuta_bench.scenarios import builtin_scenarios
+from furuta_bench.core import numeric_env
+from furuta_bench.execution.goldens import ReplayController, compare_records, golden_record, load_voltages, replay_record
+from furuta_bench.sim.scenarios import builtin_scenarios
 
 FOLDER = pathlib.Path(__file__).parent / "golden"
 SCENARIO_RECORDS = json.loads((FOLDER / "scenarios.json").read_text(encoding="utf-8"))

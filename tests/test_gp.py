@@ -6,6 +6,12 @@ import math
 
 import numpy as np
 import pytest
+
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.devices.furuta.dynamics import FurutaDynamics
+from furuta_bench.devices.furuta.params import params_for
+from furuta_bench.sim.runner import controller_context, run
+from furuta_bench.sim.scenarios import get_scenario
 from furuta_controllers.gp.controller import (
     GPMPC,
     default_model_path,
@@ -23,12 +29,6 @@ from furuta_controllers.gp.regression import (
     fitc_gp,
     kmeans_inducing,
 )
-
-from furuta_bench.dynamics import FurutaDynamics
-from furuta_bench.errors import ConfigError
-from furuta_bench.params import params_for
-from furuta_bench.runner import controller_context, run
-from furuta_bench.scenarios import get_scenario
 
 SCALES = np.array([0.5, 2.0, 0.3, 3.0, 40.0])
 
@@ -380,7 +380,7 @@ def test_gp_mpc_balances_the_qube_with_the_shipped_model():
 @pytest.mark.slow
 def test_gp_mpc_tracks_seed_004s_reference_better_than_lqr():
     """qube/sinusoid-v1 (20 s): RMS arm error of gp_mpc below the LQR's (measured 0.18 vs 0.40 rad)."""
-    from furuta_bench.registry import load_controller
+    from furuta_bench.execution.registry import load_controller
 
     scenario = get_scenario("qube/sinusoid-v1")
     errors = {}

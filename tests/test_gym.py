@@ -18,6 +18,15 @@ import warnings
 import gymnasium
 import numpy as np
 import pytest
+from gymnasium.envs.registration import ENV_ID_RE
+from gymnasium.utils.env_checker import check_env
+
+import furuta_bench.gym as fgym
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.gym import FurutaBenchEnv, make_id
+from furuta_bench.sim.metrics import TIMING_KEYS, episode_metrics
+from furuta_bench.sim.runner import run
+from furuta_bench.sim.scenarios import builtin_scenarios, get_scenario
 from furuta_controllers.learned import (
     ObservationEncoder,
     Policy,
@@ -28,15 +37,6 @@ from furuta_controllers.learned import (
     save_policy,
 )
 from furuta_controllers.lqr import make_lqr
-from gymnasium.envs.registration import ENV_ID_RE
-from gymnasium.utils.env_checker import check_env
-
-import furuta_bench.gym as fgym
-from furuta_bench.errors import ConfigError
-from furuta_bench.gym import FurutaBenchEnv, make_id
-from furuta_bench.metrics import TIMING_KEYS, episode_metrics
-from furuta_bench.runner import run
-from furuta_bench.scenarios import builtin_scenarios, get_scenario
 
 SHORT = {"duration": 0.5}
 REPRESENTATIVE = ["qube/balance-v1", "qube/step-v1", "srv02/swingup-v1", "qube_disk/disk-step-v1", "nxt/balance-v1"]
@@ -297,7 +297,7 @@ def test_render_gives_frames_or_names_what_is_missing(tmp_path):
     script = (
         "import gymnasium, numpy as np, furuta_bench.gym\n"
         "from gymnasium.utils.env_checker import check_env\n"
-        "from furuta_bench.viz.gl import RenderingUnavailable\n"
+        "from furuta_bench.reporting.viz.gl import RenderingUnavailable\n"
         "env = gymnasium.make('FurutaBench/QubeBalance-v1', overrides={'duration': 0.1}, render_mode='rgb_array')\n"
         "env.reset(seed=0)\n"
         "try:\n"
@@ -310,7 +310,7 @@ def test_render_gives_frames_or_names_what_is_missing(tmp_path):
         "print('FRAME', frame.shape, frame.dtype, float(frame.std()), bool((moved != frame).any()))\n"
         "env.close(); env.close()\n"
     )
-    from furuta_bench.viz.gl import RenderingUnavailable, choose_backend
+    from furuta_bench.reporting.viz.gl import RenderingUnavailable, choose_backend
 
     try:
         backend = choose_backend()
@@ -369,7 +369,7 @@ def test_a_policy_cloned_in_the_env_scores_in_the_runner_exactly_as_in_the_env(t
 
 
 def test_learned_factory_refuses_bad_policies(tmp_path):
-    from furuta_bench.runner import controller_context
+    from furuta_bench.sim.runner import controller_context
 
     scenario = get_scenario("qube/balance-v1")
     with pytest.raises(ConfigError, match="ctrl.policy"):
@@ -403,9 +403,8 @@ def test_vector_env_runs_each_copy_as_the_single_env():
 def test_the_committed_ars_policy_balances_the_qube_and_passes_the_conformance_check():
     import importlib.resources
 
-    from furuta_controllers.learned import make_ars_balance
-
     from furuta_bench.testing import check_controller, default_context
+    from furuta_controllers.learned import make_ars_balance
 
     check_controller(make_ars_balance, default_context("qube"))
     with importlib.resources.as_file(importlib.resources.files("furuta_controllers") / "policies/ars_balance.json") as path:
@@ -459,7 +458,7 @@ QUBE_LABELS = ("cos(theta)", "sin(theta)", "cos(alpha)", "sin(alpha)", "dtheta",
 
 
 def test_product_features_are_the_pendulum_energy_the_gate_and_products():
-    from furuta_bench.dynamics import FurutaDynamics
+    from furuta_bench.devices.furuta.dynamics import FurutaDynamics
 
     prior = get_scenario("qube/swingup-v1").prior_params()
     coefficient = prior.Jp_pivot / (2.0 * prior.mp * prior.g * prior.lp)
@@ -504,9 +503,8 @@ def test_the_committed_ars_swingup_policy_swings_up_and_catches_as_in_the_env():
     """The ARS feature policy succeeds on the full qube/swingup-v1, and the runner reproduces the env's episode bit for bit."""
     import importlib.resources
 
-    from furuta_controllers.learned import make_ars_swingup
-
     from furuta_bench.testing import check_controller, default_context
+    from furuta_controllers.learned import make_ars_swingup
 
     check_controller(make_ars_swingup, default_context("qube"))
     assert make_ars_swingup.supports.tasks == ("swingup",) and make_ars_swingup.supports.devices == ("qube",)

@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 
 import furuta_bench as fb
-from furuta_bench.cli import main
-from furuta_bench.errors import ConfigError
-from furuta_bench.interrupts import watch_sigint
-from furuta_bench.metrics import episode_metrics
-from furuta_bench.results import SCHEMA_VERSION
-from furuta_bench.runner import run
-from furuta_bench.scenarios import get_scenario, load_scenario_file
-from furuta_bench.suite import run_suite
+from furuta_bench.commands.cli import main
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.interrupts import watch_sigint
+from furuta_bench.execution.results import SCHEMA_VERSION
+from furuta_bench.execution.suite import run_suite
+from furuta_bench.sim.metrics import episode_metrics
+from furuta_bench.sim.runner import run
+from furuta_bench.sim.scenarios import get_scenario, load_scenario_file
 
 SHORT = ["--set", "duration=0.3"]
 
@@ -192,7 +192,7 @@ def test_a_real_ctrl_c_stops_the_suite_cleanly_and_it_resumes(tmp_path):
     script = textwrap.dedent(
         f"""
         import pathlib, sys
-        from furuta_bench.cli import main
+        from furuta_bench.commands.cli import main
         sys.exit(main(["suite", "--plant", "qube", "--controller", "lqr", "--controller", "pid", "--scenario", "balance-v1",
                        "--scenario", "step-v1", "--scenario", "square-v1", "--no-rerun", "--videos", "none",
                        "--out", {str(tmp_path)!r}]))

@@ -11,9 +11,9 @@ import textwrap
 
 import pytest
 
-from furuta_bench import io
-from furuta_bench.errors import ConfigError
-from furuta_bench.io import (
+from furuta_bench.core import io
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.io import (
     OutputError,
     remove_stale_temporaries,
     safe_name,
@@ -107,7 +107,7 @@ def test_a_killed_writer_leaves_a_temporary_that_a_reused_folder_removes(tmp_pat
     script = textwrap.dedent(
         f"""
         import os, pathlib, signal
-        from furuta_bench.io import write_atomic
+        from furuta_bench.core.io import write_atomic
         def write_then_die(temp: pathlib.Path):
             temp.write_text("half")
             os.kill(os.getpid(), signal.SIGKILL)

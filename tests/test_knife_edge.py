@@ -1,11 +1,11 @@
-"""Knife-edge verdicts (furuta_bench.knife_edge): rows whose success flips under a half-count shift of the start."""
+"""Knife-edge verdicts (furuta_bench.execution.knife_edge): rows whose success flips under a half-count shift of the start."""
 
 import numpy as np
 
-from furuta_bench.cli import main
-from furuta_bench.knife_edge import HALF_COUNT_RAD, knife_edge_verdicts, shifted_scenario
-from furuta_bench.scenarios import get_scenario
-from furuta_bench.suite import run_suite
+from furuta_bench.commands.cli import main
+from furuta_bench.execution.knife_edge import HALF_COUNT_RAD, knife_edge_verdicts, shifted_scenario
+from furuta_bench.execution.suite import run_suite
+from furuta_bench.sim.scenarios import get_scenario
 
 
 def test_the_shift_moves_every_angle_of_the_start_and_nothing_else():

@@ -1,8 +1,8 @@
 """The layering of the three parts, checked statically on the source and once at run time.
 
-    studies (furuta_bench/studies/, and the CLI on top)   drive the runner, call the estimators
+    studies (src/furuta_bench/studies/, and the CLI on top)   drive the runner, call the estimators
       |                         |
-    judge (furuta_bench/)     contestants (controllers/, imported as furuta_controllers)
+    judge (src/furuta_bench/)     contestants (src/furuta_controllers/, imported as furuta_controllers)
                                   use only the judge's public model and contract
 
 (a) the judge never imports the contestants or the studies; (b) the contestants never import
@@ -25,23 +25,23 @@ import subprocess
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-SOURCE_FOLDERS = {"furuta_bench": ROOT / "furuta_bench", "furuta_controllers": ROOT / "controllers"}
+SOURCE_FOLDERS = {"furuta_bench": ROOT / "src" / "furuta_bench", "furuta_controllers": ROOT / "src" / "furuta_controllers"}
 
 JUDGE_MAY_NOT_IMPORT = ("furuta_controllers", "furuta_bench.studies")
-JUDGE_EXEMPT = ("furuta_bench/studies/", "furuta_bench/cli.py")  # the layer above, and the command on top
+JUDGE_EXEMPT = ("src/furuta_bench/studies/", "src/furuta_bench/commands/cli.py")  # the layer above, and the command on top
 CONTESTANTS_MAY_NOT_IMPORT = (
     "furuta_bench.studies",
-    "furuta_bench.runner",
-    "furuta_bench.suite",
-    "furuta_bench.cli",
-    "furuta_bench.plant",
-    "furuta_bench.mjcf",
+    "furuta_bench.sim.runner",
+    "furuta_bench.execution.suite",
+    "furuta_bench.commands.cli",
+    "furuta_bench.sim.plant",
+    "furuta_bench.devices.mjcf",
 )
 DYNAMIC_IMPORTERS = {"import_module", "__import__"}
 USER_NAMED_IMPORTS = {
     # (file, function): imports of a module the user names at run time, like the entry points of
-    # furuta_bench.registry: no dependency of the code itself, so no layering to check
-    ("furuta_bench/controller_specs.py", "_from_module"): "--controller MODULE:FACTORY",
+    # furuta_bench.execution.registry: no dependency of the code itself, so no layering to check
+    ("src/furuta_bench/execution/controller_specs.py", "_from_module"): "--controller MODULE:FACTORY",
 }
 
 
@@ -61,7 +61,7 @@ class Import:
 
 
 def module_name(path: pathlib.Path, package: str, folder: pathlib.Path) -> str:
-    """Dotted import name of a source file (``controllers/sysid/greybox.py`` ->
+    """Dotted import name of a source file (``src/furuta_controllers/sysid/greybox.py`` ->
     ``furuta_controllers.sysid.greybox``; a package's ``__init__.py`` -> the package)."""
     parts = list(path.relative_to(folder).with_suffix("").parts)
     if parts[-1] == "__init__":
@@ -184,42 +184,43 @@ def test_the_scanner_sees_lazy_relative_and_string_imports():
     source = """
 import importlib
 from importlib import import_module
-import furuta_bench.runner as r
-from furuta_bench import studies, errors
+import furuta_bench.sim.runner as r
+from furuta_bench import studies
+from furuta_bench.core import errors
 
 def later():
     from furuta_controllers.lqr import LQR
     from ..runner import run
     from . import plant
-    importlib.import_module("furuta_bench.suite")
-    import_module(".mjcf", package="furuta_bench")
+    importlib.import_module("furuta_bench.execution.suite")
+    import_module(".mjcf", package="furuta_bench.devices")
     __import__("furuta_controllers.mpc")
     importlib.import_module(name_from_somewhere)
     importlib.import_module(f"{__name__}.{info.name}")
 """
-    found, unresolved = scan_source(source, "x/y.py", "furuta_bench.viz.y")
+    found, unresolved = scan_source(source, "x/y.py", "furuta_bench.sim.tools.y")
     seen = {(module, i.line) for i in found for module in i.modules()}
     for expected in [
-        ("furuta_bench.runner", 4),
+        ("furuta_bench.sim.runner", 4),
         ("furuta_bench.studies", 5),
         ("furuta_controllers.lqr", 8),
-        ("furuta_bench.runner", 9),
-        ("furuta_bench.viz.plant", 10),
-        ("furuta_bench.suite", 11),
-        ("furuta_bench.mjcf", 12),
+        ("furuta_bench.sim.runner", 9),
+        ("furuta_bench.sim.tools.plant", 10),
+        ("furuta_bench.execution.suite", 11),
+        ("furuta_bench.devices.mjcf", 12),
         ("furuta_controllers.mpc", 13),
     ]:
         assert expected in seen, (expected, sorted(seen))
     assert unresolved == ["x/y.py:14: dynamic import of a non-literal name (in later)"]
     # a user-named import is allowed only in the function listed for it
     user_loader = "def _from_module(module_name):\n    return importlib.import_module(module_name)\n"
-    assert scan_source(user_loader, "furuta_bench/controller_specs.py", "furuta_bench.controller_specs")[1] == []
-    assert scan_source(user_loader, "furuta_bench/suite.py", "furuta_bench.suite")[1] == [
-        "furuta_bench/suite.py:2: dynamic import of a non-literal name (in _from_module)"
+    assert scan_source(user_loader, "src/furuta_bench/execution/controller_specs.py", "furuta_bench.execution.controller_specs")[1] == []
+    assert scan_source(user_loader, "src/furuta_bench/execution/suite.py", "furuta_bench.execution.suite")[1] == [
+        "src/furuta_bench/execution/suite.py:2: dynamic import of a non-literal name (in _from_module)"
     ]
     assert violations(found, ("furuta_controllers",)) == ["x/y.py:8: imports furuta_controllers.lqr", "x/y.py:13: imports furuta_controllers.mpc"]
     assert violations(found, ("furuta_bench.studies",)) == ["x/y.py:5: imports furuta_bench.studies"]
-    assert not matches("furuta_bench.runners", ("furuta_bench.runner",))  # a prefix of a name is not the module
+    assert not matches("furuta_bench.runners", ("furuta_bench.sim.runner",))  # a prefix of a name is not the module
 
 
 def test_the_scan_covers_both_packages_and_sees_the_cli_use_the_studies():
@@ -227,9 +228,9 @@ def test_the_scan_covers_both_packages_and_sees_the_cli_use_the_studies():
     contestants, _ = scan_package("furuta_controllers")
     assert len(source_files("furuta_bench")) > 15 and len(source_files("furuta_controllers")) > 15
     # the CLI runs the identification study from inside a function: a lazy import the scan must see
-    cli = [i for i in judge if i.file == "furuta_bench/cli.py" and first_match(i, JUDGE_MAY_NOT_IMPORT)]
+    cli = [i for i in judge if i.file == "src/furuta_bench/commands/cli.py" and first_match(i, JUDGE_MAY_NOT_IMPORT)]
     assert cli, "the scan missed the CLI's lazy import of the identification study"
-    assert any(i.file.startswith("furuta_bench/studies/") and first_match(i, ("furuta_controllers.sysid",)) for i in judge)
+    assert any(i.file.startswith("src/furuta_bench/studies/") and first_match(i, ("furuta_controllers.sysid",)) for i in judge)
     assert any(first_match(i, ("furuta_bench.interfaces",)) for i in contestants)
 
 
@@ -254,7 +255,7 @@ def test_the_studies_use_only_public_contestant_modules():
         {
             f"{i.file}:{i.line}: imports {module}"
             for i in imports
-            if i.file.startswith("furuta_bench/studies/")
+            if i.file.startswith("src/furuta_bench/studies/")
             for module in i.modules()
             if matches(module, ("furuta_controllers",)) and any(part.startswith("_") for part in module.split(".")[1:])  # a private module or name
         }

@@ -6,11 +6,11 @@ import json
 import numpy as np
 import pytest
 
-from furuta_bench.errors import ConfigError
-from furuta_bench.leaderboard import leaderboard_data, write_leaderboard
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.execution.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
+from furuta_bench.reporting.leaderboard import leaderboard_data, write_leaderboard
+from furuta_bench.sim.scenarios import get_scenario
 from furuta_bench.studies.robustness import StudyPlan, run_robustness
-from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
 
 
 @pytest.fixture(scope="module")

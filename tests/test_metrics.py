@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from furuta_bench.metrics import compute_time_stats, integral, overshoot_percent, rise_time, settling_time
+from furuta_bench.sim.metrics import compute_time_stats, integral, overshoot_percent, rise_time, settling_time
 
 
 def test_settling_time_of_an_exponential():

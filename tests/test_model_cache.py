@@ -1,4 +1,4 @@
-"""The per-process cache of compiled MJCF models (furuta_bench.mjcf.compiled_model / load_model):
+"""The per-process cache of compiled MJCF models (furuta_bench.devices.mjcf.compiled_model / load_model):
 bit-identical to a fresh compile, every override still takes effect, and no caller can change
 another's model."""
 
@@ -8,10 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from furuta_bench import mjcf
-from furuta_bench.devices import get_device
-from furuta_bench.errors import ConfigError
-from furuta_bench.mjcf import ModelOptions, clear_model_cache, compiled_model, load_model
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.devices import get_device, mjcf
+from furuta_bench.devices.mjcf import ModelOptions, clear_model_cache, compiled_model, load_model
 
 
 def model_bytes(model: mujoco.MjModel) -> bytes:
@@ -127,9 +126,9 @@ def test_the_cache_is_bounded():
 
 
 def test_an_episode_on_a_cached_model_is_bit_identical():
-    from furuta_bench.controller_specs import resolve_controller
-    from furuta_bench.runner import run
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.execution.controller_specs import resolve_controller
+    from furuta_bench.sim.runner import run
+    from furuta_bench.sim.scenarios import get_scenario
 
     scenario = get_scenario("qube/balance-v1").with_settings({"duration": 1.0, "mp": 0.0262})
     factory = resolve_controller("lqr").factory

@@ -5,19 +5,19 @@ import math
 
 import numpy as np
 import pytest
+
+from furuta_bench.devices.furuta.sensors import SensorSpec
+from furuta_bench.execution.registry import load_controller
+from furuta_bench.sim.metrics import episode_metrics
+from furuta_bench.sim.references import Constant
+from furuta_bench.sim.runner import controller_context, run
+from furuta_bench.sim.scenarios import get_scenario
+from furuta_bench.testing import default_context
 from furuta_controllers._model import upright_model
 from furuta_controllers.lqr import LQR, LQRSettings
 from furuta_controllers.mpc.constrained import ConstrainedMPC, ConstrainedMPCSettings
 from furuta_controllers.mpc.lifted import LiftedMPC, LiftedMPCSettings
 from furuta_controllers.mpc.prediction import output_prediction, state_prediction
-
-from furuta_bench.metrics import episode_metrics
-from furuta_bench.references import Constant
-from furuta_bench.registry import load_controller
-from furuta_bench.runner import controller_context, run
-from furuta_bench.scenarios import get_scenario
-from furuta_bench.sensors import SensorSpec
-from furuta_bench.testing import default_context
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ import textwrap
 import mujoco
 import pytest
 
-from furuta_bench.mujoco_log import LOGGER_NAME, route_mujoco_log_to_logging
+from furuta_bench.core.mujoco_log import LOGGER_NAME, route_mujoco_log_to_logging
 
 TINY_MODEL = '<mujoco><worldbody><body><joint type="hinge"/><geom size="0.1" mass="1"/></body></worldbody></mujoco>'
 BLOW_UP = textwrap.dedent(
@@ -56,7 +56,7 @@ def test_a_blown_up_simulation_logs_to_python_logging_and_writes_no_file(tmp_pat
 
 
 def test_a_fresh_process_that_routes_the_log_writes_no_file(tmp_path):
-    script = "from furuta_bench.mujoco_log import route_mujoco_log_to_logging\nroute_mujoco_log_to_logging()\n" + BLOW_UP
+    script = "from furuta_bench.core.mujoco_log import route_mujoco_log_to_logging\nroute_mujoco_log_to_logging()\n" + BLOW_UP
     result = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, check=False, timeout=120)
     assert result.returncode == 0, result.stderr
     assert list(tmp_path.iterdir()) == []

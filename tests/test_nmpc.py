@@ -7,14 +7,13 @@ import pytest
 
 pytest.importorskip("casadi")
 
-from furuta_controllers.mpc.nonlinear import NonlinearMPC, discrete_model  # noqa: E402
-
-from furuta_bench.dynamics import FurutaDynamics  # noqa: E402
-from furuta_bench.metrics import episode_metrics  # noqa: E402
-from furuta_bench.registry import load_controller  # noqa: E402
-from furuta_bench.runner import controller_context, run  # noqa: E402
-from furuta_bench.scenarios import get_scenario  # noqa: E402
+from furuta_bench.devices.furuta.dynamics import FurutaDynamics  # noqa: E402
+from furuta_bench.execution.registry import load_controller  # noqa: E402
+from furuta_bench.sim.metrics import episode_metrics  # noqa: E402
+from furuta_bench.sim.runner import controller_context, run  # noqa: E402
+from furuta_bench.sim.scenarios import get_scenario  # noqa: E402
 from furuta_bench.testing import default_context  # noqa: E402
+from furuta_controllers.mpc.nonlinear import NonlinearMPC, discrete_model  # noqa: E402
 
 
 def test_casadi_model_is_the_exact_analytic_model():

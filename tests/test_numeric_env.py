@@ -1,4 +1,4 @@
-"""The pinned numeric environment (furuta_bench.numeric_env, docs/determinism.md).
+"""The pinned numeric environment (furuta_bench.core.numeric_env, docs/determinism.md).
 
 Acceptance: a trajectory's bits do not depend on the OpenBLAS kernel, numpy feature set, libm
 variant or thread count a process was started with; outside the pin a process says so and records
@@ -14,13 +14,13 @@ import sys
 import numpy as np
 import pytest
 
-from furuta_bench import numeric_env
-from furuta_bench.cli import main
-from furuta_bench.errors import ConfigError
-from furuta_bench.results import check_numeric_environment, folder_numeric_environments
-from furuta_bench.suite import run_suite
+from furuta_bench.commands.cli import main
+from furuta_bench.core import numeric_env
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.execution.results import check_numeric_environment, folder_numeric_environments
+from furuta_bench.execution.suite import run_suite
 
-CLI = [sys.executable, "-m", "furuta_bench.cli"]
+CLI = [sys.executable, "-m", "furuta_bench"]
 PIN_APPLIES = numeric_env.supported_machine() and numeric_env.current()["cpu_has_avx2_fma"]
 needs_pin = pytest.mark.skipif(not PIN_APPLIES, reason="the pin is defined for Linux on x86-64-v3 CPUs (docs/determinism.md)")
 
@@ -84,10 +84,10 @@ def test_the_bits_do_not_depend_on_how_the_process_was_started(tmp_path, argumen
 CONTROL = """
 import numpy  # before furuta_bench: the pin cannot apply to this process's OpenBLAS
 import sys
-from furuta_bench.goldens import array_hash
-from furuta_bench.registry import load_controller
-from furuta_bench.runner import run
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.execution.goldens import array_hash
+from furuta_bench.execution.registry import load_controller
+from furuta_bench.sim.runner import run
+from furuta_bench.sim.scenarios import get_scenario
 t = run(get_scenario("qube/square-v1"), load_controller("lqr"), 0, controller_name="lqr")
 print(array_hash(t.x, t.y, t.u_applied), t.metadata["numeric_environment"]["id"], t.metadata["numeric_environment"]["pinned"])
 """
@@ -171,7 +171,7 @@ def test_a_comparison_of_two_environments_is_refused_unless_allowed(tmp_path):
     _fake_episode(tmp_path / "b" / "episode", "unpinned-bbbbbbbbbbbbbbbb")
     assert main(["report", str(tmp_path / "a"), str(tmp_path / "b")]) == 2
     assert not (tmp_path / "compare-a-vs-b").exists()
-    from furuta_bench.leaderboard import check_comparable
+    from furuta_bench.reporting.leaderboard import check_comparable
 
     with pytest.raises(ConfigError, match="unpinned-aaaaaaaaaaaaaaaa.*unpinned-bbbbbbbbbbbbbbbb.*--allow-numeric-env-mismatch"):
         check_comparable(tmp_path / "a", tmp_path / "b", allow=False)

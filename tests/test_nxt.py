@@ -11,26 +11,26 @@ import mujoco
 import numpy as np
 import pytest
 
-from furuta_bench.devices.nxt_dynamics import (
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.devices.nxt.dynamics import (
     NXTDynamics,
     document_state_space,
     linear_matrices,
 )
-from furuta_bench.devices.nxt_fidelity import (
+from furuta_bench.devices.nxt.fidelity import (
     mujoco_linearization,
     reduced_pitch_wheel,
     run_analytic,
     run_mujoco,
 )
-from furuta_bench.devices.nxt_mjcf import NXTStateCodec, load_nxt_model
-from furuta_bench.devices.nxt_params import NXTWAY_GS, NXTParams
-from furuta_bench.devices.nxt_sensors import (
+from furuta_bench.devices.nxt.mjcf import NXTStateCodec, load_nxt_model
+from furuta_bench.devices.nxt.params import NXTWAY_GS, NXTParams
+from furuta_bench.devices.nxt.sensors import (
     NXTSensor,
     NXTSensorSpec,
     pwm_duty,
     pwm_input_model,
 )
-from furuta_bench.errors import ConfigError
 
 P = NXTWAY_GS
 
@@ -148,7 +148,7 @@ def test_nonlinear_model_linearises_to_the_document_model():
 
 def test_mjcf_file_equals_the_preset():
     """The XML as written is the preset: apply_params changes nothing it compiles to."""
-    from furuta_bench.mjcf import model_path
+    from furuta_bench.devices.mjcf import model_path
 
     raw = mujoco.MjModel.from_xml_path(str(model_path("nxt")))
     applied = load_nxt_model(P)
@@ -297,9 +297,9 @@ def test_device_record():
 
 
 def _run(scenario_id, factory, options=None):
-    from furuta_bench.metrics import success
-    from furuta_bench.runner import run
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.sim.metrics import success
+    from furuta_bench.sim.runner import run
+    from furuta_bench.sim.scenarios import get_scenario
 
     scenario = get_scenario(scenario_id)
     trajectory = run(scenario, factory, seed=0, controller_options=options)
@@ -352,10 +352,9 @@ _SLOW = pytest.mark.slow
 def test_wheels_roll_without_slip_in_every_scenario(scenario_id):
     """Issue 12: slip <= 1 % of the distance rolled in every NXT scenario (measured: 6e-6 to 9e-6;
     the one that rolls farthest runs by default, all with ``-m slow``)."""
+    from furuta_bench.devices.nxt.fidelity import closed_loop_slip
+    from furuta_bench.sim.scenarios import get_scenario
     from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
-
-    from furuta_bench.devices.nxt_fidelity import closed_loop_slip
-    from furuta_bench.scenarios import get_scenario
 
     result = closed_loop_slip(get_scenario(scenario_id), make_nxt_servo_lqr)
     assert len(result.t) == round(get_scenario(scenario_id).duration / 0.004)  # it did not fall
@@ -365,11 +364,10 @@ def test_wheels_roll_without_slip_in_every_scenario(scenario_id):
 
 @pytest.mark.slow
 def test_every_nxt_scenario_succeeds_with_every_nxt_controller():
+    from furuta_bench.sim.scenarios import builtin_scenarios
     from furuta_controllers.nxt.cascade_pid import make_nxt_cascade_pid
     from furuta_controllers.nxt.mpc import make_nxt_mpc
     from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
-
-    from furuta_bench.scenarios import builtin_scenarios
 
     ids = sorted(i for i, s in builtin_scenarios().items() if s.plant == "nxt")
     assert len(ids) == 6
@@ -404,11 +402,10 @@ def test_body_torque_on_the_pitch_joint_is_the_documents_F_psi():
 
 
 def test_analytic_simulator_runs_the_nxt_scenarios():
+    from furuta_bench.sim.metrics import success
+    from furuta_bench.sim.runner import run
+    from furuta_bench.sim.scenarios import get_scenario
     from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
-
-    from furuta_bench.metrics import success
-    from furuta_bench.runner import run
-    from furuta_bench.scenarios import get_scenario
 
     scenario = get_scenario("nxt/balance-v1").with_settings({"simulator": "analytic"})
     trajectory = run(scenario, make_nxt_servo_lqr, seed=0)
@@ -417,8 +414,8 @@ def test_analytic_simulator_runs_the_nxt_scenarios():
 
 
 def _nxt_context(options=None):
-    from furuta_bench.runner import controller_context
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.sim.runner import controller_context
+    from furuta_bench.sim.scenarios import get_scenario
 
     return controller_context(get_scenario("nxt/balance-0.2-v1"), options)
 
@@ -426,6 +423,7 @@ def _nxt_context(options=None):
 def test_mpc_unconstrained_is_the_discrete_lqr_and_respects_the_limit():
     """With inactive bounds the MPC's first move is -K s of the DARE it uses as terminal cost."""
     import scipy.linalg
+
     from furuta_controllers.nxt.model import prior_model, zoh
     from furuta_controllers.nxt.mpc import make_nxt_mpc
 

@@ -10,9 +10,9 @@ from typing import Literal
 import numpy as np
 import pytest
 
-from furuta_bench.errors import ConfigError
-from furuta_bench.options import OptionInfo, describe_settings, format_options, option, settings_from_options, validate_settings
-from furuta_bench.registry import controller_names, load_controller
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import OptionInfo, describe_settings, format_options, option, settings_from_options, validate_settings
+from furuta_bench.execution.registry import controller_names, load_controller
 from furuta_bench.testing import default_context
 
 

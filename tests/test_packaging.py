@@ -6,7 +6,7 @@ import sys
 
 import furuta_bench
 from furuta_bench.devices import device_names
-from furuta_bench.mjcf import model_path
+from furuta_bench.devices.mjcf import model_path
 
 
 def test_mjcf_files_ship_with_the_package():
@@ -15,12 +15,14 @@ def test_mjcf_files_ship_with_the_package():
         path = model_path(plant)
         assert path.is_file()
         assert (path.parent / "common" / "scene.xml").is_file()
-        # installed (wheel): inside furuta_bench/models; editable checkout: the top-level models/
-        assert path.parent == package_dir / "models" or path.parent == package_dir.parent / "models"
+        assert path.parent == package_dir / "models"  # the src/ layout: the same place installed and editable
 
 
 def test_import_furuta_bench_does_not_import_controllers_or_rerun():
-    code = "import sys, furuta_bench.fidelity, furuta_bench.cli; print(sorted(m for m in ('furuta_controllers', 'rerun') if m in sys.modules))"
+    code = (
+        "import sys, furuta_bench.devices.furuta.fidelity, furuta_bench.commands.cli;"
+        " print(sorted(m for m in ('furuta_controllers', 'rerun') if m in sys.modules))"
+    )
     result = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "[]"
 
@@ -28,4 +30,4 @@ def test_import_furuta_bench_does_not_import_controllers_or_rerun():
 def test_controllers_package_imports_as_furuta_controllers():
     import furuta_controllers
 
-    assert pathlib.Path(furuta_controllers.__file__).parent.name in {"controllers", "furuta_controllers"}
+    assert pathlib.Path(furuta_controllers.__file__).parent.name == "furuta_controllers"

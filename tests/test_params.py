@@ -6,10 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from furuta_bench.core.errors import ConfigError
 from furuta_bench.devices import get_device
-from furuta_bench.errors import ConfigError
-from furuta_bench.mjcf import load_model, model_path
-from furuta_bench.params import QUBE_SERVO2, SRV02_ROTPEN, params_for
+from furuta_bench.devices.furuta.params import QUBE_SERVO2, SRV02_ROTPEN, params_for
+from furuta_bench.devices.mjcf import load_model, model_path
 
 
 def encoded_parameters(model: mujoco.MjModel) -> dict[str, float]:

@@ -16,24 +16,24 @@ import mujoco
 import numpy as np
 import pytest
 import scipy.linalg
+
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.devices import get_device
+from furuta_bench.devices.furuta.dynamics import FurutaDynamics, discretize_zoh
+from furuta_bench.devices.furuta.params import QUBE_SERVO2
+from furuta_bench.devices.mjcf import ModelOptions, load_model
+from furuta_bench.devices.qube_disk.device import DiskSensorSpec, make_disk_sensor
+from furuta_bench.devices.qube_disk.dynamics import analytic_model
+from furuta_bench.devices.qube_disk.fidelity import mujoco_open_loop, random_steps, rk4_open_loop, zoh_open_loop
+from furuta_bench.devices.qube_disk.params import QUBE_DISK, DiskParams
+from furuta_bench.sim.metrics import level_settling
+from furuta_bench.sim.runner import controller_context, run
+from furuta_bench.sim.scenarios import get_scenario
+from furuta_bench.studies.ilc_trials import ILCSettings, ilc_trials, main, raised_cosine, trial_samples
 from furuta_controllers.disk.ilc import GradientILC, NormOptimalILC, disk_lifted_model, lifted_matrix, make_learner
 from furuta_controllers.disk.lqr import make_disk_lqr
 from furuta_controllers.disk.mpc import make_disk_mpc, make_disk_mpc_seed003
 from furuta_controllers.disk.pid import make_disk_pid, ultimate_gain, ziegler_nichols
-
-from furuta_bench.devices import get_device
-from furuta_bench.devices.qube_disk import DiskSensorSpec, make_disk_sensor
-from furuta_bench.devices.qube_disk_dynamics import analytic_model
-from furuta_bench.devices.qube_disk_fidelity import mujoco_open_loop, random_steps, rk4_open_loop, zoh_open_loop
-from furuta_bench.devices.qube_disk_params import QUBE_DISK, DiskParams
-from furuta_bench.dynamics import FurutaDynamics, discretize_zoh
-from furuta_bench.errors import ConfigError
-from furuta_bench.metrics import level_settling
-from furuta_bench.mjcf import ModelOptions, load_model
-from furuta_bench.params import QUBE_SERVO2
-from furuta_bench.runner import controller_context, run
-from furuta_bench.scenarios import get_scenario
-from furuta_bench.studies.ilc_trials import ILCSettings, ilc_trials, main, raised_cosine, trial_samples
 
 SQUARE = "qube_disk/disk-square-v1"
 
@@ -413,9 +413,8 @@ def test_mpc_on_osqp_settles_like_daqp():
 def test_torque_impulse_coasts_to_impulse_over_damping(simulator):
     """A 1e-4 N m s flick on the disk at 0 V (motor shorted): it coasts to impulse / b = 0.476 rad
     (b = kt km / Rm, the back-EMF damping), whatever the inertia."""
+    from furuta_bench.sim.scenarios import Disturbance
     from furuta_controllers.baseline import make_zero
-
-    from furuta_bench.scenarios import Disturbance
 
     base = get_scenario("qube_disk/disk-step-v1").with_settings({"sensor.counts": 0, "simulator": simulator})
     flick = Disturbance(kind="disk_torque", time=0.5, duration=0.02, magnitude=5e-3)
@@ -424,7 +423,7 @@ def test_torque_impulse_coasts_to_impulse_over_damping(simulator):
 
 
 def test_ilc_command_line_can_be_built_without_loading_the_contestants():
-    """``furuta_bench.cli`` may add ``build_parser`` as the ``ilc`` sub-command: building it loads no
+    """``furuta_bench.commands.cli`` may add ``build_parser`` as the ``ilc`` sub-command: building it loads no
     ``furuta_controllers`` module (the learner is imported when the study runs)."""
     import subprocess
     import sys

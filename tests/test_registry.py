@@ -4,9 +4,9 @@ import importlib.metadata
 
 import pytest
 
-from furuta_bench import registry
-from furuta_bench.errors import ConfigError
-from furuta_bench.registry import (
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.execution import registry
+from furuta_bench.execution.registry import (
     ENTRY_POINT_GROUP,
     controller_names,
     controller_statuses,
@@ -89,7 +89,7 @@ def test_an_unknown_controller_lists_the_registered_ones():
 
 
 def test_furuta_bench_list_shows_a_broken_controller_and_goes_on(extra_entry_points, capsys):
-    from furuta_bench.cli import main
+    from furuta_bench.commands.cli import main
 
     extra_entry_points([("broken", "no_such_module_xyz:make")])
     assert main(["list"]) == 0

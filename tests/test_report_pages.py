@@ -14,26 +14,26 @@ import shutil
 
 import pytest
 
-from furuta_bench import cli
-from furuta_bench.errors import ConfigError
-from furuta_bench.leaderboard import build_parser, command, write_leaderboard
-from furuta_bench.perturb_option import parse_perturbation, with_perturbation
-from furuta_bench.report_compare import compare_folders, default_out, metric_differences, write_comparison
-from furuta_bench.report_episodes import deterministic_metrics, reproduction, run_takes_perturb, saved_episodes
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.commands import cli
+from furuta_bench.commands.perturb_option import parse_perturbation, with_perturbation
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.execution.suite import prepare_episode, run_episode, run_suite
+from furuta_bench.execution.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
+from furuta_bench.reporting.compare import compare_folders, default_out, metric_differences, write_comparison
+from furuta_bench.reporting.episodes import deterministic_metrics, reproduction, run_takes_perturb, saved_episodes
+from furuta_bench.reporting.leaderboard import build_parser, command, write_leaderboard
+from furuta_bench.sim.scenarios import get_scenario
 from furuta_bench.studies.robustness import StudyPlan, run_robustness
-from furuta_bench.suite import prepare_episode, run_episode, run_suite
-from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
 
 VERSION_1 = '''"""Version 1: the registered LQR."""
-from furuta_bench.controller_specs import resolve_controller
+from furuta_bench.execution.controller_specs import resolve_controller
 
 
 def make(context):
     return resolve_controller("lqr").factory(context)
 '''
 VERSION_2 = '''"""Version 2: the LQR, but it gives up (a NaN command) after 1 s."""
-from furuta_bench.controller_specs import resolve_controller
+from furuta_bench.execution.controller_specs import resolve_controller
 
 
 class GivesUp:
@@ -201,7 +201,7 @@ def test_a_perturbed_robustness_episode_command(robustness_dir, tmp_path, browse
 
 
 def test_run_perturb_builds_the_robustness_episode_exactly(robustness_dir, tmp_path):
-    """What ``furuta-bench run ... --perturb K=V`` does (furuta_bench.perturb_option, wired in cli.py's run):
+    """What ``furuta-bench run ... --perturb K=V`` does (furuta_bench.commands.perturb_option, wired in cli.py's run):
     the study's own episode key and folder, and the same deterministic metrics."""
     episode = next(e for e in saved_episodes(robustness_dir) if e.metrics["perturbation"])
     made = reproduction(episode)
@@ -309,7 +309,7 @@ def test_the_comparison_matches_episodes_and_highlights_the_planted_difference(f
 
 def test_an_episode_whose_worker_crashed_is_matched_by_its_key(folders, tmp_path, browse):
     """B is A again, except that one episode's worker died twice: the engine then keeps no folder and
-    writes the entry below into sweep.json (furuta_bench/sweeps/engine.py, ``_failure``)."""
+    writes the entry below into sweep.json (src/furuta_bench/execution/sweeps/engine.py, ``_failure``)."""
     a, _ = folders
     b = tmp_path / "crashed"
     shutil.copytree(a, b, ignore=shutil.ignore_patterns("episodes", "index.html", "leaderboard.json"))

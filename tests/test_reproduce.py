@@ -10,9 +10,10 @@ import pathlib
 import numpy as np
 import pytest
 
-from furuta_bench.controller_specs import resolve_controller
+from furuta_bench.core.errors import ConfigError
 from furuta_bench.devices import get_device
-from furuta_bench.devices.paper_models import (
+from furuta_bench.devices.furuta.dynamics import FurutaAnalyticModel, FurutaDynamics, discretize_zoh
+from furuta_bench.devices.furuta.paper_models import (
     SEED001_PAPER,
     paper_model,
     seed001_model,
@@ -20,11 +21,10 @@ from furuta_bench.devices.paper_models import (
     seed002_input_scale,
     seed002_upright_model,
 )
-from furuta_bench.dynamics import FurutaAnalyticModel, FurutaDynamics, discretize_zoh
-from furuta_bench.errors import ConfigError
-from furuta_bench.plant import AnalyticPlant
-from furuta_bench.runner import run
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.execution.controller_specs import resolve_controller
+from furuta_bench.sim.plant import AnalyticPlant
+from furuta_bench.sim.runner import run
+from furuta_bench.sim.scenarios import get_scenario
 from furuta_bench.studies import reproduce as rp
 
 REPO = pathlib.Path(__file__).resolve().parents[1]

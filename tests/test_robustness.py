@@ -6,8 +6,8 @@ import types
 
 import pytest
 
-from furuta_bench.errors import ConfigError
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.sim.scenarios import get_scenario
 from furuta_bench.studies import robustness
 from furuta_bench.studies.robustness import StudyPlan, Variation, scores, torque_pulses, variations
 
@@ -112,7 +112,7 @@ def test_command_refuses_bad_input_before_running(tmp_path):
 
 
 def test_the_recorded_command_is_the_one_given(tmp_path):
-    from furuta_bench.cli import main
+    from furuta_bench.commands.cli import main
 
     argv = ["robustness", "--plant", "qube", "--controller", "lqr", "--quick", "--criterion", "delay", "--executor", "serial", "--no-plot"]
     argv += ["--out", str(tmp_path / "my out")]

@@ -5,14 +5,14 @@ import math
 
 import numpy as np
 import pytest
+
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.devices.furuta.conventions import wrap_to_pi
+from furuta_bench.sim.metrics import episode_metrics
+from furuta_bench.sim.runner import disturbance_profiles, run, substeps_per_period
+from furuta_bench.sim.scenarios import Disturbance, get_scenario
 from furuta_controllers.lqr import make_lqr
 from furuta_controllers.swingup import make_swingup_lqr
-
-from furuta_bench.conventions import wrap_to_pi
-from furuta_bench.errors import ConfigError
-from furuta_bench.metrics import episode_metrics
-from furuta_bench.runner import disturbance_profiles, run, substeps_per_period
-from furuta_bench.scenarios import Disturbance, get_scenario
 
 
 class Scripted:
@@ -172,7 +172,7 @@ def test_the_actuator_limit_never_exceeds_the_plant_voltage_limit():
 
 
 def test_a_diverged_episode_still_gets_its_metrics_written(tmp_path):
-    from furuta_bench.suite import Episode, run_episode
+    from furuta_bench.execution.suite import Episode, run_episode
 
     absurd = Disturbance("pendulum_torque", 0.05, 0.01, 1e20)
     scenario = dataclasses.replace(get_scenario("qube/balance-v1"), disturbances=(absurd,))

@@ -10,17 +10,17 @@ import math
 import mujoco
 import numpy as np
 import pytest
+
+from furuta_bench.devices.mjcf import load_model
+from furuta_bench.devices.nxt.device import mjcf as nxt_mjcf
+from furuta_bench.devices.nxt.params import NXTWAY_GS
+from furuta_bench.devices.nxt.sensors import pwm_duty, pwm_input_model
+from furuta_bench.sim.plant import MujocoPlant
+from furuta_bench.sim.runner import command_error, disturbance_profiles, run
+from furuta_bench.sim.scenarios import get_scenario
 from furuta_controllers.lqr import make_lqr
 from furuta_controllers.nxt.estimator import KalmanSettings, NXTKalman, _innovation
 from furuta_controllers.nxt.model import PWM_FULL_SCALE, prior_model, pwm_volts
-
-from furuta_bench.devices import nxt_mjcf
-from furuta_bench.devices.nxt_params import NXTWAY_GS
-from furuta_bench.devices.nxt_sensors import pwm_duty, pwm_input_model
-from furuta_bench.mjcf import load_model
-from furuta_bench.plant import MujocoPlant
-from furuta_bench.runner import command_error, disturbance_profiles, run
-from furuta_bench.scenarios import get_scenario
 
 C = np.array([[1.0, -1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 1.0]])
 

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from furuta_bench.errors import ConfigError
-from furuta_bench.references import CubicPolynomial, SquareWave, make_reference
-from furuta_bench.scenarios import builtin_scenarios, get_scenario, load_scenario_file
-from furuta_bench.sensors import Sensor, SensorSpec
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.devices.furuta.sensors import Sensor, SensorSpec
+from furuta_bench.sim.references import CubicPolynomial, SquareWave, make_reference
+from furuta_bench.sim.scenarios import builtin_scenarios, get_scenario, load_scenario_file
 
 
 def test_encoder_quantisation_error_is_uniform_on_the_lattice():

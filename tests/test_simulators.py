@@ -9,11 +9,11 @@ identical up to the first flip and the metrics agree within stated tolerances.
 import numpy as np
 import pytest
 
-from furuta_bench.errors import ConfigError
-from furuta_bench.metrics import episode_metrics
-from furuta_bench.registry import load_controller
-from furuta_bench.runner import run
-from furuta_bench.scenarios import get_scenario
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.execution.registry import load_controller
+from furuta_bench.sim.metrics import episode_metrics
+from furuta_bench.sim.runner import run
+from furuta_bench.sim.scenarios import get_scenario
 
 NO_QUANTISATION = {"sensor.arm_counts": 0, "sensor.pendulum_counts": 0}
 

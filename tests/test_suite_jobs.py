@@ -8,8 +8,8 @@ import pathlib
 import numpy as np
 import pytest
 
-from furuta_bench.errors import ConfigError
-from furuta_bench.suite import TABLE_COLUMNS, run_suite
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.execution.suite import TABLE_COLUMNS, run_suite
 
 SHORT = {"duration": 1.0, "success.final_window": 0.5}
 PAIRS = (("qube/balance-v1", "lqr"), ("qube/balance-v1", "pid"), ("qube/step-v1", "lqr"))

@@ -2,12 +2,12 @@
 
 import pytest
 
-from furuta_bench.cli import main
-from furuta_bench.controller_specs import check_supports, resolve_controller
-from furuta_bench.errors import ConfigError
+from furuta_bench.commands.cli import main
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.execution.controller_specs import check_supports, resolve_controller
+from furuta_bench.execution.registry import controller_statuses
 from furuta_bench.interfaces import TASKS, Supports, supports_of
-from furuta_bench.registry import controller_statuses
-from furuta_bench.scenarios import builtin_scenarios, get_scenario, load_scenario_file
+from furuta_bench.sim.scenarios import builtin_scenarios, get_scenario, load_scenario_file
 
 
 def test_every_registered_controller_declares_what_it_supports():

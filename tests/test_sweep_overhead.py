@@ -8,12 +8,12 @@ import pickle
 
 import numpy as np
 
-from furuta_bench.io import write_json_atomic
-from furuta_bench.results import flush_to_disk, verified_metrics
-from furuta_bench.scenarios import Scenario
-from furuta_bench.sweeps import SignalPerturbation, SweepDefinition, build_episodes, parse_grid, run_sweep, work
-from furuta_bench.sweeps.executors import MAX_CHUNK, chunk_size
-from furuta_bench.sweeps.work import Task, execute, execute_chunk
+from furuta_bench.core.io import write_json_atomic
+from furuta_bench.execution.results import flush_to_disk, verified_metrics
+from furuta_bench.execution.sweeps import SignalPerturbation, SweepDefinition, build_episodes, parse_grid, run_sweep, work
+from furuta_bench.execution.sweeps.executors import MAX_CHUNK, chunk_size
+from furuta_bench.execution.sweeps.work import Task, execute, execute_chunk
+from furuta_bench.sim.scenarios import Scenario
 
 SHORT = {"duration": 1.0, "success.final_window": 0.5}
 

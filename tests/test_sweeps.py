@@ -14,12 +14,12 @@ import time
 import numpy as np
 import pytest
 
-from furuta_bench import numeric_env
-from furuta_bench.errors import ConfigError
-from furuta_bench.sweeps import SignalPerturbation, SweepDefinition, build_episodes, parse_grid, run_sweep
-from furuta_bench.sweeps.executors import check_address
-from furuta_bench.sweeps.grid import grid_points, load_sweep_file, parse_values
-from furuta_bench.sweeps.work import PerturbedController
+from furuta_bench.core import numeric_env
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.execution.sweeps import SignalPerturbation, SweepDefinition, build_episodes, parse_grid, run_sweep
+from furuta_bench.execution.sweeps.executors import check_address
+from furuta_bench.execution.sweeps.grid import grid_points, load_sweep_file, parse_values
+from furuta_bench.execution.sweeps.work import PerturbedController
 
 SHORT = {"duration": 1.0, "success.final_window": 0.5}
 """1 s balance episodes (the success window fits the episode)."""
@@ -164,8 +164,8 @@ def test_a_crashing_worker_is_recorded_and_the_sweep_goes_on(tmp_path, crasher_f
 def test_a_crash_inside_a_chunk_on_a_cluster_blames_only_its_episode(tmp_path, crasher_file, executor, monkeypatch):
     """Dask and Ray get chunks of episodes: a chunk whose worker dies twice is split, each episode
     goes again alone, and only the one that kills its worker again is ``worker_crash``."""
-    from furuta_bench.sweeps.executors import chunks_of
-    from furuta_bench.sweeps.work import Task
+    from furuta_bench.execution.sweeps.executors import chunks_of
+    from furuta_bench.execution.sweeps.work import Task
 
     monkeypatch.chdir(tmp_path)  # Ray puts the driver's working directory on the workers' sys.path
     path = crasher_file(0.025)
@@ -222,7 +222,7 @@ def test_another_definition_is_refused(tmp_path, serial_reference):
 
 KILLED_SWEEP = """
 import pathlib, sys
-from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
+from furuta_bench.execution.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
 episodes = build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["mp=0.021,0.023,0.025,0.027"]),
                                           settings={"duration": 1.0, "success.final_window": 0.5}))
 run_sweep(episodes, pathlib.Path(sys.argv[1]), executor="serial", progress=None)
@@ -252,7 +252,7 @@ def test_a_killed_sweep_resumes_without_running_finished_episodes(tmp_path):
 
 UNGUARDED_SCRIPT = """
 import pathlib, sys
-from furuta_bench.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
+from furuta_bench.execution.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
 episodes = build_episodes(SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["mp=0.021,0.023"]),
                                           settings={"duration": 1.0, "success.final_window": 0.5}))
 run_sweep(episodes, pathlib.Path(sys.argv[1]), executor="processes", workers=2, progress=None)
@@ -262,7 +262,7 @@ run_sweep(episodes, pathlib.Path(sys.argv[1]), executor="processes", workers=2, 
 def test_a_script_without_a_main_guard_gets_the_reason_not_a_worker_crash_per_episode(tmp_path):
     """spawn re-imports the main module in each worker; a script that sweeps at its top level makes
     every worker die at start-up. The client says why once, instead of retrying episode after episode."""
-    from furuta_bench.sweeps.executors import START_UP_FAILURE
+    from furuta_bench.execution.sweeps.executors import START_UP_FAILURE
 
     script = tmp_path / "unguarded.py"
     script.write_text(UNGUARDED_SCRIPT, encoding="utf-8")
@@ -310,7 +310,7 @@ def test_local_ray_gives_the_serial_results(tmp_path, serial_reference, monkeypa
 def test_the_sweep_command_runs_a_grid_and_refuses_files_on_a_remote_cluster(tmp_path, capsys):
     import argparse
 
-    from furuta_bench.sweeps import command
+    from furuta_bench.commands import sweep as command
 
     parser = command.build_parser(argparse.ArgumentParser())
     args = parser.parse_args(
@@ -362,7 +362,7 @@ def test_a_dask_wait_on_a_cluster_without_workers_ends_with_the_reason(monkeypat
     """The Dask crash test once waited forever when the local cluster lost its workers: every wait is bounded."""
     from distributed import Client
 
-    from furuta_bench.sweeps import executors
+    from furuta_bench.execution.sweeps import executors
 
     monkeypatch.setattr(executors, "DASK_STALL_S", 3.0)
     with executors.local_dask_cluster(1) as cluster, Client(cluster) as client:
@@ -383,7 +383,7 @@ def test_a_ray_wait_without_a_live_node_ends_with_the_reason(tmp_path, monkeypat
     the one thing replaced here: a real local Ray, a real task that does not finish, no node reported alive."""
     import ray
 
-    from furuta_bench.sweeps import executors
+    from furuta_bench.execution.sweeps import executors
 
     monkeypatch.chdir(tmp_path)
     executors.start_local_ray(1)

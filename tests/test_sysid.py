@@ -2,14 +2,14 @@
 
 import numpy as np
 import pytest
+
+from furuta_bench.commands.cli import main
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.devices.furuta.dynamics import HANGING, UPRIGHT, FurutaDynamics, discretize_zoh
+from furuta_bench.devices.furuta.params import params_for
+from furuta_bench.studies.identification import STAGES, IdentificationSettings, identification_study
 from furuta_controllers.sysid.identify import StructuredIdentifier, vaf
 from furuta_controllers.sysid.structured import flip_to_upright
-
-from furuta_bench.cli import main
-from furuta_bench.dynamics import HANGING, UPRIGHT, FurutaDynamics, discretize_zoh
-from furuta_bench.errors import ConfigError
-from furuta_bench.params import params_for
-from furuta_bench.studies.identification import STAGES, IdentificationSettings, identification_study
 
 
 def linear_data(plant: str, n: int = 3000, seed: int = 0):

@@ -6,16 +6,16 @@ import numpy as np
 import pytest
 import scipy.integrate
 import scipy.linalg
+
+from furuta_bench.devices.furuta.dynamics import FurutaDynamics
+from furuta_bench.devices.furuta.params import params_for
+from furuta_bench.execution.registry import load_controller
+from furuta_bench.sim.metrics import episode_metrics
+from furuta_bench.sim.runner import run
+from furuta_bench.sim.scenarios import get_scenario
 from furuta_controllers.tvmpc.laguerre import laguerre_functions, laguerre_generator
 from furuta_controllers.tvmpc.prediction import LaguerreCost, laguerre_cost_matrices
 from furuta_controllers.tvmpc.sdc import decompose, input_matrix, upright_closed_form
-
-from furuta_bench.dynamics import FurutaDynamics
-from furuta_bench.metrics import episode_metrics
-from furuta_bench.params import params_for
-from furuta_bench.registry import load_controller
-from furuta_bench.runner import run
-from furuta_bench.scenarios import get_scenario
 
 
 @pytest.mark.parametrize("plant", ["qube", "srv02"])
@@ -112,9 +112,8 @@ def test_case_a_is_orders_of_magnitude_worse_conditioned_than_case_b(case_runs):
 
 
 def test_tvmpc_voltage_law_integrates_udot():
-    from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
-
     from furuta_bench.testing import default_context
+    from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
 
     controller = TVMPC(default_context("srv02"), CASE_B)
     u0 = controller.step(np.array([0.05, 0.02, 0.0, 0.0]), 0.0)
@@ -125,10 +124,9 @@ def test_tvmpc_voltage_law_integrates_udot():
 def test_reference_rate_is_the_slope_where_smooth_and_zero_at_a_step():
     import dataclasses
 
-    from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
-
-    from furuta_bench.references import Sinusoids, Step
+    from furuta_bench.sim.references import Sinusoids, Step
     from furuta_bench.testing import default_context
+    from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
 
     context = default_context("srv02")
     stepped = TVMPC(dataclasses.replace(context, reference=Step(0.2, 0.05)), CASE_B)
@@ -141,9 +139,8 @@ def test_reference_rate_is_the_slope_where_smooth_and_zero_at_a_step():
 
 def test_integrated_voltage_stays_inside_the_limit():
     """Far from upright the law asks for more than 10 V; u (and the model's input) is held at it."""
-    from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
-
     from furuta_bench.testing import default_context
+    from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
 
     controller = TVMPC(default_context("srv02"), CASE_B)
     voltages = [controller.step(np.array([0.0, 0.6, 0.0, 4.0]), 0.01 * k) for k in range(50)]
@@ -175,9 +172,8 @@ def _failing_osqp(monkeypatch, fail):
 def test_a_failed_qp_applies_the_previous_plan_shifted_then_the_unconstrained_law(monkeypatch):
     import dataclasses
 
-    from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
-
     from furuta_bench.testing import default_context
+    from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
 
     settings = dataclasses.replace(CASE_B, constraints=True, max_shift_steps=2)
     controller = TVMPC(default_context("srv02"), settings)
@@ -231,7 +227,6 @@ def test_case_a_with_constraints_falls_back_instead_of_faulting(case_runs):
 
 def test_the_unconstrained_law_counts_non_finite_coefficients_as_failures(monkeypatch):
     import furuta_controllers.tvmpc.controller as module
-
     from furuta_bench.testing import default_context
 
     controller = module.TVMPC(default_context("srv02"), module.CASE_B)

@@ -27,11 +27,11 @@ TRIAL_LQR_SCORE = "0.582"
 
 def study() -> dict:
     """Runs the trial's three episodes here, pinned (seed 0, the scenarios' own settings)."""
-    from furuta_bench import numeric_env
-    from furuta_bench.metrics import episode_metrics
-    from furuta_bench.registry import load_controller
-    from furuta_bench.runner import run
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.core import numeric_env
+    from furuta_bench.execution.registry import load_controller
+    from furuta_bench.sim.metrics import episode_metrics
+    from furuta_bench.sim.runner import run
+    from furuta_bench.sim.scenarios import get_scenario
 
     values = {}
     for _, scenario_id, controller, key, _ in TRIAL:

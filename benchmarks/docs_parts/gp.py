@@ -60,7 +60,7 @@ def _generated(part: str, what: str, study: str | None = None) -> str:
 
 
 def _scenario():
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.sim.scenarios import get_scenario
 
     return get_scenario("qube/sinusoid-v1")
 
@@ -88,6 +88,7 @@ def _held_length_scale_model(path: str, length: float, folder: pathlib.Path) -> 
 def _length_scale_rows(scenario, path: str, spread: float, folder: pathlib.Path) -> list[dict]:
     """gp_mpc with the 200-point model whose ``ddalpha`` length scale is held at multiples of the data's spread."""
     import gp_tracking
+
     from furuta_controllers.gp.controller import make_gp_mpc
 
     rows = []
@@ -102,11 +103,11 @@ def _length_scale_rows(scenario, path: str, spread: float, folder: pathlib.Path)
 def tracking_study() -> dict:
     """``gp_tracking.py --rhos 0,10,40,60,100,100000,1000000`` (no mismatch) and the experiments behind its explanations."""
     import gp_tracking
-    from furuta_controllers.gp.controller import make_gp_mpc
 
-    from furuta_bench.runner import run
+    from furuta_bench.sim.runner import run
     from furuta_bench.studies.gp_data import ExcitationSettings, collect_gp_data
     from furuta_bench.studies.reproduce_seed004 import rho_lever
+    from furuta_controllers.gp.controller import make_gp_mpc
 
     scenario = _scenario()
     data = collect_gp_data("qube", ExcitationSettings(points=max(SIZES)), seed=0)
@@ -161,8 +162,6 @@ def _rms(values) -> float:
 
 def _window_result(window: int, order: int) -> dict:
     """One Savitzky-Golay setting: rate errors against the simulator, held-out V errors of ``gp_alpha`` (exact, FITC-40)."""
-    from furuta_controllers.gp.regression import exact_gp, fit_hyperparameters, fitc_gp, kmeans_inducing
-
     from furuta_bench.studies.gp_data import (
         ExcitationSettings,
         excitation_scenario,
@@ -170,6 +169,7 @@ def _window_result(window: int, order: int) -> dict:
         gp_data_from_trajectory,
         true_midpoint_rates,
     )
+    from furuta_controllers.gp.regression import exact_gp, fit_hyperparameters, fitc_gp, kmeans_inducing
 
     settings = ExcitationSettings(points=TRAIN + HELD_OUT, max_duration=220.0, savgol_window=window, savgol_order=order)
     scenario = excitation_scenario("qube", settings)
@@ -206,12 +206,12 @@ def _test_inputs() -> np.ndarray:
 def inducing_study() -> dict:
     """The shipped model's inverse dynamics with 40 / 100 / 200 FITC points and exact, against the analytic QUBE; gp_mpc with 40."""
     import gp_tracking
+
+    from furuta_bench.devices.furuta.dynamics import FurutaDynamics
     from furuta_controllers.gp.controller import default_model_path, make_gp_mpc
     from furuta_controllers.gp.learned import LearnedModel
     from furuta_controllers.gp.prior import PriorModel
     from furuta_controllers.gp.regression import exact_gp, fitc_gp, kmeans_inducing
-
-    from furuta_bench.dynamics import FurutaDynamics
 
     scenario = _scenario()
     model = LearnedModel.load(default_model_path("qube"), plant="qube")
@@ -246,11 +246,11 @@ def _key_value(mismatch: str) -> dict:
 def mismatch_study() -> dict:
     """``gp_tracking.py --sizes 800 --rhos "" --mismatch ...`` for each of ``MISMATCHES``, and the runs the doc quotes beside it."""
     import gp_tracking
-    from furuta_controllers.gp.controller import make_eic, make_gp_mpc
 
-    from furuta_bench.errors import ConfigError
-    from furuta_bench.params import QUBE_SERVO2
+    from furuta_bench.core.errors import ConfigError
+    from furuta_bench.devices.furuta.params import QUBE_SERVO2
     from furuta_bench.studies.gp_data import ExcitationSettings, collect_gp_data
+    from furuta_controllers.gp.controller import make_eic, make_gp_mpc
 
     scenario = _scenario()
     plants = {}

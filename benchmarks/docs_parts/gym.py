@@ -68,7 +68,7 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 
 
 def _policy(name: str):
-    """The committed policy ``controllers/policies/<name>.json`` (the contestant ``name``)."""
+    """The committed policy ``src/furuta_controllers/policies/<name>.json`` (the contestant ``name``)."""
     from furuta_controllers.learned import load_policy
 
     with importlib.resources.as_file(importlib.resources.files("furuta_controllers") / f"policies/{name}.json") as path:
@@ -77,7 +77,7 @@ def _policy(name: str):
 
 def _machine() -> dict:
     """The CPU, the date and the load average of a measurement (it is machine-dependent)."""
-    from furuta_bench.numeric_env import cpu_model
+    from furuta_bench.core.numeric_env import cpu_model
 
     return {
         "cpu": cpu_model(),
@@ -106,7 +106,7 @@ def _watchdogs(scenario) -> str:
 def _ids(check: bool) -> str:
     """Every registered Gymnasium id, read from its environment: observation, action, episode length, watchdogs."""
     from furuta_bench.gym import FurutaBenchEnv, env_ids
-    from furuta_bench.runner import episode_ticks
+    from furuta_bench.sim.runner import episode_ticks
 
     rows = []
     for env_id, scenario_id in env_ids().items():
@@ -132,10 +132,10 @@ def _ids(check: bool) -> str:
 
 def _score(scenario_id: str, controller: str, settings: dict | None = None) -> dict:
     """``furuta-bench run --scenario SCENARIO --controller CONTROLLER --seed 0 [--set ...]``'s metrics."""
-    from furuta_bench.metrics import episode_metrics
-    from furuta_bench.registry import load_controller
-    from furuta_bench.runner import run
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.execution.registry import load_controller
+    from furuta_bench.sim.metrics import episode_metrics
+    from furuta_bench.sim.runner import run
+    from furuta_bench.sim.scenarios import get_scenario
 
     scenario = get_scenario(scenario_id)
     scenario = scenario.with_settings(settings) if settings else scenario
@@ -249,7 +249,7 @@ def _robustness(scores: dict) -> list[str]:
 
 def _swingup(check: bool) -> str:
     """``ars_swingup`` and ``swingup_lqr`` on ``qube/swingup-v1`` (seed 0), nominal and under each ``--set`` case."""
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.sim.scenarios import get_scenario
 
     cases = {name: [_score("qube/swingup-v1", name, settings) for settings in PERTURBATIONS] for name in SWINGUP_ROWS}
     nominal = {name: runs[0] for name, runs in cases.items()}
@@ -329,8 +329,8 @@ def _curve(returns: list[float], best_possible: float) -> str:
 
 def _training(name: str, check: bool) -> str:
     """The settings, reproduction and learning curve of ``name``'s training, from its committed study."""
-    from furuta_bench.runner import episode_ticks
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.sim.runner import episode_ticks
+    from furuta_bench.sim.scenarios import get_scenario
 
     part = f"gym-{name.replace('_', '-')}-training"
     record = load_data(part)

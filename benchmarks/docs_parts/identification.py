@@ -16,7 +16,7 @@ PLANTS = {"qube": "QUBE", "srv02": "SRV02"}
 
 def _study(plant: str) -> dict:
     """``furuta-bench identify --plant PLANT``'s report as JSON (without the plot's curves)."""
-    from furuta_bench.io import json_safe
+    from furuta_bench.core.io import json_safe
     from furuta_bench.studies.identification import identification_study
 
     report = identification_study(plant)

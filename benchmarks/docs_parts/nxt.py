@@ -30,7 +30,7 @@ def _generated_by(name: str, what: str) -> str:
 
 
 def _preset():
-    from furuta_bench.devices.nxt_params import NXTWAY_GS
+    from furuta_bench.devices.nxt.params import NXTWAY_GS
 
     return NXTWAY_GS
 
@@ -61,7 +61,7 @@ OPEN_LOOP_CASES = (
 @functools.cache
 def open_loop(case: OpenLoopCase):
     """``(mujoco_run, analytic_run)`` of one case (cached: the slip and the fidelity parts share them)."""
-    from furuta_bench.devices.nxt_fidelity import run_analytic, run_mujoco
+    from furuta_bench.devices.nxt.fidelity import run_analytic, run_mujoco
 
     return run_mujoco(_preset(), case.x0, case.u, case.duration), run_analytic(_preset(), case.x0, case.u, case.duration)
 
@@ -75,9 +75,9 @@ def open_loop_errors(case: OpenLoopCase) -> dict[str, float]:
 
 def _contact(check: bool) -> str:
     """Settled penetration with our and MuJoCo's default impedance, and the implicitfast integrator's error."""
-    from furuta_bench.devices.nxt_fidelity import run_analytic, run_mujoco
-    from furuta_bench.devices.nxt_mjcf import NXTStateCodec, load_nxt_model
-    from furuta_bench.mjcf import ModelOptions
+    from furuta_bench.devices.mjcf import ModelOptions
+    from furuta_bench.devices.nxt.fidelity import run_analytic, run_mujoco
+    from furuta_bench.devices.nxt.mjcf import NXTStateCodec, load_nxt_model
 
     ours = -NXTStateCodec().bind(load_nxt_model(_preset())).rest_height
     default = -NXTStateCodec().bind(_model_with_solimp(MUJOCO_DEFAULT_SOLIMP)).rest_height
@@ -107,7 +107,7 @@ def _model_with_solimp(solimp: tuple[float, ...]):
 
     import mujoco
 
-    from furuta_bench.devices.nxt_mjcf import WHEEL_PAIRS, apply_params
+    from furuta_bench.devices.nxt.mjcf import WHEEL_PAIRS, apply_params
 
     spec = mujoco.MjSpec.from_file(str(importlib.resources.files("furuta_bench.models").joinpath("nxtway_gs.xml")))
     apply_params(spec, _preset())
@@ -118,7 +118,7 @@ def _model_with_solimp(solimp: tuple[float, ...]):
 
 def _fidelity(check: bool) -> str:
     """The open-loop error table and the yaw model's omitted inertia."""
-    from furuta_bench.devices.nxt_dynamics import linear_matrices
+    from furuta_bench.devices.nxt.dynamics import linear_matrices
 
     rows = ["| run | theta, psi (rad) | rates (rad/s) | phi (rad) |", "|---|---|---|---|"]
     for case in OPEN_LOOP_CASES:
@@ -158,8 +158,8 @@ def _percent(value: float, digits: int) -> str:
 
 def _linearisation(check: bool) -> str:
     """``mjd_transitionFD`` reduced to the pitch pole and input columns, and the document's matrices."""
-    from furuta_bench.devices.nxt_dynamics import NXTDynamics, document_state_space
-    from furuta_bench.devices.nxt_fidelity import mujoco_linearization, reduced_pitch_wheel
+    from furuta_bench.devices.nxt.dynamics import NXTDynamics, document_state_space
+    from furuta_bench.devices.nxt.fidelity import mujoco_linearization, reduced_pitch_wheel
 
     p = _preset()
     pole, columns = reduced_pitch_wheel(*mujoco_linearization(p))
@@ -267,10 +267,10 @@ def episode_summary(scenario_id: str, controller: str, options: dict | None = No
     success window (the last 2 s); ``theta_final``: the wheel angle at the end; voltages are the applied (PWM) ones.
     ``timing`` adds the controller's median compute time: machine-dependent, so only where the doc shows it.
     """
-    from furuta_bench.metrics import episode_metrics
-    from furuta_bench.registry import load_controller
-    from furuta_bench.runner import run
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.execution.registry import load_controller
+    from furuta_bench.sim.metrics import episode_metrics
+    from furuta_bench.sim.runner import run
+    from furuta_bench.sim.scenarios import get_scenario
 
     scenario = get_scenario(f"nxt/{scenario_id}")
     factory = make_controller or load_controller(controller)
@@ -303,10 +303,9 @@ def episode_summary(scenario_id: str, controller: str, options: dict | None = No
 
 def _slip_study() -> dict:
     """The servo LQR's closed-loop slip in every scenario (``nxt_fidelity.closed_loop_slip``)."""
+    from furuta_bench.devices.nxt.fidelity import closed_loop_slip
+    from furuta_bench.sim.scenarios import get_scenario
     from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
-
-    from furuta_bench.devices.nxt_fidelity import closed_loop_slip
-    from furuta_bench.scenarios import get_scenario
 
     ratios = {}
     for scenario_id in SCENARIOS:
@@ -349,8 +348,8 @@ def _servo_lqr_with_kalman(**changes):
 def _estimate_errors(make_controller, scenario_id: str) -> dict:
     """How well the filter finds the unknown start and the gyro offset: |psi_hat - psi| after 1 s and 3 s,
     |bias_hat - bias| after 3 s (the scenario's true bias: offset + drift t), and the largest |bias_hat|."""
-    from furuta_bench.runner import run
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.sim.runner import run
+    from furuta_bench.sim.scenarios import get_scenario
 
     scenario = get_scenario(f"nxt/{scenario_id}")
     trajectory = run(scenario, make_controller, 0)

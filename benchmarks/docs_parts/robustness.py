@@ -33,7 +33,7 @@ def _generated_by(name: str, what: str) -> str:
 
 def _plan_counts(scenario_id: str, plan) -> dict[str, int]:
     """Episodes per criterion of ``plan`` on a scenario (the variations only: nothing runs)."""
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.sim.scenarios import get_scenario
     from furuta_bench.studies.robustness import variations
 
     scenario = get_scenario(scenario_id)
@@ -44,7 +44,7 @@ def _plan_counts(scenario_id: str, plan) -> dict[str, int]:
 
 def _distinct_episodes(scenario_id: str, controllers: tuple[str, ...], plan) -> list:
     """The distinct episodes a study of ``controllers`` runs (shared noise-level-0 episodes counted once)."""
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.sim.scenarios import get_scenario
     from furuta_bench.studies.robustness import study_episodes
 
     return study_episodes(get_scenario(scenario_id), controllers, plan)[2]
@@ -117,7 +117,7 @@ def _levels_study() -> dict:
 
     The committed leaderboard keeps the scores only; which levels fail needs the episodes (about 1500).
     """
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.sim.scenarios import get_scenario
     from furuta_bench.studies.robustness import StudyPlan, run_robustness, study_episodes
 
     scenario, plan = get_scenario(LEVELS_SCENARIO), StudyPlan()
@@ -187,7 +187,7 @@ def _model_line(name: str, cells: list, volts_per_newton_metre: float) -> str:
 
 def _levels(check: bool) -> str:
     """The per-level findings of LQR and PID as bullets, computed from the committed study."""
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.sim.scenarios import get_scenario
 
     data = load_data("robustness-levels")
     studies = _committed_balance_studies()
@@ -247,10 +247,10 @@ EXPLAINING_EPISODES = (
 
 def _findings_study() -> dict:
     """Each explaining episode's success, its arm error in the final second, its RMS arm error, and the band."""
-    from furuta_bench.metrics import episode_metrics
-    from furuta_bench.registry import load_controller
-    from furuta_bench.runner import run
-    from furuta_bench.scenarios import get_scenario
+    from furuta_bench.execution.registry import load_controller
+    from furuta_bench.sim.metrics import episode_metrics
+    from furuta_bench.sim.runner import run
+    from furuta_bench.sim.scenarios import get_scenario
 
     out = {}
     for label, scenario_id, controller, options in EXPLAINING_EPISODES:

@@ -1,1 +1,0 @@
-"""Built-in scenarios as TOML data: one file per plant, one table per scenario (see furuta_bench.scenarios)."""

@@ -1,0 +1,37 @@
+"""What every device's parameter record shares: overrides by name, and plain data out.
+
+The three presets' dataclasses (:class:`~furuta_bench.devices.furuta.params.FurutaParams`,
+``DiskParams``, ``NXTParams``) inherit this mixin: ``replace`` names an unknown field (and
+says when it is a derived quantity) in a ConfigError, ``as_dict`` gives the stored fields.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+
+from furuta_bench.core.errors import ConfigError
+
+__all__ = ["ParamsRecord"]
+
+
+class ParamsRecord:
+    """Mixin for frozen parameter dataclasses (validation stays in each ``__post_init__``)."""
+
+    def replace(self, overrides: Mapping[str, object]):
+        """A copy with some fields changed; unknown names and bad values raise ConfigError.
+
+        Derived quantities (properties) cannot be overridden: change the physical parameters
+        they are computed from.
+        """
+        names = {f.name for f in dataclasses.fields(self)}
+        for key in overrides:
+            if key not in names:
+                derived = [n for n in dir(type(self)) if isinstance(getattr(type(self), n), property)]
+                hint = " (a derived quantity; set the parameters it is computed from)" if key in derived else ""
+                raise ConfigError(f"unknown parameter {key!r}{hint}; known parameters: {', '.join(sorted(names - {'device'}))}")
+        return dataclasses.replace(self, **overrides)
+
+    def as_dict(self) -> dict[str, float | str]:
+        """All stored fields, for metadata and JSON output."""
+        return dataclasses.asdict(self)

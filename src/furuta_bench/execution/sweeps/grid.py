@@ -1,0 +1,185 @@
+"""Sweep definitions: a grid of ``--set`` values x scenarios x controllers x seeds -> episodes.
+
+``--grid KEY=START:STOP:COUNT`` is ``numpy.linspace(START, STOP, COUNT)``; ``--grid KEY=A,B,C``
+takes the values as given (numbers where they parse, else strings). Several ``--grid`` options
+make their Cartesian product, the first varying slowest. ``KEY`` is any ``--set`` key: a plant
+parameter (true plant only; the controller keeps its prior), ``prior.X``, ``sensor.X``,
+``actuator.X``, ``success.X``, or ``ctrl.X`` (a controller option, given to the controllers that
+declare it). The same definition can come from a TOML file (:func:`load_sweep_file`)::
+
+    scenarios = ["qube/balance-v1"]
+    controllers = ["lqr", "pid"]
+    seeds = [0, 1]
+    [grid]
+    mp = "0.020:0.028:9"
+    Dr = "0.0003,0.0006"
+    [set]
+    "sensor.angle_noise_std" = 0.001
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import pathlib
+import tomllib
+from collections.abc import Mapping, Sequence
+
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.execution.sweeps.work import SignalPerturbation, SweepEpisode
+
+__all__ = ["parse_values", "parse_grid", "grid_points", "SweepDefinition", "load_sweep_file", "build_episodes"]
+
+_MAX_POINTS = 100_000
+
+
+def _value(text: str) -> float | str:
+    text = text.strip()
+    try:
+        value = float(text)
+    except ValueError:
+        return text
+    if not math.isfinite(value):
+        raise ConfigError(f"--grid: value {text!r} must be finite")
+    return int(value) if text.lstrip("+-").isdigit() else value
+
+
+def parse_values(key: str, text: str) -> list[float | str]:
+    """``"0.02:0.028:9"`` -> 9 numbers (linspace); ``"a,b"`` -> ``[a, b]``; one value -> ``[value]``."""
+    text = str(text).strip()
+    if not text:
+        raise ConfigError(f"--grid {key}=: no values (expected START:STOP:COUNT or A,B,...)")
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise ConfigError(f"--grid {key}={text}: expected START:STOP:COUNT, e.g. {key}=0.02:0.028:9")
+        start, stop, count = (_value(p) for p in parts)
+        if isinstance(start, str) or isinstance(stop, str) or not isinstance(count, int) or count < 1:
+            raise ConfigError(f"--grid {key}={text}: START and STOP must be numbers and COUNT a whole number >= 1")
+        if count == 1:
+            return [float(start)]
+        step = (stop - start) / (count - 1)
+        return [float(start + i * step) if i < count - 1 else float(stop) for i in range(count)]
+    values = [_value(p) for p in text.split(",")]
+    if any(v == "" for v in values):
+        raise ConfigError(f"--grid {key}={text}: an empty value in the list")
+    return values
+
+
+def parse_grid(items: Sequence[str] | Mapping[str, object]) -> dict[str, list[float | str]]:
+    """``["mp=0.02:0.028:9", "Dr=1e-4,2e-4"]`` (or a mapping) -> ``{"mp": [...], "Dr": [...]}``."""
+    pairs = items.items() if isinstance(items, Mapping) else [_split(item) for item in items]
+    grid: dict[str, list[float | str]] = {}
+    for key, text in pairs:
+        if key in grid:
+            raise ConfigError(f"--grid {key}: given twice")
+        if isinstance(text, (list, tuple)):
+            values = [_value(str(v)) if isinstance(v, str) else v for v in text]
+            if not values:
+                raise ConfigError(f"--grid {key}: an empty list of values")
+        else:
+            values = parse_values(key, str(text))
+        grid[key] = values
+    return grid
+
+
+def _split(item: str) -> tuple[str, str]:
+    key, sep, text = item.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"--grid {item!r}: expected KEY=START:STOP:COUNT or KEY=A,B,...")
+    return key.strip(), text
+
+
+def grid_points(grid: Mapping[str, Sequence[object]]) -> list[dict[str, object]]:
+    """The Cartesian product as a list of settings (one empty point for an empty grid)."""
+    size = math.prod(len(v) for v in grid.values())
+    if size > _MAX_POINTS:
+        raise ConfigError(f"--grid: {size:,} points; at most {_MAX_POINTS:,} in one sweep")
+    keys = list(grid)
+    return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*(grid[k] for k in keys))]
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepDefinition:
+    """What a sweep runs (validated by :func:`build_episodes`)."""
+
+    scenarios: tuple[str, ...]
+    controllers: tuple[str, ...]
+    grid: Mapping[str, Sequence[object]] = dataclasses.field(default_factory=dict)
+    seeds: tuple[int, ...] = (0,)
+    settings: Mapping[str, object] = dataclasses.field(default_factory=dict)
+    """Fixed ``--set`` values applied to every point (a grid key overrides its fixed value)."""
+
+
+def load_sweep_file(path: str | pathlib.Path) -> SweepDefinition:
+    """A :class:`SweepDefinition` from TOML (see the module docstring)."""
+    path = pathlib.Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as error:
+        raise ConfigError(f"--file {path}: cannot read ({error.strerror})") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"--file {path}: not valid TOML ({error})") from None
+    unknown = sorted(set(data) - {"scenarios", "controllers", "grid", "seeds", "set"})
+    if unknown:
+        raise ConfigError(f"--file {path}: unknown key {unknown[0]!r}; expected scenarios, controllers, grid, seeds, set")
+    seeds = data.get("seeds", [0])
+    seeds = list(range(seeds)) if isinstance(seeds, int) and not isinstance(seeds, bool) else seeds
+    for name in ("scenarios", "controllers"):
+        if not isinstance(data.get(name), list) or not all(isinstance(v, str) for v in data[name]):
+            raise ConfigError(f"--file {path}: {name}: expected a list of names")
+    return SweepDefinition(
+        scenarios=tuple(data["scenarios"]),
+        controllers=tuple(data["controllers"]),
+        grid=parse_grid(data.get("grid", {})),
+        seeds=tuple(seeds),
+        settings=dict(data.get("set", {})),
+    )
+
+
+def build_episodes(definition: SweepDefinition) -> list[SweepEpisode]:
+    """Every (scenario, grid point, controller, seed) episode, in that nesting order.
+
+    Each (scenario, controller) pair is validated once with the real controller context (a bad
+    option is a ConfigError before anything runs); every grid point is validated as a scenario.
+    """
+    from furuta_bench.execution.controller_specs import resolve_controller
+    from furuta_bench.execution.suite import prepare_episode
+    from furuta_bench.sim.scenarios import get_scenario
+
+    if not definition.scenarios or not definition.controllers:
+        raise ConfigError("sweep: give at least one --scenario and one --controller")
+    for seed in definition.seeds:
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError(f"--seed: expected whole numbers >= 0, got {seed!r}")
+    specs = {name: resolve_controller(name) for name in dict.fromkeys(definition.controllers)}
+    points = grid_points(definition.grid)
+    option_keys = {k for p in points for k in p if k.startswith("ctrl.")} | {k for k in definition.settings if k.startswith("ctrl.")}
+    declared: dict[str, set[str] | None] = {}
+    for name, spec in specs.items():
+        settings_type = getattr(spec.factory, "settings_type", None)
+        declared[name] = {f.name for f in dataclasses.fields(settings_type)} if settings_type and dataclasses.is_dataclass(settings_type) else None
+    unused = sorted(k for k in option_keys if not any(d is None or k.removeprefix("ctrl.") in d for d in declared.values()))
+    if unused:
+        raise ConfigError(f"--grid/--set {unused[0]}: no selected controller declares this option (see furuta-bench list --controller NAME)")
+    episodes: list[SweepEpisode] = []
+    for scenario_id in definition.scenarios:
+        base = get_scenario(scenario_id)
+        for name, spec in specs.items():  # validate the pair once, with the fixed settings
+            fixed = {k.removeprefix("ctrl."): v for k, v in definition.settings.items() if k.startswith("ctrl.")}
+            prepare_episode(base.with_settings(definition.settings), spec, 0, options=_mine(fixed, declared[name]))
+        for point in points:
+            settings = {**dict(definition.settings), **point}
+            scenario = base.with_settings(settings)
+            options = {k.removeprefix("ctrl."): v for k, v in settings.items() if k.startswith("ctrl.")}
+            for name, spec in specs.items():
+                for seed in definition.seeds:
+                    episodes.append(
+                        SweepEpisode(scenario, spec.name, seed, _mine(options, declared[name]), settings, spec.source_sha256, SignalPerturbation())
+                    )
+    return episodes
+
+
+def _mine(options: Mapping[str, object], declared: set[str] | None) -> dict[str, object]:
+    return dict(options) if declared is None else {k: v for k, v in options.items() if k in declared}

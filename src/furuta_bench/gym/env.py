@@ -1,0 +1,300 @@
+"""A Gymnasium environment over any scenario, driving the benchmark's own episode loop.
+
+Spec sheet of the ``FurutaBench/...-v1`` ids (the version is the scenario's; changing any
+line below means a new version):
+
+- **Episode**: one :class:`furuta_bench.sim.runner.EpisodeLoop` per ``reset``, so the plant,
+  sensors, delay, disturbances, watchdogs, voltage limit and amplifier are the benchmark's,
+  line for line. ``step(a)`` is the loop's ``apply(k, volts)`` then ``observe(k + 1)``: the
+  same seed and the same volts give the trajectory ``furuta-bench run`` gives
+  (tests/test_gym.py checks it bit for bit).
+- **Action**: ``Box(-1, 1, (n_inputs,), float32)``, volts = ``a * voltage_limit`` (the SB3
+  convention); ``action_units="volts"`` gives ``Box(-V, V)`` in volts instead. Out-of-range
+  actions are saturated by the amplifier, as a controller's are. A wrong shape or a non-finite
+  action raises ConfigError and changes nothing.
+- **Observation**: the sensor model's reading, encoded by
+  :mod:`furuta_bench.gym.observation` (QUBE: ``[cos theta, sin theta, cos alpha, sin alpha,
+  dtheta, dalpha]`` float32); the true state is ``info["state"]``.
+- **Reward**: :mod:`furuta_bench.gym.reward` (``reward="default"``: gym-brt's
+  ``max(0, 1 - (0.8|alpha| + 0.2|theta - ref|)/pi)``; ``"quadratic_exp"``: SimuRLacra's).
+- **terminated**: a watchdog tripped (the QUBE's arm trip ``|theta| > 2 rad``), the plant
+  diverged, or the command was refused (a fault); ``info["status"]`` says which.
+  **truncated**: the scenario's duration is over (balance 10 s = 1000 steps, swing-up 15 s).
+  The environment counts the ticks itself, so it registers no ``TimeLimit``.
+- **info** every step: ``time`` (s, of the new observation), ``state`` (true, float64),
+  ``measurement`` (the sensor's ``y``), ``command`` (volts asked) and ``voltage`` (volts on
+  the terminals); at the episode's end also ``status``, ``events`` and ``metrics``
+  (:func:`furuta_bench.sim.metrics.episode_metrics`, as ``furuta-bench run`` reports them).
+- **Seeds**: ``reset(seed=s)`` runs the episode of ``--seed s`` (sensor noise and every other
+  stream); ``reset()`` draws the next episode seed from the generator ``reset(seed=...)``
+  seeded. ``reset(options={"randomize": {"mp": (0.020, 0.028), ...}})`` draws each named
+  ``--set`` setting uniformly from its range, from the episode seed (a stream of its own), and
+  puts the values in ``info["settings"]``.
+- **Render**: ``render_mode="rgb_array"``: MuJoCo's off-screen renderer at 640 x 480 from the
+  model's ``front`` camera; needs ``MUJOCO_GL=egl`` (or ``osmesa``) set before mujoco is
+  imported.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from furuta_bench.core import numeric_env
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.events import Status
+from furuta_bench.gym.observation import observation_layout
+from furuta_bench.gym.reward import REWARDS, make_reward
+from furuta_bench.sim.metrics import episode_metrics
+from furuta_bench.sim.runner import EpisodeLoop
+from furuta_bench.sim.scenarios import Scenario, get_scenario
+
+__all__ = ["ACTION_UNITS", "RANDOMIZE_STREAM", "FurutaBenchEnv"]
+
+ACTION_UNITS = ("normalized", "volts")
+RANDOMIZE_STREAM = 0x67796D
+"""Spawn key of the domain-randomisation stream (``SeedSequence(seed, spawn_key=(this,))``):
+apart from the runner's own streams, so randomising never changes the sensor noise."""
+
+CONTROLLER_NAME = "gymnasium"
+"""The name the episode's Trajectory records as its controller."""
+
+
+class _Agent:
+    """The episode loop's controller slot: the agent acts through ``apply``, never ``step``."""
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, y, t):
+        raise RuntimeError("the Gymnasium environment drives EpisodeLoop.apply itself")
+
+
+def _agent_factory(context) -> _Agent:
+    return _Agent()
+
+
+def _resolve(scenario: str | Scenario, overrides: Mapping[str, object] | None) -> Scenario:
+    if isinstance(scenario, str):
+        scenario = get_scenario(scenario)
+    elif not isinstance(scenario, Scenario):
+        raise ConfigError(f"scenario: expected a scenario id or a Scenario, got {type(scenario).__name__}")
+    overrides = dict(overrides or {})
+    controller_keys = sorted(key for key in overrides if key.startswith("ctrl."))
+    if controller_keys:
+        raise ConfigError(f"overrides: {controller_keys[0]}: ctrl. settings configure a controller; the environment has none")
+    return scenario.with_settings(overrides) if overrides else scenario
+
+
+class FurutaBenchEnv(gymnasium.Env):
+    """One benchmark scenario as a Gymnasium environment (spec sheet: the module docstring).
+
+    Args:
+        scenario: a scenario id (``qube/balance-v1``), ``path/to/file.toml:NAME``, or a Scenario.
+        overrides: ``--set`` settings (``{"mp": 0.03, "sensor.angle_noise_std": 1e-3,
+            "actuator.delay_periods": 1}``); ``ctrl.`` keys are refused.
+        reward: one of :data:`~furuta_bench.gym.reward.REWARDS`.
+        action_units: ``"normalized"`` (Box(-1, 1), volts = a * V) or ``"volts"``.
+        render_mode: None or ``"rgb_array"``.
+        width, height: the rendered frame's size in pixels.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 100}
+
+    def __init__(
+        self,
+        scenario: str | Scenario = "qube/balance-v1",
+        overrides: Mapping[str, object] | None = None,
+        reward: str = "default",
+        action_units: str = "normalized",
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+    ) -> None:
+        if reward not in REWARDS:
+            raise ConfigError(f"reward: expected one of {', '.join(REWARDS)}, got {reward!r}")
+        if action_units not in ACTION_UNITS:
+            raise ConfigError(f"action_units: expected one of {', '.join(ACTION_UNITS)}, got {action_units!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError(f"render_mode: expected None or one of {', '.join(self.metadata['render_modes'])}, got {render_mode!r}")
+        self.scenario = _resolve(scenario, overrides)
+        device = self.device = self.scenario.device
+        self.layout = observation_layout(self.scenario)
+        self.voltage_limit = self.scenario.voltage_limit()
+        self.volts_per_unit = self.voltage_limit if action_units == "normalized" else 1.0
+        bound = 1.0 if action_units == "normalized" else self.voltage_limit
+        self.action_space = spaces.Box(-bound, bound, (device.n_inputs,), dtype=np.float32)
+        low, high = self.layout.bounds()
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.scenario.control_period)}
+        self.render_mode, self.width, self.height = render_mode, int(width), int(height)
+        self.reward_name = reward
+        self._reward = make_reward(reward, device, self.voltage_limit)
+        self._reference = self.scenario.reference()
+        self._loop: EpisodeLoop | None = None
+        self._k = 0
+        self._done = True
+        self._obs: np.ndarray | None = None
+        self._renderer = None
+        self.episode_scenario = self.scenario
+        self.trajectory = None
+        """The last finished episode's Trajectory (the record ``furuta-bench run`` saves)."""
+        record = numeric_env.current()
+        numeric_env.notice_once(record)  # one line when gymnasium (so numpy) was imported before furuta_bench
+        self.numeric_environment = numeric_env.tag(record)
+        """The numeric environment this process runs (docs/determinism.md); also in ``reset``'s info."""
+
+    # --- Gymnasium API -------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
+        super().reset(seed=seed)
+        episode_seed = int(seed) if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"randomize"})
+        if unknown:
+            raise ConfigError(f"reset options: unknown {unknown[0]!r}; expected 'randomize'")
+        settings = self._sample_settings(options.get("randomize") or {}, episode_seed)
+        scenario = self.scenario.with_settings(settings) if settings else self.scenario
+        self.episode_scenario, self.episode_seed = scenario, episode_seed
+        self._loop = EpisodeLoop(scenario, _agent_factory, episode_seed, controller_name=CONTROLLER_NAME)
+        self._volts_buffer = np.zeros(self.device.n_inputs)
+        self._k, self._done, self.trajectory = 0, False, None
+        y = self._loop.observe(0)
+        if y is None:  # the initial state is already past a watchdog
+            self._done = True
+            self._obs = np.zeros(self.layout.size, dtype=np.float32)
+            info = self._end_info(self._info(0))
+        else:
+            self._obs = self.layout.encode(y, self._reference(0.0))
+            info = self._info(0)
+        info.update(seed=episode_seed, settings=settings, numeric_environment=dict(self.numeric_environment))
+        return self._obs.copy(), info
+
+    def step(self, action):
+        if self._loop is None:
+            raise gymnasium.error.ResetNeeded("Cannot call env.step() before calling env.reset()")
+        if self._done:
+            raise gymnasium.error.ResetNeeded("the episode has ended (terminated or truncated): call env.reset() before env.step()")
+        volts = self._volts(action)
+        loop, k = self._loop, self._k
+        command = volts[0] if loop.n_inputs == 1 else volts.copy()
+        running = loop.apply(k, command)
+        k1 = self._k = k + 1
+        if running and k1 < loop.n:
+            y = loop.observe(k1)
+            if y is not None:
+                self._obs = self.layout.encode(y, self._reference(k1 * loop.T))
+        info = self._info(k1, command=volts, voltage=loop.U[k].copy())
+        if loop.ended or k1 >= loop.n:
+            info = self._end_info(info)  # records x_{k+1} in loop.X[k1] (finish)
+        reward = self._reward(loop.X[k1], float(loop.reference[k1]), volts)
+        if not math.isfinite(reward):
+            reward = 0.0
+        terminated = self._done and self.trajectory.status != Status.COMPLETED
+        truncated = self._done and not terminated
+        return self._obs.copy(), reward, terminated, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._loop is None:
+            raise gymnasium.error.ResetNeeded("Cannot call env.render() before calling env.reset()")
+        return self._render_state(self._loop.X[min(self._k, self._loop.n)] if not self._done else self.trajectory.x[-1])
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer[0].close()
+            self._renderer = None
+
+    # --- helpers -------------------------------------------------------------------------------
+    def _volts(self, action) -> np.ndarray:
+        """The command in volts (float64, shape (n_inputs,)); ConfigError for a bad action."""
+        n = self.device.n_inputs
+        try:
+            raw = np.asarray(action)
+        except (TypeError, ValueError):
+            raw = np.asarray(None)
+        if raw.dtype.kind not in "fiu":  # strings, booleans, objects: not volts
+            raise ConfigError(f"action: expected a real array of shape ({n},), got {type(action).__name__}: {action!r}")
+        a = raw.astype(np.float64, copy=False)
+        if a.shape != (n,) and not (n == 1 and a.shape == ()):
+            raise ConfigError(f"action: expected shape ({n},), got {a.shape}")
+        if not np.isfinite(a).all():
+            raise ConfigError(f"action: expected finite values, got {a.tolist()!r}")
+        out = self._volts_buffer
+        out[:] = a.reshape(n) * self.volts_per_unit
+        return out
+
+    def _info(self, k: int, command=None, voltage=None) -> dict[str, Any]:
+        loop = self._loop
+        info: dict[str, Any] = {"time": k * loop.T, "state": loop.X[k].copy()}
+        if k < loop.n and not loop.ended:
+            info["measurement"] = loop.Y[k].copy()
+        if command is not None:
+            info["command"], info["voltage"] = command.copy(), voltage
+        return info
+
+    def _end_info(self, info: dict[str, Any]) -> dict[str, Any]:
+        """Finish the episode: the Trajectory, its metrics, and the last observation."""
+        self._done = True
+        trajectory = self.trajectory = self._loop.finish()
+        x_end = trajectory.x[-1]
+        info["state"] = x_end.copy()
+        if np.all(np.isfinite(x_end)):  # the sensor's reading of the final state (never stored)
+            y = self._loop.sensor.measure(x_end)
+            self._obs = self.layout.encode(y, self._reference(trajectory.t[-1]))
+            info["measurement"] = np.array(y, dtype=float)
+        info.update(
+            status=trajectory.status.value,
+            events=[f"{event.time:.3f} s {event.kind.value}: {event.detail}" for event in trajectory.events],
+            metrics=episode_metrics(trajectory, self.episode_scenario),
+        )
+        return info
+
+    def _sample_settings(self, ranges: Mapping[str, object], seed: int) -> dict[str, float]:
+        """One value per ``--set`` key, uniform in its ``(low, high)``, from the episode seed."""
+        if not isinstance(ranges, Mapping):
+            raise ConfigError(f"reset options: randomize: expected a mapping of setting -> (low, high), got {ranges!r}")
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(RANDOMIZE_STREAM,)))
+        settings = {}
+        for key in sorted(ranges):
+            bounds = ranges[key]
+            try:
+                low, high = (float(b) for b in bounds)
+            except (TypeError, ValueError):
+                raise ConfigError(f"randomize.{key}: expected (low, high), got {bounds!r}") from None
+            if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+                raise ConfigError(f"randomize.{key}: expected finite low <= high, got {bounds!r}")
+            settings[key] = float(rng.uniform(low, high))
+        return settings
+
+    def _render_state(self, x: np.ndarray) -> np.ndarray:
+        import mujoco
+
+        if self._renderer is None:
+            from furuta_bench.devices.mjcf import load_model
+
+            # The device's MJCF model with its textures, for the picture only: the simulating
+            # plant's model is compiled without them (ModelOptions(visual=False)), or is analytic.
+            model, _ = load_model(self.scenario.plant, self.episode_scenario.true_params())
+            try:
+                renderer = mujoco.Renderer(model, height=self.height, width=self.width)
+            except Exception as error:  # noqa: BLE001  (GLFW, EGL and PyOpenGL each fail their own way)
+                from furuta_bench.reporting.viz.gl import RenderingUnavailable
+
+                raise RenderingUnavailable(
+                    f"render_mode='rgb_array' needs MUJOCO_GL=egl or osmesa set before mujoco is imported ({type(error).__name__}: {error})"
+                ) from None
+            camera = "front" if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "front") >= 0 else (0 if model.ncam else -1)
+            data = mujoco.MjData(model)
+            self._renderer = (renderer, model, data, self.device.mujoco_state.bind(model), camera)
+        renderer, model, data, codec, camera = self._renderer
+        codec.write(data, np.asarray(x, dtype=float))
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_camlight(model, data)
+        renderer.update_scene(data, camera=camera)
+        return np.array(renderer.render())

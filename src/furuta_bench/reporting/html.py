@@ -1,0 +1,160 @@
+"""The pieces every results page shares: the styles, the sortable table's script, the page frame.
+
+Pages are plain files that open from the disk (``file://``) with no server and no network: the
+styles and the script are inline, a table's data is embedded as JSON, and every other file is
+linked by a relative path. The table script reads ``{"columns", "rows", "sort"}``: a column is
+``{"key", "title", "type"}`` (``text``, ``integer``, ``number``, ``percent``, ``score``); a row is a
+mapping of column keys to values, plus optional ``links`` (column key -> href), ``changed``
+(column keys to highlight) and ``differs`` (highlight the whole row). Click a header to sort (again
+to reverse); the filter box keeps the rows that contain its text; a ``#differs-only`` checkbox,
+where the page has one, keeps the highlighted rows.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from collections.abc import Mapping
+
+from furuta_bench.core.io import json_safe
+
+__all__ = ["STYLE", "TABLE_SCRIPT", "escape", "page", "table_section", "definition_table"]
+
+STYLE = """
+body { font-family: system-ui, sans-serif; margin: 1.5em; color: #222; max-width: 90em; }
+h1 { font-size: 1.3em; } h2 { font-size: 1.1em; margin-top: 1.4em; }
+table { border-collapse: collapse; font-size: 0.9em; }
+th, td { border: 1px solid #ccc; padding: 0.3em 0.6em; text-align: right; }
+th { background: #eef; }
+table.sortable th { cursor: pointer; user-select: none; }
+th.sorted-asc::after { content: " \\25B2"; } th.sorted-desc::after { content: " \\25BC"; }
+td.text, th.text { text-align: left; }
+tr:nth-child(even) td { background: #f7f7fb; }
+tr.differs td { background: #fff4d6; }
+td.changed, tr.differs td.changed { background: #ffc9b8; font-weight: bold; }
+#filter { margin: 0.6em 0; padding: 0.3em; width: 20em; }
+code, pre { background: #f3f3f3; padding: 0.1em 0.3em; }
+pre { padding: 0.6em; white-space: pre-wrap; word-break: break-all; }
+.note { border-left: 4px solid #d90; padding: 0.3em 0.8em; background: #fff8e6; }
+.ok { border-left: 4px solid #2a2; padding: 0.3em 0.8em; background: #eefbee; }
+img.plot { max-width: 100%; border: 1px solid #ddd; }
+video { max-width: 100%; }
+"""
+
+TABLE_SCRIPT = """
+(function () {
+  const data = JSON.parse(document.getElementById("table-data").textContent);
+  const head = document.querySelector("#board thead tr");
+  const body = document.querySelector("#board tbody");
+  const count = document.getElementById("count");
+  const differsOnly = document.getElementById("differs-only");
+  let sortKey = data.sort.key, descending = data.sort.descending;
+  function cell(row, column) {
+    const value = row[column.key];
+    if (value === null || value === undefined) return "-";
+    if (column.type === "percent") return (100 * value).toFixed(1);
+    if (column.type === "score") return value.toFixed(3);
+    if (column.type === "number") return typeof value === "number" ? Number(value).toPrecision(4) : String(value);
+    return String(value);
+  }
+  function compare(a, b) {
+    const x = a[sortKey], y = b[sortKey];
+    if (x === y) return 0;
+    if (x === null || x === undefined) return 1;
+    if (y === null || y === undefined) return -1;
+    const order = (typeof x === "number" && typeof y === "number") ? x - y : String(x).localeCompare(String(y));
+    return descending ? -order : order;
+  }
+  function draw() {
+    const needle = document.getElementById("filter").value.toLowerCase();
+    let rows = data.rows.filter(r => data.columns.some(c => cell(r, c).toLowerCase().includes(needle)));
+    if (differsOnly && differsOnly.checked) rows = rows.filter(r => r.differs);
+    rows.sort(compare);
+    body.replaceChildren(...rows.map(r => {
+      const tr = document.createElement("tr");
+      if (r.differs) tr.classList.add("differs");
+      for (const c of data.columns) {
+        const td = document.createElement("td");
+        td.className = c.type === "text" ? "text" : "num";
+        if (r.changed && r.changed.includes(c.key)) td.classList.add("changed");
+        td.dataset.key = c.key;
+        const href = (r.links && r.links[c.key]) || (c.key === data.columns[0].key ? r.link : undefined);
+        if (href) {
+          const a = document.createElement("a"); a.href = href; a.textContent = cell(r, c); td.appendChild(a);
+        } else { td.textContent = cell(r, c); }
+        tr.appendChild(td);
+      }
+      return tr;
+    }));
+    for (const th of head.children) {
+      th.classList.toggle("sorted-asc", th.dataset.key === sortKey && !descending);
+      th.classList.toggle("sorted-desc", th.dataset.key === sortKey && descending);
+    }
+    count.textContent = rows.length + " of " + data.rows.length + " rows";
+  }
+  for (const c of data.columns) {
+    const th = document.createElement("th");
+    th.textContent = c.title; th.dataset.key = c.key;
+    if (c.type === "text") th.classList.add("text");
+    th.addEventListener("click", () => {
+      if (sortKey === c.key) descending = !descending; else { sortKey = c.key; descending = c.type !== "text"; }
+      draw();
+    });
+    head.appendChild(th);
+  }
+  document.getElementById("filter").addEventListener("input", draw);
+  if (differsOnly) differsOnly.addEventListener("change", draw);
+  draw();
+})();
+"""
+
+
+def escape(value: object) -> str:
+    return html.escape(str(value), quote=True)
+
+
+def page(title: str, body: str) -> str:
+    """A whole HTML document: ``body`` is trusted HTML (escape what goes into it)."""
+    return f"""<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<title>{escape(title)}</title>
+<style>{STYLE}</style>
+</head>
+<body>
+{body}
+</body>
+</html>
+"""
+
+
+def table_section(data: Mapping, *, differs_filter: bool = False) -> str:
+    """The filter box, the sortable ``#board`` table of ``data`` and its script (one per page)."""
+    embedded = json.dumps(json_safe(dict(data)), sort_keys=True, allow_nan=False).replace("</", "<\\/")
+    checkbox = '<label><input id="differs-only" type="checkbox"> only rows that differ</label>' if differs_filter else ""
+    return f"""<input id="filter" type="search" placeholder="filter rows" aria-label="filter rows">
+{checkbox}
+<span id="count"></span>
+<table id="board" class="sortable"><thead><tr></tr></thead><tbody></tbody></table>
+<script id="table-data" type="application/json">{embedded}</script>
+<script>{TABLE_SCRIPT}</script>"""
+
+
+def definition_table(rows: Mapping[str, object], *, table_id: str = "") -> str:
+    """A static two-column table (name, value): metrics, settings."""
+    ident = f' id="{escape(table_id)}"' if table_id else ""
+    cells = "\n".join(f'<tr><th class="text">{escape(k)}</th><td class="text">{escape(_text(v))}</td></tr>' for k, v in rows.items())
+    return f"<table{ident}>\n{cells}\n</table>" if rows else "<p>none</p>"
+
+
+def _text(value: object) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, (list, tuple)):
+        return "; ".join(_text(v) for v in value) or "-"
+    if isinstance(value, Mapping):
+        return " ".join(f"{k}={_text(v)}" for k, v in value.items()) or "-"
+    return str(value)

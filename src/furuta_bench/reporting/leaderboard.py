@@ -1,0 +1,233 @@
+"""The results as web pages: ``DIR/index.html``, one page per episode, and two folders compared.
+
+Made from saved files only (``robustness.json``, else ``sweep.json``, else ``suite.json``); nothing
+is run. Every page opens from the disk (``file://``) with no server and no network: the table's
+data is embedded as JSON, the script and the styles are inline (:mod:`furuta_bench.reporting.html`),
+other files are relative links. ``leaderboard.json`` beside the index holds its data for programs.
+
+* a robustness folder: one row per controller (the six criterion scores in %, the overall score,
+  CVaR0.5 of the RMS tracking error, the failure rate), sorted by overall score, best first, and
+  a link to ``episodes/index.html``, the table of its episodes;
+* a sweep or suite folder: one row per episode (its deterministic metrics; the machine-dependent
+  ones are left out), linked to the episode's page ``episodes/<episode-folder>.html``
+  (:mod:`furuta_bench.reporting.episodes`: metrics, plot, video, reproducing command, rerun link).
+
+Click a column header to sort by it (again to reverse); type in the filter box to keep the rows
+that contain the text. ``furuta-bench report DIR`` is :func:`command`; ``furuta-bench report DIR_A
+DIR_B [--out DIR]`` compares two folders (:mod:`furuta_bench.reporting.compare`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+from collections.abc import Mapping, Sequence
+
+from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.io import write_atomic, write_json_atomic
+from furuta_bench.reporting.compare import DEFAULT_ATOL, DEFAULT_OVERLAYS, DEFAULT_RTOL, write_comparison
+from furuta_bench.reporting.episodes import EPISODE_PAGES, results_table, saved_episodes, write_episode_pages
+from furuta_bench.reporting.html import escape, page, table_section
+
+__all__ = ["leaderboard_data", "episode_rows", "render_html", "write_leaderboard", "build_parser", "command"]
+
+_ROBUSTNESS_COLUMNS = (
+    ("controller", "Controller", "text"),
+    ("model", "Model [%]", "percent"),
+    ("velocity_noise", "Velocity noise [%]", "percent"),
+    ("voltage_noise", "Voltage noise [%]", "percent"),
+    ("actuator_response", "Actuator response [%]", "percent"),
+    ("delay", "Delay [%]", "percent"),
+    ("perturbations", "Perturbations [%]", "percent"),
+    ("overall", "Overall", "score"),
+    ("cvar_0.5_rms_theta_error", "CVaR0.5 RMS theta err (rad)", "number"),
+    ("failure_rate", "Failure rate [%]", "percent"),
+)
+_EPISODE_COLUMNS = (
+    ("scenario", "Scenario", "text"),
+    ("controller", "Controller", "text"),
+    ("seed", "Seed", "integer"),
+    ("settings", "Settings", "text"),
+    ("success", "Success", "text"),
+    ("status", "Status", "text"),
+    ("rms_theta_error", "RMS theta err (rad)", "number"),
+    ("max_abs_alpha", "max abs alpha (rad)", "number"),
+    ("settling_time_pendulum", "Settle alpha (s)", "number"),
+    ("control_effort_V2s", "Effort (V^2 s)", "number"),
+    ("max_abs_voltage", "max abs V", "number"),
+)
+
+
+def _load(path: pathlib.Path) -> dict:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as error:
+        raise ConfigError(f"report: cannot read {path} ({error})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"report: {path} is not a results table")
+    return data
+
+
+def _settings_text(entry: Mapping) -> str:
+    parts = {**dict(entry.get("settings") or {}), **dict(entry.get("perturbation") or {})}
+    return " ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in sorted(parts.items())) or "-"
+
+
+def episode_rows(directory: pathlib.Path, entries: Sequence[Mapping], link_prefix: str) -> list[dict]:
+    """One table row per episode entry (deterministic metrics only); ``link`` to its page where its folder is complete."""
+    complete = {e.name for e in saved_episodes(directory, entries)}
+    rows = []
+    for entry in entries:
+        row = {key: entry.get(key) for key, _, _ in _EPISODE_COLUMNS}
+        row["settings"] = _settings_text(entry)
+        row["success"] = "yes" if entry.get("success") else "no"
+        folder = pathlib.Path(str(entry.get("output_dir") or "")).name
+        if folder in complete:
+            row["link"] = f"{link_prefix}{folder}.html"
+        rows.append(row)
+    return rows
+
+
+def _episode_table(title: str, rows: list[dict], command: object) -> dict:
+    return {
+        "title": title,
+        "kind": "episodes",
+        "columns": [dict(key=k, title=t, type=ty) for k, t, ty in _EPISODE_COLUMNS],
+        "rows": rows,
+        "sort": {"key": "scenario", "descending": False},
+        "command": command,
+    }
+
+
+def leaderboard_data(directory: pathlib.Path) -> dict:
+    """The page's table from the folder's saved results: ``{"title", "kind", "columns", "rows", "sort"}``.
+
+    Episode rows link to their pages (``episodes/<episode-folder>.html``, written by
+    :func:`write_leaderboard`); a robustness folder's page links to ``episodes/index.html``, the
+    table of its episodes.
+    """
+    directory = pathlib.Path(directory)
+    if (directory / "robustness.json").is_file():
+        data = _load(directory / "robustness.json")
+        board = data.get("controllers") or {}
+        rows = [{key: entry.get(key) for key, _, _ in _ROBUSTNESS_COLUMNS} for entry in board.values()]
+        rows.sort(key=lambda r: (-(r["overall"] or 0.0), str(r["controller"])))
+        columns = [
+            c
+            for c in _ROBUSTNESS_COLUMNS
+            if c[0] in ("controller", "overall", "cvar_0.5_rms_theta_error", "failure_rate") or any(r.get(c[0]) is not None for r in rows)
+        ]
+        title = f"Robustness leaderboard: {data.get('scenario')} ({data.get('distinct_episodes')} episodes)"
+        result = {
+            "title": title,
+            "kind": "robustness",
+            "columns": [dict(key=k, title=t, type=ty) for k, t, ty in columns],
+            "rows": rows,
+            "sort": {"key": "overall", "descending": True},
+            "command": data.get("command"),
+        }
+        if (directory / "sweep.json").is_file():
+            result["episodes_page"] = f"{EPISODE_PAGES}/index.html"
+        return result
+    try:
+        name, data = results_table(directory)
+    except ConfigError:
+        raise ConfigError(
+            f"report {directory}: no robustness.json, sweep.json or suite.json there (run furuta-bench robustness, sweep or suite first)"
+        ) from None
+    rows = episode_rows(directory, data["episodes"], f"{EPISODE_PAGES}/")
+    return _episode_table(f"{name.split('.')[0].title()}: {len(rows)} episodes", rows, data.get("command"))
+
+
+def render_html(data: Mapping) -> str:
+    """The self-contained page for :func:`leaderboard_data`'s ``data``."""
+    command_line = f"<p>Made by <code>{escape(data['command'])}</code></p>" if data.get("command") else ""
+    episodes = (
+        f'<p><a id="episodes-link" href="{escape(data["episodes_page"])}">Every episode</a> (a page each)</p>' if data.get("episodes_page") else ""
+    )
+    up = f'<p><a href="{escape(data["up"])}">&larr; back</a></p>' if data.get("up") else ""
+    return page(data["title"], f"{up}<h1>{escape(data['title'])}</h1>\n{command_line}\n{episodes}\n{table_section(data)}")
+
+
+def write_leaderboard(directory: pathlib.Path, *, draw: bool = True) -> pathlib.Path:
+    """Write ``index.html``, ``leaderboard.json`` and the episode pages into ``directory``; returns the page's path.
+
+    ``draw``: draw a plot from ``trajectory.npz`` for an episode without ``plot.png`` (cached in ``episodes/``).
+    """
+    directory = pathlib.Path(directory)
+    data = leaderboard_data(directory)
+    tables = results_table(directory) if data["kind"] == "robustness" and data.get("episodes_page") else None
+    entries = tables[1]["episodes"] if tables else results_table(directory)[1]["episodes"]
+    write_episode_pages(directory, saved_episodes(directory, entries), draw=draw)
+    if tables:
+        rows = episode_rows(directory, entries, "")
+        listing = _episode_table(f"{data['title']}: every episode", rows, tables[1].get("command"))
+        listing["up"] = "../index.html"
+        text = render_html(listing)
+        write_atomic(directory / EPISODE_PAGES / "index.html", lambda temp: temp.write_text(text, encoding="utf-8"))
+    write_json_atomic(directory / "leaderboard.json", data)
+    index = directory / "index.html"
+    text = render_html(data)
+    write_atomic(index, lambda temp: temp.write_text(text, encoding="utf-8"))
+    return index
+
+
+def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
+    """The arguments of ``furuta-bench report`` (on ``parser``, e.g. a CLI sub-command's)."""
+    parser = parser or argparse.ArgumentParser(prog="furuta-bench report", description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "directories",
+        nargs="+",
+        type=pathlib.Path,
+        metavar="DIR",
+        help="one robustness, sweep or suite results folder (its pages), or two (their comparison)",
+    )
+    parser.add_argument(
+        "--out",
+        type=pathlib.Path,
+        default=None,
+        help="comparison only: its folder (default: compare-A-vs-B beside DIR_A; never DIR_A or DIR_B themselves)",
+    )
+    parser.add_argument("--rtol", type=float, default=DEFAULT_RTOL, help=f"comparison: relative tolerance of a metric (default {DEFAULT_RTOL:g})")
+    parser.add_argument("--atol", type=float, default=DEFAULT_ATOL, help=f"comparison: absolute tolerance of a metric (default {DEFAULT_ATOL:g})")
+    parser.add_argument(
+        "--overlays",
+        type=int,
+        default=DEFAULT_OVERLAYS,
+        help=f"comparison: at most this many overlay plots, differing first (default {DEFAULT_OVERLAYS})",
+    )
+    parser.add_argument("--no-draw", action="store_true", help="do not draw plots from trajectory.npz for episodes saved without plot.png")
+    from furuta_bench.commands.sweep import add_mixed_environment_argument
+
+    add_mixed_environment_argument(parser)
+    return parser
+
+
+def check_comparable(dir_a: pathlib.Path, dir_b: pathlib.Path, allow: bool) -> None:
+    """Two folders are compared only when their episodes ran in the same numeric environment(s): otherwise
+    their differences are the machines', not the controllers' (docs/determinism.md)."""
+    from furuta_bench.execution.results import ALLOW_MIXED_FLAG, folder_numeric_environments
+
+    if allow:
+        return
+    env_a, env_b = folder_numeric_environments(dir_a), folder_numeric_environments(dir_b)
+    if env_a and env_b and set(env_a) != set(env_b):
+        name_a = ", ".join(f"{k} ({v[0]})" for k, v in env_a.items())
+        name_b = ", ".join(f"{k} ({v[0]})" for k, v in env_b.items())
+        raise ConfigError(f"report: {dir_a} ran in numeric environment {name_a}, {dir_b} in {name_b}: {ALLOW_MIXED_FLAG} compares them anyway")
+
+
+def command(args: argparse.Namespace) -> int:
+    """One folder: its pages. Two: their comparison. ConfigError propagates (the caller prints it, exit 2)."""
+    directories: Sequence[pathlib.Path] = args.directories
+    if len(directories) == 1:
+        if args.out is not None:
+            raise ConfigError("report --out: only for a comparison of two folders (the pages of one folder go into it)")
+        print(write_leaderboard(directories[0], draw=not args.no_draw))
+        return 0
+    if len(directories) != 2:
+        raise ConfigError(f"report: give one results folder (its pages) or two (their comparison), not {len(directories)}")
+    check_comparable(directories[0], directories[1], args.allow_mixed_env)
+    print(write_comparison(directories[0], directories[1], args.out, rtol=args.rtol, atol=args.atol, overlays=args.overlays))
+    return 0
