@@ -16,7 +16,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from furuta_bench.reporting.viz.gl import RenderingUnavailable, choose_backend  # noqa: E402  (no mujoco import)
+from furuta_bench.outputs.gl import RenderingUnavailable, choose_backend  # noqa: E402  (no mujoco import)
 
 try:
     os.environ.setdefault("MUJOCO_GL", choose_backend())

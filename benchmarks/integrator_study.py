@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from furuta_bench.devices.mjcf import ModelOptions
-from furuta_bench.sim.plant import MujocoPlant, OdePlant, SimulationDiverged
+from furuta_bench.sim.plant import MujocoPlant, OdePlant
 
 DURATION = 1.5
 HOLD = 1e-3  # voltage is held per millisecond
@@ -76,11 +76,7 @@ def main() -> None:
         plain = trajectory(MujocoPlant(plant_name), x0, volts, 1)
         for step in (1e-3, 5e-4, 2.5e-4, 1.25e-4, 5e-5, 2.5e-5, 1e-5):
             mj = MujocoPlant(plant_name, options=ModelOptions(timestep=step, motor_inductance=True))
-            try:
-                states = trajectory(mj, x0, volts, int(round(HOLD / step)))
-            except SimulationDiverged as error:
-                print(f"| {plant_name} | {step * 1e3:g} ms | diverged ({error}) | - |")
-                continue
+            states = trajectory(mj, x0, volts, int(round(HOLD / step)))  # a diverged plant reports it in its state
             if not np.all(np.isfinite(states)) or np.abs(states).max() > 1e3:
                 print(f"| {plant_name} | {step * 1e3:g} ms | unstable | - |")
                 continue

@@ -107,7 +107,7 @@ def _suite_findings(rows: list[dict]) -> str:
 
 def fidelity_table(plant: str) -> str:
     """``furuta-bench fidelity --plant PLANT``'s errors as a Markdown table, and the linearisation's."""
-    from furuta_bench.devices.furuta.fidelity import run_fidelity
+    from furuta_bench.sim.fidelity.furuta import run_fidelity
 
     report = run_fidelity(plant)
     lines = [

@@ -7,7 +7,7 @@ from the registry, the fixed-rate loop, metrics, trajectory and metrics files), 
 through controllers of different families (LQR, observer, PID, condensed MPC on DAQP and
 OSQP) on 0.5 s scenarios; every fifth episode also writes its rerun recording (as ``suite``
 does by default: rerun-sdk 0.41 leaked 1.3 MB and two threads per recording before
-``furuta_bench.reporting.viz.recording`` closed its streams) and every 25th its PNG plot. The resident
+``furuta_bench.outputs.recording`` closed its streams) and every 25th its PNG plot. The resident
 set size after a warm-up must stay within +50 MB.
 
 Measured on the 2-core dev machine (shared), episode path with a rerun recording each time:

@@ -100,7 +100,7 @@ def crasher_file(tmp_path):
 def rendering() -> str:
     """The headless GL backend for a test that renders: skipped where none loads, except on CI
     (``.ci/run`` installs the GL libraries, so there a missing one is a failure)."""
-    from furuta_bench.reporting.viz.gl import RenderingUnavailable, choose_backend
+    from furuta_bench.outputs.gl import RenderingUnavailable, choose_backend
 
     try:
         return choose_backend()

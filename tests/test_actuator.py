@@ -48,4 +48,10 @@ def test_rotor_inertia_is_reflected_through_the_gearbox(plant_name):
     mujoco.mj_fullM(model, data, M)
     upright_m11 = p.J_arm + p.mp * p.Lr**2 + p.Jp_axial
     assert M[0, 0] == pytest.approx(upright_m11, rel=1e-12)
-    assert p.J_rotor_reflected == pytest.approx(p.Kg**2 * p.Jm)
+    # the rotor's share, measured on the compiled model: doubling Jm adds Kg^2 Jm at the arm (the gear squared)
+    heavier, _ = load_model(plant_name, overrides={"Jm": 2.0 * p.Jm})
+    heavier_data = mujoco.MjData(heavier)
+    mujoco.mj_forward(heavier, heavier_data)
+    M_heavier = np.zeros((heavier.nv, heavier.nv))
+    mujoco.mj_fullM(heavier, heavier_data, M_heavier)
+    assert M_heavier[0, 0] - M[0, 0] == pytest.approx(p.Kg**2 * p.Jm, rel=1e-9)

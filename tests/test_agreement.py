@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from furuta_bench.core.events import Status
-from furuta_bench.devices.furuta.fidelity import HOLD, Episode, default_episodes, run_fidelity
 from furuta_bench.devices.mjcf import ModelOptions
+from furuta_bench.sim.fidelity.furuta import HOLD, Episode, default_episodes, run_fidelity
 from furuta_bench.sim.plant import MujocoPlant, OdePlant
 
 

@@ -9,9 +9,9 @@ import scipy.linalg
 
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.devices.furuta.dynamics import HANGING, UPRIGHT, VARIANTS, FurutaDynamics, discretize_zoh
-from furuta_bench.devices.furuta.fidelity import linearization_errors, mujoco_continuous_jacobians
 from furuta_bench.devices.furuta.params import params_for
 from furuta_bench.devices.mjcf import load_model
+from furuta_bench.sim.fidelity.furuta import linearization_errors, mujoco_continuous_jacobians
 
 
 def finite_difference_jacobians(dynamics, x, u, eps=1e-6):

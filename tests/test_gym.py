@@ -297,7 +297,7 @@ def test_render_gives_frames_or_names_what_is_missing(tmp_path):
     script = (
         "import gymnasium, numpy as np, furuta_bench.gym\n"
         "from gymnasium.utils.env_checker import check_env\n"
-        "from furuta_bench.reporting.viz.gl import RenderingUnavailable\n"
+        "from furuta_bench.outputs.gl import RenderingUnavailable\n"
         "env = gymnasium.make('FurutaBench/QubeBalance-v1', overrides={'duration': 0.1}, render_mode='rgb_array')\n"
         "env.reset(seed=0)\n"
         "try:\n"
@@ -310,7 +310,7 @@ def test_render_gives_frames_or_names_what_is_missing(tmp_path):
         "print('FRAME', frame.shape, frame.dtype, float(frame.std()), bool((moved != frame).any()))\n"
         "env.close(); env.close()\n"
     )
-    from furuta_bench.reporting.viz.gl import RenderingUnavailable, choose_backend
+    from furuta_bench.outputs.gl import RenderingUnavailable, choose_backend
 
     try:
         backend = choose_backend()

@@ -1,4 +1,12 @@
-"""The layering of the three parts, checked statically on the source and once at run time.
+"""The layering of the three parts and of the judge's own layers, checked statically on the source and once at run time.
+
+The judge's layers, lowest first (``LAYERS``): ``core`` (errors, options, I/O, the numeric environment; and the
+contestants' contract ``furuta_bench.interfaces``), ``devices`` (one folder per device), ``sim`` (plants, the episode
+loop, scenarios, metrics, fidelity), ``outputs`` (plots, recordings, videos of one episode), ``execution`` (episodes
+as work: result folders, the suite, sweeps, executors, the registry), ``reporting`` (pages and comparisons from saved
+results), ``gym``, ``studies``, ``commands``. A module imports only from its own layer or a lower one, wherever the
+import stands (a lazy import inside a function is still a dependency); ``furuta_bench`` itself, ``__main__`` and the
+public ``testing`` check sit on top.
 
     studies (src/furuta_bench/studies/, and the CLI on top)   drive the runner, call the estimators
       |                         |
@@ -185,8 +193,7 @@ def test_the_scanner_sees_lazy_relative_and_string_imports():
 import importlib
 from importlib import import_module
 import furuta_bench.sim.runner as r
-from furuta_bench import studies
-from furuta_bench.core import errors
+from furuta_bench import studies, core
 
 def later():
     from furuta_controllers.lqr import LQR
@@ -235,6 +242,71 @@ def test_the_scan_covers_both_packages_and_sees_the_cli_use_the_studies():
 
 
 # -- the rules ----------------------------------------------------------------------------
+
+LAYERS = ("core", "devices", "sim", "outputs", "execution", "reporting", "gym", "studies", "commands")
+TOP = ("furuta_bench", "furuta_bench.__main__", "furuta_bench.testing")
+"""The package's own entry points: the lazy Python API, ``python -m furuta_bench`` and the contestants' check."""
+CORE_AT_TOP = ("furuta_bench.interfaces",)
+"""The contestants' contract keeps its short public path; it is core (it imports nothing above core)."""
+KNOWN_BACK_EDGES = {
+    ("src/furuta_bench/reporting/episodes.py", "furuta_bench.commands.cli"): "the page checks an episode's reproduction command "
+    "against the run command's own parser; goes with the typed settings model (issue 26 item 2)",
+}
+"""Back edges still in the tree, each with what removes it; a new one fails, and a removed one must leave this list."""
+
+
+def layer_of(module: str) -> str | None:
+    """The layer of a judge module (``None``: not the judge's, or one of ``TOP``)."""
+    if module in TOP or not module.startswith("furuta_bench."):
+        return None
+    if matches(module, CORE_AT_TOP):
+        return "core"
+    if matches(module, ("furuta_bench.models",)):
+        return "devices"
+    head = module.split(".")[1]
+    return head if head in LAYERS else "unplaced"
+
+
+def back_edges(imports: list[Import]) -> dict[tuple[str, str], str]:
+    """(file, imported layer-top module) -> ``file:line: imports module`` for each import of a higher layer."""
+    found: dict[tuple[str, str], str] = {}
+    for i in imports:
+        source = layer_of(module_name(ROOT / i.file, "furuta_bench", SOURCE_FOLDERS["furuta_bench"]))
+        if source is None:
+            continue
+        for module in i.modules():
+            target = layer_of(module)
+            if target in LAYERS and source in LAYERS and LAYERS.index(target) > LAYERS.index(source):
+                key = (i.file, ".".join(module.split(".")[:3]))
+                found.setdefault(key, f"{i.file}:{i.line}: {source} imports {module} ({target})")
+    return found
+
+
+def test_every_judge_module_has_a_layer():
+    unplaced = sorted(
+        name
+        for path in source_files("furuta_bench")
+        if layer_of(name := module_name(path, "furuta_bench", SOURCE_FOLDERS["furuta_bench"])) == "unplaced"
+    )
+    assert not unplaced, "put each module in one of the layers " + ", ".join(LAYERS) + ":\n" + _report(unplaced)
+
+
+def test_the_layers_import_only_downwards():
+    imports, _ = scan_package("furuta_bench")
+    found = back_edges(imports)
+    new = [text for key, text in sorted(found.items()) if key not in KNOWN_BACK_EDGES]
+    assert not new, "a layer imports a higher one (core < devices < sim < outputs < execution < reporting < gym < studies < commands):\n" + _report(
+        new
+    )
+    gone = [key for key in KNOWN_BACK_EDGES if key not in found]
+    assert not gone, f"remove these from KNOWN_BACK_EDGES, they are fixed: {gone}"
+
+
+def test_the_layer_check_sees_a_lazy_back_edge():
+    lazy = "def page():\n    from furuta_bench.commands.cli import build_parser\n"
+    found, _ = scan_source(lazy, "src/furuta_bench/sim/metrics.py", "furuta_bench.sim.metrics")
+    assert list(back_edges(found).values()) == ["src/furuta_bench/sim/metrics.py:2: sim imports furuta_bench.commands.cli (commands)"]
+    assert layer_of("furuta_bench.interfaces") == "core" and layer_of("furuta_bench.testing") is None
 
 
 def test_the_judge_imports_neither_the_contestants_nor_the_studies():

@@ -17,12 +17,6 @@ from furuta_bench.devices.nxt.dynamics import (
     document_state_space,
     linear_matrices,
 )
-from furuta_bench.devices.nxt.fidelity import (
-    mujoco_linearization,
-    reduced_pitch_wheel,
-    run_analytic,
-    run_mujoco,
-)
 from furuta_bench.devices.nxt.mjcf import NXTStateCodec, load_nxt_model
 from furuta_bench.devices.nxt.params import NXTWAY_GS, NXTParams
 from furuta_bench.devices.nxt.sensors import (
@@ -30,6 +24,12 @@ from furuta_bench.devices.nxt.sensors import (
     NXTSensorSpec,
     pwm_duty,
     pwm_input_model,
+)
+from furuta_bench.sim.fidelity.nxt import (
+    mujoco_linearization,
+    reduced_pitch_wheel,
+    run_analytic,
+    run_mujoco,
 )
 
 P = NXTWAY_GS
@@ -352,7 +352,7 @@ _SLOW = pytest.mark.slow
 def test_wheels_roll_without_slip_in_every_scenario(scenario_id):
     """Issue 12: slip <= 1 % of the distance rolled in every NXT scenario (measured: 6e-6 to 9e-6;
     the one that rolls farthest runs by default, all with ``-m slow``)."""
-    from furuta_bench.devices.nxt.fidelity import closed_loop_slip
+    from furuta_bench.sim.fidelity.nxt import closed_loop_slip
     from furuta_bench.sim.scenarios import get_scenario
     from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 

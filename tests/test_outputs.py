@@ -13,7 +13,7 @@ import pytest
 
 from furuta_bench.commands.cli import main
 from furuta_bench.devices.mjcf import load_model
-from furuta_bench.reporting.viz.gl import (
+from furuta_bench.outputs.gl import (
     RenderingUnavailable,
     requested_backend_problem,
 )
@@ -52,7 +52,7 @@ def test_trajectory_round_trips_through_npz_and_json(short_swingup):
 
 def test_run_recording_is_readable_and_has_moving_bodies(short_swingup, tmp_path):
     rr = pytest.importorskip("rerun")
-    from furuta_bench.reporting.viz.recording import write_run_recording
+    from furuta_bench.outputs.recording import write_run_recording
 
     scenario, trajectory, _ = short_swingup
     model, _ = load_model("qube", scenario.true_params())
@@ -72,7 +72,7 @@ def _threads() -> int:
 def test_writing_many_recordings_leaves_no_thread_or_stream_behind(short_swingup, tmp_path):
     # rerun-sdk 0.41's save(default_blueprint=...) kept two threads and ~0.9 MB per recording.
     rr = pytest.importorskip("rerun")
-    from furuta_bench.reporting.viz.recording import write_run_recording
+    from furuta_bench.outputs.recording import write_run_recording
 
     scenario, trajectory, _ = short_swingup
     model, _ = load_model("qube", scenario.true_params())
@@ -88,7 +88,7 @@ def test_writing_many_recordings_leaves_no_thread_or_stream_behind(short_swingup
 
 def test_rendered_video_frames_are_not_blank(short_swingup, tmp_path, rendering):
     av = pytest.importorskip("av")
-    from furuta_bench.reporting.viz.video import render_video
+    from furuta_bench.outputs.video import render_video
 
     _, trajectory, directory = short_swingup
     path = render_video(directory, tmp_path / "video.mp4", width=320, height=240, fps=20)
@@ -104,7 +104,7 @@ def test_rendered_video_frames_are_not_blank(short_swingup, tmp_path, rendering)
 
 def test_plot_is_a_png(short_swingup, tmp_path):
     pytest.importorskip("matplotlib")
-    from furuta_bench.reporting.viz.plots import plot_run
+    from furuta_bench.outputs.plots import plot_run
 
     _, trajectory, _ = short_swingup
     path = plot_run(trajectory, tmp_path / "plot.png")
@@ -183,7 +183,7 @@ def test_an_unusable_mujoco_gl_still_runs_and_says_why_the_video_is_skipped(back
     script = textwrap.dedent(
         f"""
         import sys
-        from furuta_bench.reporting.viz.gl import import_mujoco_for_physics
+        from furuta_bench.outputs.gl import import_mujoco_for_physics
         import_mujoco_for_physics()
         from furuta_bench.commands.cli import main
         sys.exit(main(["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--video", "--out", {str(tmp_path)!r}]))
@@ -202,10 +202,10 @@ def test_an_unusable_mujoco_gl_still_runs_and_says_why_the_video_is_skipped(back
 
 
 def test_render_video_with_an_unusable_mujoco_gl_is_one_line_naming_the_package(short_swingup, tmp_path, monkeypatch):
-    from furuta_bench.reporting.viz.video import render_video
+    from furuta_bench.outputs.video import render_video
 
     _, _, directory = short_swingup
-    monkeypatch.setattr("furuta_bench.reporting.viz.gl._osmesa_problem", lambda: "libOSMesa (Debian: libosmesa6)")
+    monkeypatch.setattr("furuta_bench.outputs.gl._osmesa_problem", lambda: "libOSMesa (Debian: libosmesa6)")
     monkeypatch.setenv("MUJOCO_GL", "osmesa")
     with pytest.raises(RenderingUnavailable) as raised:
         render_video(directory, tmp_path / "video.mp4")

@@ -20,7 +20,7 @@ def test_mjcf_files_ship_with_the_package():
 
 def test_import_furuta_bench_does_not_import_controllers_or_rerun():
     code = (
-        "import sys, furuta_bench.devices.furuta.fidelity, furuta_bench.commands.cli;"
+        "import sys, furuta_bench.sim.fidelity.furuta, furuta_bench.commands.cli;"
         " print(sorted(m for m in ('furuta_controllers', 'rerun') if m in sys.modules))"
     )
     result = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, check=True)

@@ -24,8 +24,8 @@ from furuta_bench.devices.furuta.params import QUBE_SERVO2
 from furuta_bench.devices.mjcf import ModelOptions, load_model
 from furuta_bench.devices.qube_disk.device import DiskSensorSpec, make_disk_sensor
 from furuta_bench.devices.qube_disk.dynamics import analytic_model
-from furuta_bench.devices.qube_disk.fidelity import mujoco_open_loop, random_steps, rk4_open_loop, zoh_open_loop
 from furuta_bench.devices.qube_disk.params import QUBE_DISK, DiskParams
+from furuta_bench.sim.fidelity.qube_disk import mujoco_open_loop, random_steps, rk4_open_loop, zoh_open_loop
 from furuta_bench.sim.metrics import level_settling
 from furuta_bench.sim.runner import controller_context, run
 from furuta_bench.sim.scenarios import get_scenario

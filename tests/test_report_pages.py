@@ -15,8 +15,8 @@ import shutil
 import pytest
 
 from furuta_bench.commands import cli
-from furuta_bench.commands.perturb_option import parse_perturbation, with_perturbation
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.execution.perturb_option import parse_perturbation, with_perturbation
 from furuta_bench.execution.suite import prepare_episode, run_episode, run_suite
 from furuta_bench.execution.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
 from furuta_bench.reporting.compare import compare_folders, default_out, metric_differences, write_comparison
@@ -201,7 +201,7 @@ def test_a_perturbed_robustness_episode_command(robustness_dir, tmp_path, browse
 
 
 def test_run_perturb_builds_the_robustness_episode_exactly(robustness_dir, tmp_path):
-    """What ``furuta-bench run ... --perturb K=V`` does (furuta_bench.commands.perturb_option, wired in cli.py's run):
+    """What ``furuta-bench run ... --perturb K=V`` does (furuta_bench.execution.perturb_option, wired in cli.py's run):
     the study's own episode key and folder, and the same deterministic metrics."""
     episode = next(e for e in saved_episodes(robustness_dir) if e.metrics["perturbation"])
     made = reproduction(episode)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from furuta_bench.devices.mjcf import load_model
-from furuta_bench.devices.nxt.device import mjcf as nxt_mjcf
+from furuta_bench.devices.nxt import mjcf as nxt_mjcf
 from furuta_bench.devices.nxt.params import NXTWAY_GS
 from furuta_bench.devices.nxt.sensors import pwm_duty, pwm_input_model
 from furuta_bench.sim.plant import MujocoPlant

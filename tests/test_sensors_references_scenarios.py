@@ -80,7 +80,12 @@ def test_every_builtin_scenario_loads_and_is_versioned():
     assert {"qube/balance-v1", "qube/swingup-v1", "qube/ramp-v1", "srv02/cubic-v1", "qube/sinusoid-v1"} <= set(scenarios)
     for scenario_id, scenario in scenarios.items():
         assert scenario.id == scenario_id and scenario.version >= 1
-        assert scenario.true_params() == scenario.prior_params() or scenario.prior_overrides
+        differing = {k for k, v in scenario.true_params().as_dict().items() if scenario.prior_params().as_dict()[k] != v}
+        assert differing <= set(scenario.true_overrides) | set(scenario.prior_overrides), scenario_id  # only what the file states
+    # a plain --set changes the true plant only; prior.KEY the controller's model only
+    heavier = get_scenario("qube/balance-v1").with_settings({"mp": 0.03})
+    assert heavier.true_params().mp == 0.03 and heavier.prior_params().mp == get_scenario("qube/balance-v1").prior_params().mp
+    assert get_scenario("qube/balance-v1").with_settings({"prior.mp": 0.03}).prior_params().mp == 0.03
     assert get_scenario("qube/ramp-v1").theta_limit == pytest.approx(math.pi / 2)
     assert get_scenario("qube/sinusoid-v1").voltage_limit() == 5.0
 

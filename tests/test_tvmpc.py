@@ -116,9 +116,14 @@ def test_tvmpc_voltage_law_integrates_udot():
     from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
 
     controller = TVMPC(default_context("srv02"), CASE_B)
-    u0 = controller.step(np.array([0.05, 0.02, 0.0, 0.0]), 0.0)
-    udot = controller.internals()["dV_dt"]
-    assert u0 == pytest.approx(0.01 * udot) and math.isfinite(u0)
+    previous, rates = 0.0, []
+    for k in range(20):  # a state that moves, inside the limit: each voltage is the last plus T times the law's rate
+        u = controller.step(np.array([0.05 - 0.002 * k, 0.02 * math.cos(0.3 * k), 0.01 * k, -0.05]), 0.01 * k)
+        udot = controller.internals()["dV_dt"]
+        assert abs(u) < 10.0 and u == pytest.approx(previous + 0.01 * udot, rel=1e-12, abs=1e-15)
+        previous = u
+        rates.append(udot)
+    assert np.ptp(rates) > 0.0 and all(math.isfinite(r) and r != 0.0 for r in rates)  # the rate really varies
 
 
 def test_reference_rate_is_the_slope_where_smooth_and_zero_at_a_step():
@@ -145,7 +150,8 @@ def test_integrated_voltage_stays_inside_the_limit():
     controller = TVMPC(default_context("srv02"), CASE_B)
     voltages = [controller.step(np.array([0.0, 0.6, 0.0, 4.0]), 0.01 * k) for k in range(50)]
     assert max(abs(v) for v in voltages) == pytest.approx(10.0)
-    assert controller.internals()["omega_indefinite"] in (0.0, 1.0)
+    assert all(abs(v) <= 10.0 for v in voltages)
+    assert controller.internals()["dV_dt"] != 0.0  # the law still asks for more: the limit, not the law, holds u
 
 
 # --- solver failures: counted, and the controller falls back instead of raising ----------------------

@@ -61,7 +61,7 @@ OPEN_LOOP_CASES = (
 @functools.cache
 def open_loop(case: OpenLoopCase):
     """``(mujoco_run, analytic_run)`` of one case (cached: the slip and the fidelity parts share them)."""
-    from furuta_bench.devices.nxt.fidelity import run_analytic, run_mujoco
+    from furuta_bench.sim.fidelity.nxt import run_analytic, run_mujoco
 
     return run_mujoco(_preset(), case.x0, case.u, case.duration), run_analytic(_preset(), case.x0, case.u, case.duration)
 
@@ -76,8 +76,8 @@ def open_loop_errors(case: OpenLoopCase) -> dict[str, float]:
 def _contact(check: bool) -> str:
     """Settled penetration with our and MuJoCo's default impedance, and the implicitfast integrator's error."""
     from furuta_bench.devices.mjcf import ModelOptions
-    from furuta_bench.devices.nxt.fidelity import run_analytic, run_mujoco
     from furuta_bench.devices.nxt.mjcf import NXTStateCodec, load_nxt_model
+    from furuta_bench.sim.fidelity.nxt import run_analytic, run_mujoco
 
     ours = -NXTStateCodec().bind(load_nxt_model(_preset())).rest_height
     default = -NXTStateCodec().bind(_model_with_solimp(MUJOCO_DEFAULT_SOLIMP)).rest_height
@@ -159,7 +159,7 @@ def _percent(value: float, digits: int) -> str:
 def _linearisation(check: bool) -> str:
     """``mjd_transitionFD`` reduced to the pitch pole and input columns, and the document's matrices."""
     from furuta_bench.devices.nxt.dynamics import NXTDynamics, document_state_space
-    from furuta_bench.devices.nxt.fidelity import mujoco_linearization, reduced_pitch_wheel
+    from furuta_bench.sim.fidelity.nxt import mujoco_linearization, reduced_pitch_wheel
 
     p = _preset()
     pole, columns = reduced_pitch_wheel(*mujoco_linearization(p))
@@ -303,7 +303,7 @@ def episode_summary(scenario_id: str, controller: str, options: dict | None = No
 
 def _slip_study() -> dict:
     """The servo LQR's closed-loop slip in every scenario (``nxt_fidelity.closed_loop_slip``)."""
-    from furuta_bench.devices.nxt.fidelity import closed_loop_slip
+    from furuta_bench.sim.fidelity.nxt import closed_loop_slip
     from furuta_bench.sim.scenarios import get_scenario
     from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 

@@ -47,8 +47,8 @@ def _model(check: bool) -> str:
 
     from furuta_bench.devices.mjcf import ModelOptions
     from furuta_bench.devices.qube_disk.dynamics import analytic_model
-    from furuta_bench.devices.qube_disk.fidelity import mujoco_open_loop, random_steps, rk4_open_loop, zoh_open_loop
     from furuta_bench.devices.qube_disk.params import QUBE_DISK as p
+    from furuta_bench.sim.fidelity.qube_disk import mujoco_open_loop, random_steps, rk4_open_loop, zoh_open_loop
 
     voltages = random_steps(seed=0)
     simulated = mujoco_open_loop(voltages)

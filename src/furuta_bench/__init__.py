@@ -29,7 +29,7 @@ from furuta_bench.core import numeric_env as _numeric_env
 
 _numeric_env.apply_to_environ()  # before anything below loads numpy: OpenBLAS and numpy read it when they load
 
-from furuta_bench.reporting.viz.gl import import_mujoco_for_physics  # noqa: E402
+from furuta_bench.outputs.gl import import_mujoco_for_physics  # noqa: E402
 
 import_mujoco_for_physics()  # a MUJOCO_GL that cannot load here must not break physics (only acts when MUJOCO_GL is set)
 
@@ -54,7 +54,7 @@ def _metrics():
 
 
 def _plots():
-    return importlib.import_module("furuta_bench.reporting.viz.plots")
+    return importlib.import_module("furuta_bench.outputs.plots")
 
 
 def _trajectory():

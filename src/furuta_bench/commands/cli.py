@@ -9,31 +9,16 @@ from __future__ import annotations
 import argparse
 import pathlib
 import shlex
-import shutil
 import sys
 from collections.abc import Sequence
 
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.set_arguments import parse_set_arguments
 from furuta_bench.devices import all_devices, device_names
+from furuta_bench.outputs.recording import rerun_command
+from furuta_bench.sim.scenarios import scenario_id
 
 __all__ = ["main", "parse_set_arguments", "build_parser"]
-
-
-def rerun_command() -> str:
-    """How to start the rerun viewer from here: ``rerun`` if on PATH, else the venv's own."""
-    beside_python = pathlib.Path(sys.executable).parent / "rerun"
-    if shutil.which("rerun") or not beside_python.exists():
-        return "rerun"
-    return str(beside_python)
-
-
-def _scenario_id(plant: str | None, scenario: str) -> str:
-    if "/" in scenario or ".toml:" in scenario:
-        return scenario
-    if plant is None:
-        raise ConfigError(f"--scenario {scenario!r}: give --plant too, or a full id such as qube/{scenario}")
-    return f"{plant}/{scenario}"
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -53,9 +38,9 @@ def _list(args: argparse.Namespace) -> int:
         doc = (status.factory.__doc__ or "").strip().splitlines()
         print(f"  {name:22s} {doc[0] if doc else ''}")
     print("scenarios (--seed changes only those marked 'seeded': the others have no noise):")
-    for scenario_id, scenario in builtin_scenarios().items():
+    for name, scenario in builtin_scenarios().items():
         seeded = " [seeded]" if getattr(scenario.sensor, "angle_noise_std", 0.0) or _has_noise(scenario.sensor) else ""
-        print(f"  {scenario_id:28s} {scenario.description}{seeded}")
+        print(f"  {name:28s} {scenario.description}{seeded}")
     return 0
 
 
@@ -98,17 +83,17 @@ def _run(args: argparse.Namespace) -> int:
             "(several: furuta-bench suite --controller A --controller B --scenario S)"
         )
     settings = parse_set_arguments(args.set)
-    scenario = get_scenario(_scenario_id(args.plant, args.scenario))
+    scenario = get_scenario(scenario_id(args.plant, args.scenario))
     if args.plant is not None and scenario.plant != args.plant:
         raise ConfigError(f"scenario {scenario.id} is for plant {scenario.plant}, not {args.plant}")
     scenario = scenario.with_settings(settings)
     options = {k.removeprefix("ctrl."): v for k, v in settings.items() if k.startswith("ctrl.")}
     if args.rerun:
-        from furuta_bench.reporting.viz.recording import require_rerun
+        from furuta_bench.outputs.recording import require_rerun
 
         require_rerun()
     episode, spec = prepare_episode(scenario, args.controller[0], args.seed, options=options, settings=settings)
-    from furuta_bench.commands.perturb_option import with_perturbation
+    from furuta_bench.execution.perturb_option import with_perturbation
 
     episode, factory = with_perturbation(episode, spec.factory, args.perturb)
     out = ensure_output_dir(args.out)  # everything is validated: only now is the disk touched
@@ -135,10 +120,10 @@ def _suite(args: argparse.Namespace) -> int:
     from furuta_bench.execution.suite import SuiteInterrupted, markdown_table, run_suite, select_pairs
 
     settings = parse_set_arguments(args.set)
-    scenarios = [_scenario_id(args.plant, s) for s in args.scenario]
+    scenarios = [scenario_id(args.plant, s) for s in args.scenario]
     pairs = select_pairs(plant=args.plant, controllers=args.controller, scenarios=scenarios)
     if not args.no_rerun:
-        from furuta_bench.reporting.viz.recording import require_rerun
+        from furuta_bench.outputs.recording import require_rerun
 
         require_rerun()
     try:
@@ -200,13 +185,13 @@ def _folder_table(out_dir: pathlib.Path) -> list[dict]:
 def _fidelity(args: argparse.Namespace) -> int:
     from furuta_bench.core.io import ensure_output_dir, write_json_atomic
     from furuta_bench.devices import get_device
-    from furuta_bench.devices.furuta.fidelity import run_fidelity
     from furuta_bench.devices.furuta.params import FurutaParams
+    from furuta_bench.sim.fidelity.furuta import run_fidelity
 
     overrides = parse_set_arguments(args.set)
     get_device(args.plant).params.replace(overrides)  # a bad parameter fails before anything is written
     if not args.no_rerun:
-        from furuta_bench.reporting.viz.recording import require_rerun
+        from furuta_bench.outputs.recording import require_rerun
 
         require_rerun()  # fail before the work, not after
     out_dir = ensure_output_dir(args.out if args.out is not None else pathlib.Path("out") / f"fidelity-{args.plant}")
@@ -222,7 +207,7 @@ def _fidelity(args: argparse.Namespace) -> int:
     json_path = write_json_atomic(out_dir / "fidelity.json", report.to_dict())
     print(f"\nwrote {json_path}")
     if not args.no_rerun:
-        from furuta_bench.reporting.viz.recording import write_timeseries_recording
+        from furuta_bench.outputs.recording import write_timeseries_recording
 
         series, views = report.recording_series()
         rrd_path = write_timeseries_recording(
@@ -303,7 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
     run_cmd.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/runs"), help="output directory")
     run_cmd.add_argument("--video", action="store_true", help="also render an MP4 (needs EGL or OSMesa)")
     run_cmd.add_argument("--rerun", action="store_true", help="also write a rerun recording (.rrd)")
-    from furuta_bench.commands.perturb_option import PERTURB_HELP
+    from furuta_bench.execution.perturb_option import PERTURB_HELP
 
     run_cmd.add_argument("--perturb", action="append", default=[], metavar="KEY=VALUE", help=PERTURB_HELP)
     run_cmd.set_defaults(handler=_run)
@@ -342,7 +327,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also run every row from starts shifted by +-1/2 encoder count and flag the rows whose success flips (3x the episodes)",
     )
-    from furuta_bench.commands.sweep import add_mixed_environment_argument
+    from furuta_bench.execution.arguments import add_mixed_environment_argument
 
     add_mixed_environment_argument(suite)
     suite.set_defaults(handler=_suite)

@@ -16,30 +16,9 @@ import pathlib
 import sys
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.execution.arguments import add_executor_arguments
 
 __all__ = ["build_parser", "command"]
-
-
-def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--executor``, ``--workers`` (alias ``--jobs``) and ``--address`` (shared with ``robustness``)."""
-    from furuta_bench.execution.sweeps.executors import EXECUTORS
-
-    parser.add_argument("--executor", default="processes", choices=EXECUTORS, help="where episodes run (default: a local process pool)")
-    parser.add_argument("--workers", "--jobs", type=int, default=None, dest="workers", help="worker processes (default: all cores)")
-    parser.add_argument("--address", default=None, help="a running dask scheduler (tcp://HOST:PORT) or ray cluster (HOST:PORT)")
-    add_mixed_environment_argument(parser)
-
-
-def add_mixed_environment_argument(parser: argparse.ArgumentParser) -> None:
-    """``--allow-numeric-env-mismatch`` (sweep, robustness, suite, report; docs/determinism.md)."""
-    from furuta_bench.execution.results import ALLOW_MIXED_FLAG
-
-    parser.add_argument(
-        ALLOW_MIXED_FLAG,
-        action="store_true",
-        dest="allow_mixed_env",
-        help="accept results of another numeric environment in the same folder or comparison (their bits differ)",
-    )
 
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
@@ -62,9 +41,10 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
 
 def command(args: argparse.Namespace) -> int:
     """Run the sweep for parsed arguments; ConfigError propagates (the caller prints it, exit 2)."""
-    from furuta_bench.commands.cli import _scenario_id, parse_set_arguments
+    from furuta_bench.commands.cli import parse_set_arguments
     from furuta_bench.execution.sweeps.engine import run_sweep
     from furuta_bench.execution.sweeps.grid import SweepDefinition, build_episodes, load_sweep_file, parse_grid
+    from furuta_bench.sim.scenarios import scenario_id
 
     if args.file is not None:
         definition = load_sweep_file(args.file)
@@ -74,7 +54,7 @@ def command(args: argparse.Namespace) -> int:
         if args.seeds is not None and args.seeds < 1:
             raise ConfigError(f"--seeds: expected a whole number >= 1, got {args.seeds}")
         definition = SweepDefinition(
-            scenarios=tuple(_scenario_id(args.plant, s) for s in args.scenario),
+            scenarios=tuple(scenario_id(args.plant, s) for s in args.scenario),
             controllers=tuple(args.controller),
             grid=parse_grid(args.grid),
             seeds=tuple(range(args.seeds if args.seeds is not None else 1)),
@@ -82,7 +62,7 @@ def command(args: argparse.Namespace) -> int:
         )
     episodes = build_episodes(definition)
     if args.rerun:
-        from furuta_bench.reporting.viz.recording import require_rerun
+        from furuta_bench.outputs.recording import require_rerun
 
         require_rerun()
     try:

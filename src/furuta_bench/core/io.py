@@ -24,6 +24,9 @@ import numpy as np
 
 from furuta_bench.core.errors import ConfigError
 
+SCHEMA_VERSION = 2
+"""Version of the layout of metrics.json, trajectory.json, suite.json (1: the first wave's, unversioned)."""
+
 __all__ = [
     "OutputError",
     "ensure_output_dir",

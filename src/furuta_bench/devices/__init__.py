@@ -21,9 +21,10 @@ __all__ = ["Channel", "Device", "DisturbanceChannel", "JointCodec", "Watchdog", 
 def _registry() -> dict[str, Device]:
     devices: dict[str, Device] = {}
     for info in sorted(pkgutil.walk_packages(__path__, prefix=f"{__name__}."), key=lambda i: i.name):
-        if info.name.rsplit(".", 1)[-1].startswith("_") or info.name == f"{__name__}.base":
+        below = info.name.removeprefix(f"{__name__}.")  # furuta.qube, nxt.device, ...
+        if below.rsplit(".", 1)[-1].startswith("_") or below == "base":
             continue
-        module = importlib.import_module(info.name)
+        module = importlib.import_module(f"{__name__}.{below}")
         device = getattr(module, "DEVICE", None)
         if isinstance(device, Device):
             if device.name in devices:

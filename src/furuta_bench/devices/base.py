@@ -16,14 +16,16 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Mapping
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
-import mujoco
 import numpy as np
 
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.events import Status
 from furuta_bench.core.frozen import FrozenMap, freeze
+
+if TYPE_CHECKING:  # MuJoCo loads on first use, so importing a device record (or furuta_bench) stays light
+    import mujoco
 
 __all__ = [
     "Channel",
@@ -134,6 +136,8 @@ class JointCodec:
     joints: tuple[str, ...]
 
     def bind(self, model: mujoco.MjModel) -> _BoundJoints:
+        import mujoco
+
         ids = []
         for name in self.joints:
             joint_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)

@@ -33,7 +33,12 @@ import pathlib
 import shutil
 from collections.abc import Mapping
 
-from furuta_bench.core.io import json_safe, remove_stale_temporaries, safe_name
+from furuta_bench.core.io import (
+    SCHEMA_VERSION,  # written into every results file, trajectories included
+    json_safe,
+    remove_stale_temporaries,
+    safe_name,
+)
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -53,9 +58,6 @@ __all__ = [
 
 ALLOW_MIXED_FLAG = "--allow-numeric-env-mismatch"
 """The flag that lets one folder (resume) or one comparison hold results of two numeric environments."""
-
-SCHEMA_VERSION = 2
-"""Version of the layout of metrics.json, trajectory.json, suite.json (1: the first wave's, unversioned)."""
 
 _STAGING, _REPLACED = ".staging-", ".replaced-"
 

@@ -221,14 +221,14 @@ def run_episode(
                 log(f"  video skipped: {errors[name]}")
 
     if plot:
-        from furuta_bench.reporting.viz.plots import plot_run
+        from furuta_bench.outputs.plots import plot_run
 
         attempt("plot", lambda: plot_run(trajectory, staging / "plot.png", scenario=episode.scenario))
     if rerun:
 
         def recording() -> pathlib.Path:
             from furuta_bench.devices.mjcf import load_model
-            from furuta_bench.reporting.viz.recording import write_run_recording
+            from furuta_bench.outputs.recording import write_run_recording
 
             model, _ = load_model(episode.scenario.plant, episode.scenario.true_params())
             return write_run_recording(staging / "run.rrd", trajectory, model, recording_id=episode.directory_name)
@@ -239,7 +239,7 @@ def run_episode(
             log(f"  rendering video.mp4 ({trajectory.t[-1]:.0f} s of simulation) ...")
 
         def rendering() -> pathlib.Path:
-            from furuta_bench.reporting.viz.video import render_video
+            from furuta_bench.outputs.video import render_video
 
             return render_video(staging, staging / "video.mp4")
 

@@ -284,7 +284,7 @@ class FurutaBenchEnv(gymnasium.Env):
             try:
                 renderer = mujoco.Renderer(model, height=self.height, width=self.width)
             except Exception as error:  # noqa: BLE001  (GLFW, EGL and PyOpenGL each fail their own way)
-                from furuta_bench.reporting.viz.gl import RenderingUnavailable
+                from furuta_bench.outputs.gl import RenderingUnavailable
 
                 raise RenderingUnavailable(
                     f"render_mode='rgb_array' needs MUJOCO_GL=egl or osmesa set before mujoco is imported ({type(error).__name__}: {error})"

@@ -1,3 +1,3 @@
-"""What is made from saved results, never from a live run: the web pages, the comparison of two folders,
-plots, rerun recordings and videos.
+"""What is made from saved result folders, never from a live run: the static web pages (one per folder and per
+episode), the comparison of two folders, and the shared page pieces.
 """

@@ -16,13 +16,13 @@ steps (``parse_set_arguments``, ``get_scenario(...).with_settings``, ``ctrl.`` o
 rebuild the episode's key (scenario data hash, controller, options, seed): then the command runs
 the same episode, and determinism gives the same metrics. A robustness signal perturbation
 (velocity or voltage noise, actuator lag) is given as ``--perturb KEY=VALUE`` where ``run`` has
-that option (:mod:`furuta_bench.commands.perturb_option`); added torque pulses have no ``run`` option: such
+that option (:mod:`furuta_bench.execution.perturb_option`); added torque pulses have no ``run`` option: such
 a command is marked unverified, with the reason.
 
 **Pages** (:func:`write_episode_pages`): ``DIR/episodes/<episode-folder>.html``, so the result
 folders themselves are never written to. A page shows the deterministic metrics (the
 machine-dependent ones apart), the settings, the plot (the episode's ``plot.png``; without one a
-plot is drawn from ``trajectory.npz`` by :func:`furuta_bench.reporting.viz.plots.plot_run` into
+plot is drawn from ``trajectory.npz`` by :func:`furuta_bench.outputs.plots.plot_run` into
 ``DIR/episodes/<episode-folder>.png``), the video (``video.mp4``), the reproducing command, and the
 ``rerun`` command and a file link for ``run.rrd``. All links are relative: the pages open from the
 disk with no server and make no network request.
@@ -233,22 +233,21 @@ def _cli_parser():
 def _rebuilt_key(argv: Sequence[str]) -> str:
     """The key of the episode ``furuta-bench ARGV`` runs, found by the same steps as the CLI's ``run``
     (parse the arguments, apply the settings, take the ``ctrl.`` options), without running it."""
-    from furuta_bench.commands.cli import _scenario_id
-    from furuta_bench.commands.perturb_option import with_perturbation
     from furuta_bench.core.set_arguments import parse_set_arguments
+    from furuta_bench.execution.perturb_option import with_perturbation
     from furuta_bench.execution.suite import Episode
-    from furuta_bench.sim.scenarios import get_scenario
+    from furuta_bench.sim.scenarios import get_scenario, scenario_id
 
     args = _cli_parser().parse_args(list(argv))
     settings = parse_set_arguments(args.set)
-    scenario = get_scenario(_scenario_id(args.plant, args.scenario)).with_settings(settings)
+    scenario = get_scenario(scenario_id(args.plant, args.scenario)).with_settings(settings)
     options = {k.removeprefix("ctrl."): v for k, v in settings.items() if k.startswith("ctrl.")}
     episode, _ = with_perturbation(Episode(scenario, args.controller[0], args.seed, options, settings), None, getattr(args, "perturb", None) or [])
     return episode.key
 
 
 def run_takes_perturb() -> bool:
-    """Whether this ``furuta-bench run`` takes ``--perturb`` (:mod:`furuta_bench.commands.perturb_option`)."""
+    """Whether this ``furuta-bench run`` takes ``--perturb`` (:mod:`furuta_bench.execution.perturb_option`)."""
     _, unknown = _cli_parser().parse_known_args(["run", "--controller", "x", "--scenario", "x", "--perturb", "actuator_response=1"])
     return "--perturb" not in unknown
 
@@ -332,7 +331,7 @@ def _plot_for(episode: SavedEpisode, pages: pathlib.Path, scenario, draw: bool) 
         return drawn
     if not draw:
         return None
-    from furuta_bench.reporting.viz.plots import plot_run
+    from furuta_bench.outputs.plots import plot_run
     from furuta_bench.sim.trajectory import Trajectory
 
     return plot_run(Trajectory.load(episode.folder), drawn, scenario=scenario)
@@ -415,8 +414,8 @@ def _settings_rows(metrics: Mapping) -> dict[str, object]:
 
 def write_episode_pages(directory: pathlib.Path, episodes: Sequence[SavedEpisode], *, draw: bool = True) -> dict[str, pathlib.Path]:
     """Write ``DIR/episodes/<folder>.html`` for each episode; returns folder name -> page path."""
-    from furuta_bench.commands.cli import rerun_command
     from furuta_bench.core.io import ensure_output_dir
+    from furuta_bench.outputs.recording import rerun_command
 
     pages = ensure_output_dir(pathlib.Path(directory) / EPISODE_PAGES)
     rerun = rerun_command()

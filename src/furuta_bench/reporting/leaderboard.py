@@ -198,7 +198,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
         help=f"comparison: at most this many overlay plots, differing first (default {DEFAULT_OVERLAYS})",
     )
     parser.add_argument("--no-draw", action="store_true", help="do not draw plots from trajectory.npz for episodes saved without plot.png")
-    from furuta_bench.commands.sweep import add_mixed_environment_argument
+    from furuta_bench.execution.arguments import add_mixed_environment_argument
 
     add_mixed_environment_argument(parser)
     return parser

@@ -525,3 +525,12 @@ def get_scenario(name: str) -> Scenario:
     if name not in scenarios:
         raise ConfigError(f"unknown scenario {name!r}; expected one of: {', '.join(scenarios)}")
     return scenarios[name]
+
+
+def scenario_id(plant: str | None, scenario: str) -> str:
+    """The full id a command line names: ``PLANT/NAME``, ``FILE.toml:NAME``, or ``NAME`` with ``--plant PLANT``."""
+    if "/" in scenario or ".toml:" in scenario:
+        return scenario
+    if plant is None:
+        raise ConfigError(f"--scenario {scenario!r}: give --plant too, or a full id such as qube/{scenario}")
+    return f"{plant}/{scenario}"

@@ -81,7 +81,7 @@ class Trajectory:
         wrapped to [-pi, pi): the pendulum from upright) and the column names ``x_columns``,
         ``y_columns``, ``u_columns`` (string arrays, loadable without pickle).
         """
-        from furuta_bench.execution.results import SCHEMA_VERSION
+        from furuta_bench.core.io import SCHEMA_VERSION
 
         directory = pathlib.Path(directory)
         try:

@@ -241,7 +241,7 @@ def plot_result(result: ILCResult, path: pathlib.Path) -> pathlib.Path:
 
 def record_result(result: ILCResult, path: pathlib.Path) -> pathlib.Path:
     """A rerun recording: every trial on its own timeline ``trial_NNN``, and ``||e_k||`` on ``trial``."""
-    from furuta_bench.reporting.viz.recording import require_rerun, write_recording
+    from furuta_bench.outputs.recording import require_rerun, write_recording
 
     require_rerun()
 

@@ -26,8 +26,8 @@ import numpy as np
 
 from furuta_bench.devices.furuta.conventions import wrap_to_pi
 from furuta_bench.devices.nxt.dynamics import document_state_space
-from furuta_bench.devices.nxt.fidelity import mujoco_linearization, reduced_pitch_wheel, run_analytic, run_mujoco
 from furuta_bench.devices.nxt.params import NXTWAY_GS
+from furuta_bench.sim.fidelity.nxt import mujoco_linearization, reduced_pitch_wheel, run_analytic, run_mujoco
 from furuta_bench.sim.runner import run
 from furuta_bench.sim.scenarios import Scenario, get_scenario
 from furuta_bench.studies.reproduce import Column, Experiment, Row

@@ -394,8 +394,7 @@ def run_robustness(
     allow_mixed_env: bool = False,
 ) -> dict:
     """Run (or resume) the study and write ``robustness.json/.csv/.md`` (+ plots); returns the JSON data."""
-    from furuta_bench.core.io import write_atomic, write_json_atomic
-    from furuta_bench.execution.results import SCHEMA_VERSION
+    from furuta_bench.core.io import SCHEMA_VERSION, write_atomic, write_json_atomic
     from furuta_bench.execution.sweeps.engine import run_sweep
 
     started = time.perf_counter()
@@ -447,7 +446,7 @@ def run_robustness(
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
     """The arguments of ``furuta-bench robustness`` (on ``parser``, e.g. a CLI sub-command's)."""
-    from furuta_bench.commands.sweep import add_executor_arguments
+    from furuta_bench.execution.arguments import add_executor_arguments
 
     parser = parser or argparse.ArgumentParser(prog="furuta-bench robustness", description=__doc__.split("\n\n")[0])
     parser.add_argument("--plant", required=True, help="device name (qube, srv02)")

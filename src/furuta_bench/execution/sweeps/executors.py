@@ -51,7 +51,7 @@ if TYPE_CHECKING:
     from furuta_bench.execution.sweeps.work import Outcome, Task
 
 # furuta_bench.execution.sweeps.work (the runner, MuJoCo) is imported where episodes run, so that building
-# the command line (add_executor_arguments reads EXECUTORS) loads no simulator.
+# the command line (execution.arguments.add_executor_arguments reads EXECUTORS) loads no simulator.
 
 __all__ = [
     "EXECUTORS",

@@ -1,6 +1,6 @@
 """Fidelity of any device's analytic models against its MuJoCo model, through the Plant protocol.
 
-The Furuta plants have their own detailed report (:mod:`furuta_bench.devices.furuta.fidelity`: free swings,
+The Furuta plants have their own detailed report (:mod:`furuta_bench.sim.fidelity.furuta`: free swings,
 chirp, PRBS, Jacobians against ``mjd_transitionFD``). Every other device with analytic models
 gets this one: open-loop episodes with piecewise-constant voltages (held for 10 ms) from the
 device's rest state, run on :class:`~furuta_bench.sim.plant.MujocoPlant` and on
@@ -15,8 +15,8 @@ import dataclasses
 import mujoco
 import numpy as np
 
+from furuta_bench.core.series import Series
 from furuta_bench.devices import get_device
-from furuta_bench.reporting.viz.recording import Series
 from furuta_bench.sim.plant import AnalyticPlant, MujocoPlant
 
 __all__ = ["HOLD", "TARGET_MAX_ERROR_1S", "DeviceEpisode", "default_device_episodes", "DeviceFidelityReport", "run_device_fidelity"]
@@ -123,12 +123,17 @@ class DeviceFidelityReport:
         return series, views
 
 
-def run_device_fidelity(plant: str, *, overrides=None, episodes: list[DeviceEpisode] | None = None) -> DeviceFidelityReport:
-    """Every episode on MuJoCo and on each analytic variant of the device."""
+def run_device_fidelity(plant: str, *, overrides=None, model_overrides=None, episodes: list[DeviceEpisode] | None = None) -> DeviceFidelityReport:
+    """Every episode on MuJoCo and on each analytic variant of the device.
+
+    ``overrides`` change the parameters of both sides (a different plant, still modelled exactly);
+    ``model_overrides`` those of the analytic models only (a wrong model: what a mismatched prior costs).
+    """
     device = get_device(plant)
     params = device.params.replace(dict(overrides or {}))
+    model_params = params.replace(dict(model_overrides or {}))
     mj = MujocoPlant(plant, params)
-    models = {variant: AnalyticPlant(plant, params, variant=variant, timestep=mj.timestep) for variant in device.analytic_variants}
+    models = {variant: AnalyticPlant(plant, model_params, variant=variant, timestep=mj.timestep) for variant in device.analytic_variants}
     x0 = np.asarray(device.initial_state({}), dtype=float)
     episodes = default_device_episodes(plant) if episodes is None else episodes
     n_pos = device.n_state // 2

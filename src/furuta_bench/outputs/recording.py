@@ -12,15 +12,17 @@ poses (replayed through MuJoCo) so the pendulum moves in the viewer.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import pathlib
+import shutil
+import sys
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.io import write_atomic
+from furuta_bench.core.series import Series
 
 __all__ = [
     "RERUN_INSTALL_HINT",
@@ -41,17 +43,6 @@ def _moving_bodies(model) -> tuple[str, ...]:
 
     names = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in range(1, model.nbody))
     return tuple(name for name in names if name)
-
-
-@dataclasses.dataclass(frozen=True)
-class Series:
-    """One scalar time series: entity path, times (s), values, display name and RGB colour."""
-
-    path: str
-    times: np.ndarray
-    values: np.ndarray
-    name: str
-    color: tuple[int, int, int]
 
 
 def require_rerun():
@@ -271,3 +262,11 @@ def write_run_recording(path: str | os.PathLike, trajectory, model, *, recording
         _send_series(rr, recording, series)
 
     return write_recording(path, application_id="furuta_bench", recording_id=recording_id, blueprint=blueprint, log=log)
+
+
+def rerun_command() -> str:
+    """How to start the rerun viewer from here: ``rerun`` if on PATH, else the venv's own."""
+    beside_python = pathlib.Path(sys.executable).parent / "rerun"
+    if shutil.which("rerun") or not beside_python.exists():
+        return "rerun"
+    return str(beside_python)

@@ -1,7 +1,7 @@
 """MP4 videos of a saved trajectory, rendered off-screen and encoded in-process with PyAV.
 
-:func:`render_video` starts ``python -m furuta_bench.reporting.viz.video`` in a child process with the
-``MUJOCO_GL`` backend that :mod:`furuta_bench.reporting.viz.gl` found, so the parent (which has
+:func:`render_video` starts ``python -m furuta_bench.outputs.video`` in a child process with the
+``MUJOCO_GL`` backend that :mod:`furuta_bench.outputs.gl` found, so the parent (which has
 imported mujoco for physics) never needs GL. The child replays the trajectory's states
 (``qpos`` from ``x``, ``mj_kinematics``, ``mujoco.Renderer``) at the video's frame rate and
 writes H.264 through PyAV (no system ffmpeg needed). The file appears atomically.
@@ -16,7 +16,7 @@ import subprocess
 import sys
 
 from furuta_bench.core.errors import ConfigError
-from furuta_bench.reporting.viz.gl import choose_backend
+from furuta_bench.outputs.gl import choose_backend
 
 __all__ = ["VIDEO_INSTALL_HINT", "render_video", "main"]
 
@@ -49,7 +49,7 @@ def render_video(
         sys.executable,
         "-P",
         "-m",
-        "furuta_bench.reporting.viz.video",
+        "furuta_bench.outputs.video",
         str(trajectory_dir),
         str(out_path),
         "--camera",
@@ -119,7 +119,7 @@ def _encode(frames, temp: pathlib.Path, *, fps: int, width: int, height: int) ->
 
 def main(argv=None) -> int:
     """Child-process entry point (``MUJOCO_GL`` is already set by the parent)."""
-    parser = argparse.ArgumentParser(prog="python -m furuta_bench.reporting.viz.video")
+    parser = argparse.ArgumentParser(prog="python -m furuta_bench.outputs.video")
     parser.add_argument("trajectory_dir", type=pathlib.Path)
     parser.add_argument("out_path", type=pathlib.Path)
     parser.add_argument("--camera", default=None, help="MJCF camera (default: the device's)")

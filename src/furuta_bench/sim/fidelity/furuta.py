@@ -21,10 +21,10 @@ import scipy.integrate
 import scipy.signal
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.series import Series
 from furuta_bench.devices.furuta.dynamics import UPRIGHT, VARIANTS, FurutaDynamics
 from furuta_bench.devices.furuta.params import FurutaParams, params_for
 from furuta_bench.devices.mjcf import ModelOptions, load_model
-from furuta_bench.reporting.viz.recording import Series
 from furuta_bench.sim.plant import MujocoPlant
 
 __all__ = [

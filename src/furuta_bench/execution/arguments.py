@@ -1,0 +1,33 @@
+"""Command-line arguments shared by every command that runs or compares episodes (sweep, robustness, suite, report).
+
+They live with the executors and the result folders they configure, so a command, a study's own parser or a
+report page builds them without importing another command.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["add_executor_arguments", "add_mixed_environment_argument"]
+
+
+def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--executor``, ``--workers`` (alias ``--jobs``) and ``--address`` (shared with ``robustness``)."""
+    from furuta_bench.execution.sweeps.executors import EXECUTORS
+
+    parser.add_argument("--executor", default="processes", choices=EXECUTORS, help="where episodes run (default: a local process pool)")
+    parser.add_argument("--workers", "--jobs", type=int, default=None, dest="workers", help="worker processes (default: all cores)")
+    parser.add_argument("--address", default=None, help="a running dask scheduler (tcp://HOST:PORT) or ray cluster (HOST:PORT)")
+    add_mixed_environment_argument(parser)
+
+
+def add_mixed_environment_argument(parser: argparse.ArgumentParser) -> None:
+    """``--allow-numeric-env-mismatch`` (sweep, robustness, suite, report; docs/determinism.md)."""
+    from furuta_bench.execution.results import ALLOW_MIXED_FLAG
+
+    parser.add_argument(
+        ALLOW_MIXED_FLAG,
+        action="store_true",
+        dest="allow_mixed_env",
+        help="accept results of another numeric environment in the same folder or comparison (their bits differ)",
+    )
