@@ -1,6 +1,8 @@
 """Controller discovery: one broken third-party entry point never takes the others down."""
 
 import importlib.metadata
+import json
+import re
 
 import pytest
 
@@ -98,3 +100,46 @@ def test_furuta_bench_list_shows_a_broken_controller_and_goes_on(extra_entry_poi
     assert len(broken) == 1 and "ModuleNotFoundError: No module named 'no_such_module_xyz'" in broken[0]
     assert any(line.split()[:1] == ["lqr"] for line in out.splitlines())
     assert "qube/balance-v1" in out.split("scenarios")[-1]  # the listing went on past the controllers
+
+
+# -- MODULE:FACTORY, the documented way to run an installed module's controller ------------------------
+
+
+def test_module_factory_loads_the_installed_module_and_hashes_its_source():
+    import hashlib
+    import pathlib
+
+    import furuta_controllers.lqr
+    from furuta_bench.execution.controller_specs import resolve_controller
+
+    spec = resolve_controller("furuta_controllers.lqr:make_lqr")
+    assert spec.factory is furuta_controllers.lqr.make_lqr and spec.name == "furuta_controllers.lqr:make_lqr"
+    assert spec.source_sha256 == hashlib.sha256(pathlib.Path(furuta_controllers.lqr.__file__).read_bytes()).hexdigest()
+
+
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("no_such_module_here:make", "cannot import module 'no_such_module_here': ModuleNotFoundError"),
+        ("furuta_controllers.lqr:no_such_factory", "furuta_controllers.lqr has no 'no_such_factory'"),
+        ("furuta_controllers.lqr:__doc__", "is not callable"),
+        ("furuta_controllers.lqr:not-a-name", "is not a Python name"),
+    ],
+)
+def test_a_bad_module_factory_is_one_line(spec, message):
+    from furuta_bench.execution.controller_specs import resolve_controller
+
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        resolve_controller(spec)
+
+
+def test_furuta_bench_run_takes_a_module_factory(tmp_path):
+
+    from furuta_bench.commands.cli import main
+
+    argv = ["run", "--scenario", "qube/balance-v1", "--controller", "furuta_controllers.lqr:make_lqr", "--set", "duration=5", "--out", str(tmp_path)]
+    assert main(argv) == 0  # balanced: the module's factory really ran
+    (folder,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    assert folder.name.startswith("qube__balance-v1__furuta_controllers.lqr_make_lqr-")
+    metrics = json.loads((folder / "metrics.json").read_text())
+    assert metrics["controller"] == "furuta_controllers.lqr:make_lqr" and metrics["success"] is True

@@ -1,5 +1,7 @@
 """System identification (seed 002 Algorithm 1): exact on noise-free data, bounded on the plant."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -97,3 +99,15 @@ def test_the_study_refuses_a_plant_without_calibration_settings():
 def test_cli_identify_refuses_an_amplitude_that_trips_the_arm(tmp_path, capsys):
     assert main(["identify", "--plant", "qube", "--amplitude", "6", "--out", str(tmp_path)]) == 2
     assert "lower the amplitude" in capsys.readouterr().err
+
+
+def test_furuta_bench_identify_end_to_end(tmp_path, capsys):
+    """The whole command on the SRV02 with a short experiment: report, model file and validation plot."""
+    assert main(["identify", "--plant", "srv02", "--duration", "10", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("# Identification of the srv02 plant (seed 002 Algorithm 1)")
+    model = json.loads((tmp_path / "identified_model.json").read_text())
+    assert model["ground_truth"]["upright_poles"]["max_rel_error"] < 0.05  # a 10 s PRBS still finds the poles
+    report = (tmp_path / "report.md").read_text()
+    assert "## Identified model against the true plant's linearisation" in report and report.strip() in printed  # the file is what it printed
+    assert (tmp_path / "validation.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
