@@ -244,8 +244,8 @@ def test_the_scan_covers_both_packages_and_sees_the_cli_use_the_studies():
 # -- the rules ----------------------------------------------------------------------------
 
 LAYERS = ("core", "devices", "sim", "outputs", "execution", "reporting", "gym", "studies", "commands")
-TOP = ("furuta_bench", "furuta_bench.__main__", "furuta_bench.testing")
-"""The package's own entry points: the lazy Python API, ``python -m furuta_bench`` and the contestants' check."""
+TOP = ("furuta_bench", "furuta_bench.__main__", "furuta_bench.testing", "furuta_bench.device_check")
+"""The package's own entry points: the lazy Python API, ``python -m furuta_bench``, the contestants' and the devices' checks."""
 CORE_AT_TOP = ("furuta_bench.interfaces",)
 """The contestants' contract keeps its short public path; it is core (it imports nothing above core)."""
 KNOWN_BACK_EDGES = {

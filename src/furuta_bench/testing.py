@@ -20,11 +20,12 @@ import math
 
 import numpy as np
 
+from furuta_bench.device_check import check_device  # noqa: E402  (the devices' check, beside the controllers')
 from furuta_bench.devices import get_device
 from furuta_bench.interfaces import ControllerContext, ControllerFactory
 from furuta_bench.sim.references import Step
 
-__all__ = ["default_context", "measurement_sequence", "check_controller"]
+__all__ = ["default_context", "measurement_sequence", "check_controller", "check_device"]
 
 
 def default_context(plant: str = "qube", control_period: float = 0.01) -> ControllerContext:
