@@ -36,7 +36,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 SOURCE_FOLDERS = {"furuta_bench": ROOT / "src" / "furuta_bench", "furuta_controllers": ROOT / "src" / "furuta_controllers"}
 
 JUDGE_MAY_NOT_IMPORT = ("furuta_controllers", "furuta_bench.studies")
-JUDGE_EXEMPT = ("src/furuta_bench/studies/", "src/furuta_bench/commands/cli.py")  # the layer above, and the command on top
+JUDGE_EXEMPT = ("src/furuta_bench/studies/", "src/furuta_bench/commands/")  # the studies, and the commands on top of them
 CONTESTANTS_MAY_NOT_IMPORT = (
     "furuta_bench.studies",
     "furuta_bench.sim.runner",
@@ -234,9 +234,9 @@ def test_the_scan_covers_both_packages_and_sees_the_cli_use_the_studies():
     judge, _ = scan_package("furuta_bench")
     contestants, _ = scan_package("furuta_controllers")
     assert len(source_files("furuta_bench")) > 15 and len(source_files("furuta_controllers")) > 15
-    # the CLI runs the identification study from inside a function: a lazy import the scan must see
-    cli = [i for i in judge if i.file == "src/furuta_bench/commands/cli.py" and first_match(i, JUDGE_MAY_NOT_IMPORT)]
-    assert cli, "the scan missed the CLI's lazy import of the identification study"
+    # the identify command runs the study from inside a function: a lazy import the scan must see
+    cli = [i for i in judge if i.file == "src/furuta_bench/commands/identify.py" and first_match(i, JUDGE_MAY_NOT_IMPORT)]
+    assert cli, "the scan missed the identify command's lazy import of the identification study"
     assert any(i.file.startswith("src/furuta_bench/studies/") and first_match(i, ("furuta_controllers.sysid",)) for i in judge)
     assert any(first_match(i, ("furuta_bench.interfaces",)) for i in contestants)
 

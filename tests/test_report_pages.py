@@ -181,7 +181,7 @@ def test_a_perturbed_robustness_episode_command(robustness_dir, tmp_path, browse
     write_leaderboard(robustness_dir)
     episode = next(e for e in saved_episodes(robustness_dir) if e.metrics["perturbation"])
     made = reproduction(episode)
-    if run_takes_perturb():  # cli.py wired furuta-bench run --perturb: the command is checked and reproduces the episode
+    if run_takes_perturb():  # commands/run.py wired furuta-bench run --perturb: the command is checked and reproduces the episode
         assert made.verified and "--perturb" in made.argv
         assert cli.main([*made.argv, "--out", str(tmp_path / "again")]) in (0, 1)
         rerun = json.loads((tmp_path / "again" / episode.name / "metrics.json").read_text())
@@ -201,7 +201,7 @@ def test_a_perturbed_robustness_episode_command(robustness_dir, tmp_path, browse
 
 
 def test_run_perturb_builds_the_robustness_episode_exactly(robustness_dir, tmp_path):
-    """What ``furuta-bench run ... --perturb K=V`` does (furuta_bench.execution.perturb_option, wired in cli.py's run):
+    """What ``furuta-bench run ... --perturb K=V`` does (furuta_bench.execution.perturb_option, wired in commands/run.py):
     the study's own episode key and folder, and the same deterministic metrics."""
     episode = next(e for e in saved_episodes(robustness_dir) if e.metrics["perturbation"])
     made = reproduction(episode)

@@ -18,7 +18,13 @@ import sys
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.execution.arguments import add_executor_arguments
 
-__all__ = ["build_parser", "command"]
+__all__ = ["NAME", "ADD_PARSER", "build_parser", "command"]
+
+NAME = "sweep"
+ADD_PARSER = dict(
+    help="a grid of settings x scenarios x controllers x seeds on a process pool, Dask or Ray",
+    description=__doc__.split("\n\n")[0],
+)
 
 
 def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.ArgumentParser:
@@ -41,7 +47,7 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
 
 def command(args: argparse.Namespace) -> int:
     """Run the sweep for parsed arguments; ConfigError propagates (the caller prints it, exit 2)."""
-    from furuta_bench.commands.cli import parse_set_arguments
+    from furuta_bench.core.set_arguments import parse_set_arguments
     from furuta_bench.execution.sweeps.engine import run_sweep
     from furuta_bench.execution.sweeps.grid import SweepDefinition, build_episodes, load_sweep_file, parse_grid
     from furuta_bench.sim.scenarios import scenario_id

@@ -1,0 +1,69 @@
+"""``furuta-bench list``: the plants, the controllers (or one controller's options) and the scenarios."""
+
+from __future__ import annotations
+
+import argparse
+
+from furuta_bench.devices import all_devices
+
+__all__ = ["NAME", "ADD_PARSER", "build_parser", "command"]
+
+NAME = "list"
+ADD_PARSER = dict(help="list plants, controllers and scenarios")
+"""The subcommand's name, help and description in the CLI's table."""
+
+
+def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    parser.add_argument("--controller", default=None, metavar="NAME", help="describe one controller's options (types, defaults, docs)")
+    return parser
+
+
+def command(args: argparse.Namespace) -> int:
+    from furuta_bench.execution.registry import controller_statuses
+    from furuta_bench.sim.scenarios import builtin_scenarios
+
+    if args.controller:
+        return describe_controller(args.controller)
+    print("plants:")
+    for name, device in all_devices().items():
+        print(f"  {name:10s} {device.describe()}")
+    print("controllers (options: furuta-bench list --controller NAME):")
+    for name, status in controller_statuses().items():
+        if status.error is not None:
+            print(f"  {name:22s} BROKEN: {status.error}")
+            continue
+        doc = (status.factory.__doc__ or "").strip().splitlines()
+        print(f"  {name:22s} {doc[0] if doc else ''}")
+    print("scenarios (--seed changes only those marked 'seeded': the others have no noise):")
+    for name, scenario in builtin_scenarios().items():
+        seeded = " [seeded]" if getattr(scenario.sensor, "angle_noise_std", 0.0) or _has_noise(scenario.sensor) else ""
+        print(f"  {name:28s} {scenario.description}{seeded}")
+    return 0
+
+
+def _has_noise(sensor) -> bool:
+    """Whether a sensor spec draws random numbers (any field named *noise* or *std* above 0)."""
+    import dataclasses
+
+    return any(
+        ("noise" in f.name or f.name.endswith("_std")) and isinstance(getattr(sensor, f.name), (int, float)) and getattr(sensor, f.name) > 0
+        for f in dataclasses.fields(sensor)
+    )
+
+
+def describe_controller(name: str) -> int:
+    from furuta_bench.core.options import describe_settings, format_options
+    from furuta_bench.execution.controller_specs import resolve_controller
+    from furuta_bench.interfaces import supports_of
+
+    spec = resolve_controller(name)
+    doc = (spec.factory.__doc__ or "").strip()
+    print(f"{spec.name}: {doc.splitlines()[0] if doc else '(no description)'}")
+    print(f"  supports: {supports_of(spec.factory).describe()}")
+    settings_type = getattr(spec.factory, "settings_type", None)
+    if settings_type is None:
+        print("  options: not declared (the factory checks --set ctrl.X itself)")
+        return 0
+    infos = describe_settings(settings_type)
+    print(format_options(infos) if infos else "  no options")
+    return 0
