@@ -100,7 +100,7 @@ def _suite_findings(rows: list[dict]) -> str:
             f"ctrl.kf_q_dtheta=1 --set ctrl.kf_q_dalpha=1`) reject the same flicks (max |alpha| {tuned_alpha:.3f} rad, one more",
             "episode of this generator). `mpc_disturbance` (seed 002's disturbance estimator, the same Table IV weights) fails",
             "the same way on the flicks and on the larger input pulses. Seed 000's Case A trips the arm: `docs/reproduction.md`",
-            "has its rows (issue 22 finds that our Hessian Omega loses its precision to round-off; the row is under revision).",
+            "has its rows (our Hessian Omega loses its precision to round-off there; the row is under revision).",
         ]
     )
 

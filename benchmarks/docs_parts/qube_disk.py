@@ -185,7 +185,7 @@ def _controllers(check: bool) -> str:
         "",
         "**Ultimate gain** of the sampled P loop (prior model, ZOH), `ultimate_gain(prior, T)`: Ku = "
         + " / ".join(f"{g.Ku:.4g}" for g in gains.values())
-        + f" V/rad at 1 / 10 / 100 ms (issue 11: 84 / 8.5 / 1.0), Tu = {gains[1e-2].Tu:.4g} s at 10 ms.",
+        + f" V/rad at 1 / 10 / 100 ms (expected from the linear model: 84 / 8.5 / 1.0), Tu = {gains[1e-2].Tu:.4g} s at 10 ms.",
     ]
     return "\n".join(lines)
 

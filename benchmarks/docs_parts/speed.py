@@ -63,16 +63,16 @@ def _rows(machine: pathlib.Path) -> list[tuple[str, str, str, str]]:
         (
             "bare RK4 loop, simulated time / wall time (10 s simulated)",
             _cell(None if bare is None else 10.0 / bare, ".0f"),
-            "150 (issue 12)",
+            "150",
             "runner_and_render.json",
         ),
         (
             "NXT servo-LQR episode / bare loop, medians",
             _cell(_ratio(nxt, "test_nxt_runner_servo_lqr_episode", "test_nxt_bare_mj_step_loop"), ".2f"),
-            "<= 1.3 (issue 12)",
+            "<= 1.3",
             "nxt.json",
         ),
-        ("the same, paired per round", _cell(nxt_paired.get("servo_lqr_ratio_median"), ".2f"), "<= 1.3 (issue 12)", "nxt.json"),
+        ("the same, paired per round", _cell(nxt_paired.get("servo_lqr_ratio_median"), ".2f"), "<= 1.3", "nxt.json"),
         (
             "NXT episode's physics alone / bare loop",
             _cell(_ratio(nxt, "test_nxt_physics_of_the_servo_lqr_episode", "test_nxt_bare_mj_step_loop"), ".2f"),
