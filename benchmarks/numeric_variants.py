@@ -81,7 +81,7 @@ def _run(first: str, variant: dict[str, str], exec_rule: bool) -> dict:
     env.update(variant, FURUTA_BENCH_QUIET_NUMERIC_ENV="1")
     code = _CHILD.format(first=first)
     if exec_rule:  # the CLI's rule: exec once in the pinned environment when started outside it
-        code = "from furuta_bench import numeric_env as _n\n_n.exec_pinned_if_needed()\n" + code
+        code = "from furuta_bench.core import numeric_env as _n\n_n.exec_pinned_if_needed()\n" + code
     done = subprocess.run([sys.executable, "-c", code, json.dumps(CASES)], env=env, capture_output=True, text=True, timeout=900, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 

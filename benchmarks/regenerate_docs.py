@@ -155,14 +155,14 @@ def _fidelity(check: bool) -> str:
 
 
 def _reproduction(check: bool) -> str:
-    from furuta_bench.studies.reproduce import PAPERS, _plot, markdown, reproduce
+    from furuta_bench.studies.reproduce import PAPERS, markdown, plot_figures, reproduce
 
     figures: dict = {}
     rows = reproduce(PAPERS, 0, figures)
     with tempfile.TemporaryDirectory(prefix="furuta-docs-figures-") as tmp:
-        names = [p.name for p in _plot(figures, pathlib.Path(tmp))]
+        names = [p.name for p in plot_figures(figures, pathlib.Path(tmp))]
         if not check:  # the committed figures are redrawn with the text
-            _plot(figures, DOCS / "figures")
+            plot_figures(figures, DOCS / "figures")
     return markdown(rows, names)
 
 

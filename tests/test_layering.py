@@ -367,3 +367,20 @@ def test_importing_every_contestant_module_loads_no_plant_runner_or_study():
     assert "furuta_controllers.sysid.identify" in loaded and "furuta_controllers.lqr" in loaded, loaded
     problems = [module for module in loaded if matches(module, CONTESTANTS_MAY_NOT_IMPORT)]
     assert not problems, "importing the contestants loads " + _report(problems)
+
+
+def test_no_private_name_is_imported_from_another_module():
+    """``from furuta_bench.x import _helper`` couples two modules through a name that promises nothing:
+    make it public (and documented) or keep it in its module. Checked over both packages, the tests and the benchmarks."""
+    imports = scan_package("furuta_bench")[0] + scan_package("furuta_controllers")[0]
+    for folder in ("tests", "benchmarks"):
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            imports += scan_source(path.read_text(encoding="utf-8"), path.relative_to(ROOT).as_posix(), f"{folder}.{path.stem}")[0]
+    private = sorted(
+        f"{i.file}:{i.line}: imports {i.module}.{name}"
+        for i in imports
+        if i.module.split(".")[0] in SOURCE_FOLDERS
+        for name in i.names
+        if name.startswith("_") and not name.startswith("__")
+    )
+    assert not private, "private names used across modules:\n" + _report(private)

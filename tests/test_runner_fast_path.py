@@ -19,7 +19,7 @@ from furuta_bench.sim.plant import MujocoPlant
 from furuta_bench.sim.runner import command_error, disturbance_profiles, run
 from furuta_bench.sim.scenarios import get_scenario
 from furuta_controllers.lqr import make_lqr
-from furuta_controllers.nxt.estimator import KalmanSettings, NXTKalman, _innovation
+from furuta_controllers.nxt.estimator import KalmanSettings, NXTKalman, innovation
 from furuta_controllers.nxt.model import PWM_FULL_SCALE, prior_model, pwm_volts
 
 C = np.array([[1.0, -1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 1.0]])
@@ -32,7 +32,7 @@ def test_the_innovation_in_floats_is_bit_identical_to_the_matrix_product():
         measured = (float(rng.standard_normal()), -0.0 if rng.random() < 0.1 else float(rng.standard_normal()))
         with np.errstate(invalid="ignore"):  # the infinite state: 0 * inf in the product
             expected = np.array(measured) - C @ z
-            assert _innovation(measured, z, C).tobytes() == expected.tobytes(), z
+            assert innovation(measured, z, C).tobytes() == expected.tobytes(), z
 
 
 def test_a_remembered_kalman_gain_schedule_gives_the_computed_estimates():

@@ -7,7 +7,7 @@
        actuator "motor" ctrl = motor voltage in volts, limited to +-V_max
        keyframes "upright" and "hanging"; cameras "front" and "side"
 
-     Every number equals furuta_bench.params.QUBE_SERVO2 (tests/test_params_roundtrip.py reads
+     Every number equals furuta_bench.devices.furuta.params.QUBE_SERVO2 (tests/test_params.py reads
      them back from the compiled model); sources and choices are in models/README.md. Change
      parameters through furuta_bench.models.load_model(overrides=...), never by editing copies.
      Inertias are explicit (inertiafromgeom="false"): the geoms are for looks only. -->

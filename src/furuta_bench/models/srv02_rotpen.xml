@@ -4,7 +4,7 @@
      (alpha, 0 = upright, sign of seed 000 eq. (1)), actuator "motor" (ctrl = volts, +-V_max),
      keyframes "upright" and "hanging", cameras "front" and "side".
 
-     Every number equals furuta_bench.params.SRV02_ROTPEN (tests read them back); sources and
+     Every number equals furuta_bench.devices.furuta.params.SRV02_ROTPEN (tests read them back); sources and
      choices are in models/README.md. The servo stands on a pedestal so the 337 mm pendulum can
      hang freely. -->
 <mujoco model="srv02_rotpen">

@@ -78,6 +78,7 @@ __all__ = [
     "judge",
     "load_tolerances",
     "main",
+    "plot_figures",
     "reproduce",
     "write_outputs",
 ]
@@ -1032,7 +1033,8 @@ def reproduce(papers: Sequence[str] = PAPERS, seed: int = 0, figures: dict | Non
     return rows
 
 
-def _plot(figures: dict, folder: pathlib.Path) -> list[pathlib.Path]:
+def plot_figures(figures: dict, folder: pathlib.Path) -> list[pathlib.Path]:
+    """Draw every collected figure of the reproduction into ``folder`` (PNG); the paths written, in order."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -1176,7 +1178,7 @@ def write_outputs(
     out_dir.mkdir(parents=True, exist_ok=True)
     markdown_path = pathlib.Path(markdown_path) if markdown_path else out_dir / "reproduce.md"
     markdown_path.parent.mkdir(parents=True, exist_ok=True)
-    figure_paths = _plot(figures, markdown_path.parent / "figures") if figures else []
+    figure_paths = plot_figures(figures, markdown_path.parent / "figures") if figures else []
     json_path = out_dir / "reproduce.json"
     json_path.write_text(json.dumps({"rows": [r.as_dict() for r in rows]}, indent=1, allow_nan=False) + "\n")
     markdown_path.write_text(markdown(rows, [p.name for p in figure_paths]))

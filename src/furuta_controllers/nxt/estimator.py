@@ -24,7 +24,7 @@ import numpy as np
 
 from furuta_controllers.nxt.model import NXTPriorModel, zoh
 
-__all__ = ["KalmanSettings", "NXTKalman", "GyroIntegrator", "YawEstimator", "mean_motor_angle"]
+__all__ = ["KalmanSettings", "NXTKalman", "GyroIntegrator", "YawEstimator", "innovation", "mean_motor_angle"]
 
 
 def mean_motor_angle(y: np.ndarray) -> float:
@@ -125,7 +125,7 @@ class NXTKalman:
             self._ticks += 1
             if self._ticks >= self._freeze_ticks:
                 self._freeze(gain)
-        self.z = z + gain @ _innovation(measured, z, self.C)
+        self.z = z + gain @ innovation(measured, z, self.C)
         return self.z
 
     def _riccati_gain(self) -> np.ndarray:
@@ -149,7 +149,7 @@ class NXTKalman:
         self._gains = []
 
 
-def _innovation(measured: tuple[float, float], z: np.ndarray, C: np.ndarray) -> np.ndarray:
+def innovation(measured: tuple[float, float], z: np.ndarray, C: np.ndarray) -> np.ndarray:
     """``measured - C z`` for ``C = [[1, -1, 0, 0, 0], [0, 0, 0, 1, 1]]``: ``[m_0 - (z_0 - z_1), m_1 - (z_3 + z_4)]``.
 
     In plain floats, bit for bit the matrix product's value: every product in ``C z`` is exact and
