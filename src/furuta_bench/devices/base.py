@@ -16,13 +16,14 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Mapping
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, Generic, Protocol, TypeVar
 
 import numpy as np
 
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.events import Status
 from furuta_bench.core.frozen import FrozenMap, freeze
+from furuta_bench.core.param_record import ParamsRecord
 
 if TYPE_CHECKING:  # MuJoCo loads on first use, so importing a device record (or furuta_bench) stays light
     import mujoco
@@ -151,8 +152,14 @@ class JointCodec:
         return _BoundJoints(qpos, dof, whole)
 
 
+P = TypeVar("P", bound=ParamsRecord)
+"""A device's parameter record type (``FurutaParams``, ``DiskParams``, ``NXTParams``)."""
+S = TypeVar("S")
+"""A device's sensor specification type."""
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class Device:
+class Device(Generic[P, S]):
     """Everything the judge knows about one plant family.
 
     Attributes:
@@ -189,21 +196,21 @@ class Device:
     name: str
     title: str
     model_file: str
-    params: Any
-    apply_params: Callable[[mujoco.MjSpec, Any, Any], None]
+    params: P
+    apply_params: Callable[[mujoco.MjSpec, P, Any], None]
     mujoco_state: MujocoStateCodec
     state: tuple[Channel, ...]
     inputs: tuple[str, ...]
     tracked: str | None
     balanced: str | None
     disturbances: tuple[DisturbanceChannel, ...]
-    sensor_spec: Any
-    make_sensor: Callable[[Any, float, np.random.Generator, Any], Sensor]
+    sensor_spec: S
+    make_sensor: Callable[[S, float, np.random.Generator, P], Sensor]
     watchdogs: tuple[Watchdog, ...] = ()
-    analytic: Callable[[Any, str], AnalyticModel] | None = None
+    analytic: Callable[[P, str], AnalyticModel] | None = None
     analytic_variants: tuple[str, ...] = ()
-    voltage_limit: Callable[[Any], float] = lambda params: float(params.V_max)
-    input_model: Callable[[np.ndarray, Any], np.ndarray] | None = None
+    voltage_limit: Callable[[P], float] = lambda params: float(params.V_max)
+    input_model: Callable[[np.ndarray, P], np.ndarray] | None = None
     baseline_tuning: Mapping[str, Mapping[str, object]] = dataclasses.field(default_factory=FrozenMap)
     measurement_names: tuple[str, ...] | None = None
     reference_controller: str = "zero"

@@ -96,7 +96,7 @@ def furuta_device(
     arm_trip: float,
     arm_trip_source: str,
     baseline_tuning: Mapping[str, Mapping[str, object]] | None = None,
-) -> Device:
+) -> Device[FurutaParams, SensorSpec]:
     """A Furuta device record: the shared layout plus what differs between the two plants."""
     return Device(
         name=name,

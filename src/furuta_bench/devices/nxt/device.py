@@ -22,7 +22,7 @@ from furuta_bench.core.events import Status
 from furuta_bench.devices.base import Channel, Device, DisturbanceChannel, Watchdog
 from furuta_bench.devices.nxt.dynamics import VARIANTS, make_analytic
 from furuta_bench.devices.nxt.mjcf import NXTStateCodec, apply_params
-from furuta_bench.devices.nxt.params import NXTWAY_GS
+from furuta_bench.devices.nxt.params import NXTWAY_GS, NXTParams
 from furuta_bench.devices.nxt.sensors import (
     MEASUREMENT_NAMES,
     NXTSensorSpec,
@@ -45,7 +45,7 @@ FALL_LIMIT = math.radians(45.0)
 """Body pitch beyond which the robot is taken as fallen: with the 8.1 V of a full battery the
 motors cannot bring it back from much past 30 deg (docs/nxt.md)."""
 
-DEVICE = Device(
+DEVICE: Device[NXTParams, NXTSensorSpec] = Device(
     name="nxt",
     title=NXTWAY_GS.device,
     model_file="nxtway_gs.xml",

@@ -19,7 +19,7 @@ from furuta_bench.devices.base import Channel, Device, DisturbanceChannel, Joint
 from furuta_bench.devices.furuta.sensors import EncoderSensor, validate_encoder_spec
 from furuta_bench.devices.qube_disk.dynamics import VARIANTS, analytic_model
 from furuta_bench.devices.qube_disk.mjcf import apply_params
-from furuta_bench.devices.qube_disk.params import QUBE_DISK
+from furuta_bench.devices.qube_disk.params import QUBE_DISK, DiskParams
 
 __all__ = ["DiskSensorSpec", "make_disk_sensor", "DEVICE"]
 
@@ -61,7 +61,7 @@ def make_disk_sensor(spec: DiskSensorSpec, period: float, rng: np.random.Generat
     )
 
 
-DEVICE = Device(
+DEVICE: Device[DiskParams, DiskSensorSpec] = Device(
     name="qube_disk",
     title=QUBE_DISK.device,
     model_file="qube_disk.xml",
