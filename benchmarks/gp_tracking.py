@@ -58,7 +58,7 @@ def trajectory_row(label: str, trajectory, wall_s: float = math.nan) -> dict:
         "status": str(getattr(trajectory.status, "value", trajectory.status)),
         "end_s": float(trajectory.t[-1]),
         "rms_e_theta": float(np.sqrt(np.mean((trajectory.x[:, 0] - trajectory.reference) ** 2))),
-        "rms_alpha": float(np.sqrt(np.mean(alpha**2))),
+        "rms_balanced": float(np.sqrt(np.mean(alpha**2))),
         "max_alpha": float(np.abs(alpha).max()),
         "mean_sigma_d": float(np.mean(sigma)) if sigma is not None else float("nan"),
         "mean_iterations": float(np.mean(iterations)) if iterations is not None else float("nan"),
@@ -87,7 +87,7 @@ def markdown(rows) -> str:
     ]
     for r in rows:
         lines.append(
-            f"| {r['run']} | {r['status']} | {r['rms_e_theta']:.3f} | {r['rms_alpha']:.4f} | {r['max_alpha']:.3f} | "
+            f"| {r['run']} | {r['status']} | {r['rms_e_theta']:.3f} | {r['rms_balanced']:.4f} | {r['max_alpha']:.3f} | "
             f"{sigma_cell(r)} | {r['p99_ms']:.1f} |"
         )
     return "\n".join(lines)

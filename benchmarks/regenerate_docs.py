@@ -84,12 +84,12 @@ def _suite_findings(rows: list[dict]) -> str:
     weights = {"kf_q_theta": 1e-6, "kf_q_alpha": 1e-6, "kf_q_dtheta": 1.0, "kf_q_dalpha": 1.0}
     scenario = get_scenario("qube/disturbance-v1")
     tuned = run(scenario, load_controller("lqr_kalman"), 0, controller_name="lqr_kalman", controller_options=weights)
-    tuned_alpha = episode_metrics(tuned, scenario)["max_abs_alpha"]
+    tuned_alpha = episode_metrics(tuned, scenario)["max_abs_balanced"]
     return "\n".join(
         [
             "The failures are findings, not bugs: `zero` cannot balance (the baseline); LQR tracks the ramp into the QUBE's",
             "+-2 rad arm trip because nothing in it knows the |theta| <= pi/2 constraint (`mpc` and `nmpc` stop the arm at",
-            f"{value('qube/ramp-v1', 'mpc', 'max_abs_theta'):.3f} and {value('qube/ramp-v1', 'nmpc', 'max_abs_theta'):.3f} rad);"
+            f"{value('qube/ramp-v1', 'mpc', 'max_abs_tracked'):.3f} and {value('qube/ramp-v1', 'nmpc', 'max_abs_tracked'):.3f} rad);"
             " the integral variants (`lqr_integral`, `pid`) overshoot",
             f"({value('qube/step-v1', 'lqr_integral', 'overshoot_percent'):.0f} and {value('qube/step-v1', 'pid', 'overshoot_percent'):.0f} %"
             " on the pi/4 step) and on the square wave have not settled within 0.05 rad of the last",

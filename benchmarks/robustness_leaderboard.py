@@ -104,12 +104,12 @@ def board(task: str, results: list[dict]) -> list[str]:
     rows.sort(key=lambda r: (-r[0], r[1]))
     head = "| Controller | " + " | ".join(c.replace("_", " ").title() + " [%]" for c in CRITERIA)
     lines = [
-        head + " | Overall | CVaR0.5 RMS theta err (rad) | Failure rate [%] | Episodes | Level set | Study wall time (s) * |",
+        head + " | Overall | CVaR0.5 RMS tracked err (rad) | Failure rate [%] | Episodes | Level set | Study wall time (s) * |",
         "|" + "---|" * (len(CRITERIA) + 7),
     ]
     for overall, name, scores, reduced, result in rows:
         cells = [_percent(scores[c]) for c in CRITERIA]
-        cvar = scores["cvar_0.5_rms_theta_error"]
+        cvar = scores["cvar_0.5_rms_tracked_error"]
         lines.append(
             f"| {name} | "
             + " | ".join(cells)

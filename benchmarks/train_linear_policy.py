@@ -292,7 +292,7 @@ def main(argv=None) -> int:
     baseline = BASELINES[args.features]
     for name, factory in (("learned", policy_factory(policy)), (baseline, load_controller(baseline)), ("zero", load_controller("zero"))):
         metrics = episode_metrics(run(scenario, factory, 0, controller_name=name), scenario)
-        scores[name] = {key: metrics[key] for key in ("status", "success", "rms_alpha", "rms_theta_error", "control_effort_V2s")}
+        scores[name] = {key: metrics[key] for key in ("status", "success", "rms_balanced", "rms_tracked_error", "control_effort_V2s")}
     policy = make_policy(params, env, feature_map, {**info, "scores_seed0": scores})
     save_policy(args.out, policy)
     print(json.dumps({"out": args.out, "train_seconds": round(elapsed, 1), "scores": scores}, indent=1))

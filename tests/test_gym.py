@@ -365,7 +365,7 @@ def test_a_policy_cloned_in_the_env_scores_in_the_runner_exactly_as_in_the_env(t
     for key, value in info["metrics"].items():
         if key not in TIMING_KEYS and key != "controller":
             assert value == runner_metrics[key], key
-    assert runner_metrics["max_abs_alpha"] < 0.35  # the clone balances as LQR does
+    assert runner_metrics["max_abs_balanced"] < 0.35  # the clone balances as LQR does
 
 
 def test_learned_factory_refuses_bad_policies(tmp_path):
@@ -413,7 +413,7 @@ def test_the_committed_ars_policy_balances_the_qube_and_passes_the_conformance_c
     scenario = get_scenario("qube/balance-v1").with_settings({"duration": 3.0})
     trajectory = run(scenario, make_ars_balance, 0, controller_name="ars_balance")
     metrics = episode_metrics(trajectory, scenario)
-    assert trajectory.status == "completed" and metrics["max_abs_alpha"] < np.deg2rad(10.5) and metrics["rms_alpha"] < 0.05
+    assert trajectory.status == "completed" and metrics["max_abs_balanced"] < np.deg2rad(10.5) and metrics["rms_balanced"] < 0.05
     with pytest.raises(ConfigError, match="ctrl"):
         make_ars_balance(dataclasses.replace(default_context("qube"), options={"policy": "x"}))
 
@@ -525,4 +525,4 @@ def test_the_committed_ars_swingup_policy_swings_up_and_catches_as_in_the_env():
     for name in ("x", "y", "u_cmd", "u_applied"):
         assert np.array_equal(getattr(env.trajectory, name), getattr(trajectory, name)), name
     metrics = episode_metrics(trajectory, env.scenario)
-    assert metrics["success"] is True and metrics["max_abs_theta"] < 2.0
+    assert metrics["success"] is True and metrics["max_abs_tracked"] < 2.0

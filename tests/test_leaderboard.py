@@ -83,14 +83,14 @@ def test_a_sweep_folder_gives_one_row_per_episode(tmp_path, browse):
     assert all((tmp_path / r["link"]).is_file() for r in data["rows"])  # the episode pages (tests/test_report_pages.py)
 
     def actions(page):
-        page.locator("#board thead th", has_text="RMS theta").click()
-        return page.locator("#board tbody tr td[data-key=rms_theta_error]").all_inner_texts(), page.locator("#board tbody a").count()
+        page.locator("#board thead th", has_text="RMS tracked").click()
+        return page.locator("#board tbody tr td[data-key=rms_tracked_error]").all_inner_texts(), page.locator("#board tbody a").count()
 
     (values, links), errors = browse(page_path, actions)
     assert errors == [] and links == 2
     numbers = [float(v) for v in values]
     assert numbers == sorted(numbers, reverse=True) and len(numbers) == 2
-    assert np.allclose(sorted(numbers), sorted(r["rms_theta_error"] for r in data["rows"]), rtol=1e-3)
+    assert np.allclose(sorted(numbers), sorted(r["rms_tracked_error"] for r in data["rows"]), rtol=1e-3)
 
 
 def test_a_folder_without_results_is_a_config_error(tmp_path):

@@ -64,7 +64,7 @@ def test_mpc_step_response_equals_lqr_on_the_plant_when_no_constraint_is_active(
     assert np.abs(mpc.x - lqr.x).max() < 1e-9
     with_preview = episode_metrics(run(base, load_controller("mpc"), 0), base)
     assert with_preview["success"]
-    assert with_preview["rms_theta_error"] < 0.8 * episode_metrics(run(base, load_controller("lqr"), 0), base)["rms_theta_error"]
+    assert with_preview["rms_tracked_error"] < 0.8 * episode_metrics(run(base, load_controller("lqr"), 0), base)["rms_tracked_error"]
 
 
 def test_ramp_into_the_arm_limit_the_constraint_holds_and_lqr_breaks_it():
@@ -174,7 +174,7 @@ def test_seed001_controllers_balance_in_its_simulation_setting(name):
     trajectory = run(scenario, load_controller(name), 0)
     metrics = episode_metrics(trajectory, scenario)
     assert metrics["success"], metrics["failure_reasons"]
-    assert metrics["settling_time_pendulum"] < 2.0
+    assert metrics["settling_time_balanced"] < 2.0
 
 
 # --- injected solver failures: counted, then the shifted plan, then LQR ------------------------------

@@ -109,7 +109,7 @@ def test_episode_page_shows_metrics_plot_and_the_checked_command(folders, browse
     )
     assert seen["check"] == "ok"
     assert seen["plot"][0] > 0 and (a / "episodes" / f"{episode.name}.png").is_file()
-    assert float(seen["metrics"]["rms_theta_error"]) == pytest.approx(episode.metrics["rms_theta_error"], rel=1e-5)
+    assert float(seen["metrics"]["rms_tracked_error"]) == pytest.approx(episode.metrics["rms_tracked_error"], rel=1e-5)
     assert "compute_p99_us" not in seen["metrics"]  # machine-dependent: in its own table
     assert seen["videos"] == 0  # no video.mp4 was saved
 
@@ -299,7 +299,7 @@ def test_the_comparison_matches_episodes_and_highlights_the_planted_difference(f
     seen, problems = browse(page_path, actions)
     assert problems == []
     assert seen["rows"] == 2 and seen["differs"] == [str(b.parent / "v1" / "mine.py") + ":make"]
-    assert {"status_a", "status_b", "rms_theta_error_a", "rms_theta_error_b", "differences"} <= set(seen["changed"])
+    assert {"status_a", "status_b", "rms_tracked_error_a", "rms_tracked_error_b", "differences"} <= set(seen["changed"])
     assert seen["status_b"] == "controller_fault" and seen["only_a"] == 2 and seen["only_b"] == 2
     assert len(seen["overlays"]) == 2 and all(w > 0 for w in seen["overlays"])
     assert seen["summary"].startswith("2 episodes in both, 1 differ; 2 only in A, 2 only in B")
@@ -357,11 +357,11 @@ def test_the_comparison_never_changes_either_folder(folders):
 
 
 def test_metric_tolerances():
-    a = {"rms_theta_error": 1.0, "status": "completed", "max_abs_voltage": 2.0, "overshoot_percent": None, "compute_p99_us": 10.0}
-    b = {"rms_theta_error": 1.0 + 1e-9, "status": "completed", "max_abs_voltage": 2.1, "overshoot_percent": 3.0, "compute_p99_us": 99.0}
+    a = {"rms_tracked_error": 1.0, "status": "completed", "max_abs_voltage": 2.0, "overshoot_percent": None, "compute_p99_us": 10.0}
+    b = {"rms_tracked_error": 1.0 + 1e-9, "status": "completed", "max_abs_voltage": 2.1, "overshoot_percent": 3.0, "compute_p99_us": 99.0}
     assert metric_differences(a, b, rtol=1e-6, atol=0.0) == {"max_abs_voltage": (2.0, 2.1), "overshoot_percent": (None, 3.0)}
     assert metric_differences(a, b, rtol=0.1, atol=0.0) == {"overshoot_percent": (None, 3.0)}  # timing metrics are never compared
-    assert "rms_theta_error" in metric_differences(a, b, rtol=0.0, atol=0.0)
+    assert "rms_tracked_error" in metric_differences(a, b, rtol=0.0, atol=0.0)
 
 
 def test_bad_folders_are_one_line_and_exit_2(folders, tmp_path, capsys):

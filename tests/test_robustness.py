@@ -59,7 +59,7 @@ def test_scores_follow_the_realaigym_rules():
     def add(criterion, value, ok, rms):
         key = f"k{len(rows)}"
         rows.append(_row("c", criterion, value, key))
-        results[key] = {"success": ok, "rms_theta_error": rms, "status": "completed"}
+        results[key] = {"success": ok, "rms_tracked_error": rms, "status": "completed"}
 
     add("model", 1.0, True, 1.0)
     add("model", 2.0, False, 2.0)  # model: 1 of 2
@@ -71,7 +71,7 @@ def test_scores_follow_the_realaigym_rules():
     assert board["model"] == 0.5 and board["velocity_noise"] == 0.5
     assert board["overall"] == 0.5
     assert board["failure_rate"] == pytest.approx(3 / 7)
-    assert board["cvar_0.5_rms_theta_error"] == pytest.approx((4 + 4 + 3 + 3) / 4)  # the worse half of 7, rounded up
+    assert board["cvar_0.5_rms_tracked_error"] == pytest.approx((4 + 4 + 3 + 3) / 4)  # the worse half of 7, rounded up
     assert board["episodes"] == {"model": 2, "velocity_noise": 5}
 
 

@@ -37,7 +37,7 @@ def test_lqr_balances_from_10_degrees_under_encoder_quantisation(plant):
     trajectory = run(scenario, make_lqr, 0)
     metrics = episode_metrics(trajectory, scenario)
     assert metrics["success"], metrics["failure_reasons"]
-    assert metrics["max_abs_alpha"] == pytest.approx(math.radians(10.0), abs=1e-9)
+    assert metrics["max_abs_balanced"] == pytest.approx(math.radians(10.0), abs=1e-9)
     final_alpha = np.abs(trajectory.x[-100:, 1]).max()
     assert final_alpha < math.radians(1.0)
     # the measured angles really are on the encoder lattice

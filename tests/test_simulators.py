@@ -43,9 +43,9 @@ def test_with_quantisation_measurements_agree_until_the_first_count_flips_and_me
     np.testing.assert_array_equal(a.y[:first_flip], b.y[:first_flip])
     ma, mb = episode_metrics(a, scenario), episode_metrics(b, scenario)
     assert ma["success"] and mb["success"]
-    assert mb["settling_time_pendulum"] == pytest.approx(ma["settling_time_pendulum"], abs=0.05)
-    assert mb["rms_theta_error"] == pytest.approx(ma["rms_theta_error"], rel=0.05)
-    assert mb["max_abs_alpha"] == pytest.approx(ma["max_abs_alpha"], abs=0.01)
+    assert mb["settling_time_balanced"] == pytest.approx(ma["settling_time_balanced"], abs=0.05)
+    assert mb["rms_tracked_error"] == pytest.approx(ma["rms_tracked_error"], rel=0.05)
+    assert mb["max_abs_balanced"] == pytest.approx(ma["max_abs_balanced"], abs=0.01)
 
 
 def test_workbook_variant_runs_and_differs_from_the_exact_model():

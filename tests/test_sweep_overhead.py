@@ -108,3 +108,22 @@ def test_a_crash_inside_a_chunk_is_blamed_on_its_own_episode(tmp_path, crasher_f
     assert "worker_crash" not in statuses[:1] + statuses[2:]
     assert all((tmp_path / "out" / e.directory_name / "metrics.json").is_file() for i, e in enumerate(crashing) if i != 1)
     assert not (tmp_path / "out" / crashing[1].directory_name).exists()
+
+
+def test_a_schema_2_folder_is_read_with_the_current_metric_names(tmp_path):
+    """Schema 2 named the metrics after the Furuta angles (max_abs_alpha); resume and the reports read such a
+    folder with the current names (max_abs_balanced), and a folder of an unknown schema is not trusted."""
+    from furuta_bench.sim.metrics import METRIC_RENAMES
+
+    (episode,) = episodes(grid=("mp=0.024",))
+    run_sweep([episode], tmp_path / "out", executor="serial", progress=None)
+    folder = tmp_path / "out" / episode.directory_name
+    current = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
+    assert "max_abs_balanced" in current and "max_abs_alpha" not in current
+    old_names = {old: new for old, new in METRIC_RENAMES.items() if new in current}
+    old = {next((o for o, n in old_names.items() if n == k), k): v for k, v in current.items()}
+    write_json_atomic(folder / "metrics.json", dict(old, schema_version=2))
+    assert "max_abs_alpha" in json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
+    assert verified_metrics(folder, episode.key) == dict(current, schema_version=2)  # every value, under today's names
+    write_json_atomic(folder / "metrics.json", dict(old, schema_version=1))
+    assert verified_metrics(folder, episode.key) is None

@@ -134,7 +134,7 @@ def test_process_pool_is_bit_identical_for_1_and_2_workers_and_resumes(tmp_path,
         assert arrays(tmp_path / "one" / e.directory_name) == reference
         assert arrays(tmp_path / "two" / e.directory_name) == reference
     assert [r["key"] for r in one.episodes] == [r["key"] for r in two.episodes] == [e.key for e in episodes]
-    assert [r["rms_theta_error"] for r in one.episodes] == [r["rms_theta_error"] for r in two.episodes]
+    assert [r["rms_tracked_error"] for r in one.episodes] == [r["rms_tracked_error"] for r in two.episodes]
     assert {r["worker"]["pid"] for r in two.episodes} != {os.getpid()}
     again = run_sweep(episodes, tmp_path / "two", executor="processes", workers=2, progress=None)
     assert (again.ran, again.resumed) == (0, 2)

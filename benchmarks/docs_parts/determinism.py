@@ -18,8 +18,8 @@ from docs_parts import DOCS, Part, load_data
 TRIAL = (
     # (what, scenario, controller, metric key, the trial's value as printed)
     ("control effort (V^2 s), Haswell kernel, 1 thread", "qube/square-v1", "lqr", "control_effort_V2s", "2.583"),
-    ("max abs alpha (rad)", "qube/input-pulses-v1", "mpc_disturbance", "max_abs_alpha", "3.033"),
-    ("RMS theta error (rad), 1 BLAS thread", "srv02/tvmpc-case-a-v1", "tvmpc_case_a", "rms_theta_error", "1.425"),
+    ("max abs alpha (rad)", "qube/input-pulses-v1", "mpc_disturbance", "max_abs_balanced", "3.033"),
+    ("RMS theta error (rad), 1 BLAS thread", "srv02/tvmpc-case-a-v1", "tvmpc_case_a", "rms_tracked_error", "1.425"),
 )
 TRIAL_LQR_SCORE = "0.582"
 """``furuta-bench robustness --plant qube --controller lqr --workers 2``'s overall score in the trial."""

@@ -161,14 +161,14 @@ def _balance(check: bool) -> str:
     rows = []
     for name, label in BALANCE_ROWS:
         m = scores[name]
-        metrics = (m["rms_alpha"], m["rms_theta_error"], m["control_effort_V2s"])
+        metrics = (m["rms_balanced"], m["rms_tracked_error"], m["control_effort_V2s"])
         rows.append([f"`{name}`: {label}", m["status"], "yes" if m["success"] else "no", *map(_sig, metrics)])
     ars, lqr = scores["ars_balance"], scores["lqr"]
     sentence = (
         "Against LQR, the policy holds the pendulum "
-        + _ratio_phrase(ars["rms_alpha"] / lqr["rms_alpha"], "tighter", "looser")
+        + _ratio_phrase(ars["rms_balanced"] / lqr["rms_balanced"], "tighter", "looser")
         + ", keeps the arm "
-        + _ratio_phrase(ars["rms_theta_error"] / lqr["rms_theta_error"], "closer to its reference", "further from its reference")
+        + _ratio_phrase(ars["rms_tracked_error"] / lqr["rms_tracked_error"], "closer to its reference", "further from its reference")
         + " and spends "
         + _ratio_phrase(ars["control_effort_V2s"] / lqr["control_effort_V2s"], "less effort", "more effort")
         + " (ratios: ARS over LQR)."
@@ -201,10 +201,10 @@ def _swingup_table(scores: dict) -> list[str]:
                 m["status"],
                 "yes" if m["success"] else "no",
                 _seconds(m["swingup_time"]),
-                _seconds(m["settling_time_pendulum"]),
-                _sig(m["rms_alpha"]),
-                _sig(m["rms_theta_error"]),
-                _sig(m["max_abs_theta"]),
+                _seconds(m["settling_time_balanced"]),
+                _sig(m["rms_balanced"]),
+                _sig(m["rms_tracked_error"]),
+                _sig(m["max_abs_tracked"]),
                 _sig(m["control_effort_V2s"]),
                 f"{100 * m['saturated_fraction']:.1f} %",
                 f"{_microseconds(m['compute_median_us'])} / {_microseconds(m['compute_p99_us'])}",
@@ -217,12 +217,12 @@ def _swingup_comparison(scores: dict, arm_trip: float) -> str:
     """``ars_swingup`` against ``swingup_lqr`` in words, from the table's numbers."""
     ars, lqr = scores["ars_swingup"], scores["swingup_lqr"]
     sooner = "sooner" if ars["swingup_time"] < lqr["swingup_time"] else "later"
-    settles = "sooner" if ars["settling_time_pendulum"] < lqr["settling_time_pendulum"] else "later"
+    settles = "sooner" if ars["settling_time_balanced"] < lqr["settling_time_balanced"] else "later"
     return (
         f"`ars_swingup` comes up {sooner} than `swingup_lqr` ({_seconds(ars['swingup_time'])} against "
-        f"{_seconds(lqr['swingup_time'])} s), settles the pendulum {settles} ({_seconds(ars['settling_time_pendulum'])} "
-        f"against {_seconds(lqr['settling_time_pendulum'])} s), swings the arm out to {_sig(ars['max_abs_theta'])} rad of the "
-        f"{arm_trip:.3g} rad trip (`swingup_lqr`: {_sig(lqr['max_abs_theta'])}) and spends "
+        f"{_seconds(lqr['swingup_time'])} s), settles the pendulum {settles} ({_seconds(ars['settling_time_balanced'])} "
+        f"against {_seconds(lqr['settling_time_balanced'])} s), swings the arm out to {_sig(ars['max_abs_tracked'])} rad of the "
+        f"{arm_trip:.3g} rad trip (`swingup_lqr`: {_sig(lqr['max_abs_tracked'])}) and spends "
         f"{ars['control_effort_V2s'] / lqr['control_effort_V2s']:.1f}x its effort."
     )
 

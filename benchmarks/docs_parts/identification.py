@@ -106,7 +106,7 @@ def _closed_loop_finding(reports: dict[str, dict]) -> str:
     identified = {name.removesuffix(" from identified model"): m for name, m in loops.items() if name.endswith("identified model")}
     true = {name.removesuffix(" from true model"): m for name, m in loops.items() if name.endswith("true model")}
     successes = {label: sum(bool(m["success"]) for m in ms.values()) for label, ms in (("identified", identified), ("true", true))}
-    rms_gap = max(abs(identified[k]["rms_theta_error"] - true[k]["rms_theta_error"]) for k in identified)
+    rms_gap = max(abs(identified[k]["rms_tracked_error"] - true[k]["rms_tracked_error"]) for k in identified)
     return (
         f"- LQR and the constrained MPC designed from the identified model succeed in {successes['identified']} of "
         f"{len(identified)} episodes (balance, step, the ramp at the arm limit), designed from the true model in "

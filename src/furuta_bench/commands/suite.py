@@ -120,6 +120,8 @@ def _folder_table(out_dir: pathlib.Path) -> list[dict]:
     import json
 
     try:
-        return json.loads((out_dir / "suite.json").read_text(encoding="utf-8"))["episodes"]
+        from furuta_bench.sim.metrics import with_current_names
+
+        return [with_current_names(e) for e in json.loads((out_dir / "suite.json").read_text(encoding="utf-8"))["episodes"]]
     except (OSError, ValueError, KeyError):
         return []

@@ -24,8 +24,10 @@ import numpy as np
 
 from furuta_bench.core.errors import ConfigError
 
-SCHEMA_VERSION = 2
-"""Version of the layout of metrics.json, trajectory.json, suite.json (1: the first wave's, unversioned)."""
+SCHEMA_VERSION = 3
+"""Version of the layout of metrics.json, trajectory.json, suite.json (1: the first wave's, unversioned; 2: metric
+keys named after the Furuta angles; 3: named by the channel's role, ``max_abs_balanced``: see
+:data:`furuta_bench.sim.metrics.METRIC_RENAMES`, which the readers apply to version 2 files)."""
 
 __all__ = [
     "OutputError",

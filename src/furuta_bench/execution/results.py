@@ -39,6 +39,7 @@ from furuta_bench.core.io import (
     remove_stale_temporaries,
     safe_name,
 )
+from furuta_bench.sim.metrics import with_current_names
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -58,6 +59,9 @@ __all__ = [
 
 ALLOW_MIXED_FLAG = "--allow-numeric-env-mismatch"
 """The flag that lets one folder (resume) or one comparison hold results of two numeric environments."""
+
+READABLE_SCHEMAS = (2, SCHEMA_VERSION)
+"""Schema versions resume and the reports read: version 2 differs only in metric names (``sim.metrics.METRIC_RENAMES``)."""
 
 _STAGING, _REPLACED = ".staging-", ".replaced-"
 
@@ -95,7 +99,7 @@ def verified_metrics(directory: pathlib.Path, key: str) -> dict | None:
         metrics = json.loads((directory / "metrics.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    if not isinstance(metrics, dict) or metrics.get("schema_version") != SCHEMA_VERSION or metrics.get("key") != key:
+    if not isinstance(metrics, dict) or metrics.get("schema_version") not in READABLE_SCHEMAS or metrics.get("key") != key:
         return None
     files = metrics.get("files")
     if not isinstance(files, dict) or "trajectory.npz" not in files:
@@ -107,7 +111,7 @@ def verified_metrics(directory: pathlib.Path, key: str) -> dict | None:
                 return None
         except (OSError, AttributeError):
             return None
-    return metrics
+    return with_current_names(metrics)
 
 
 def staging_dir(target: pathlib.Path) -> pathlib.Path:

@@ -68,9 +68,9 @@ DEFAULT_ATOL = 1e-12
 DEFAULT_OVERLAYS = 24
 _RESULT_FILES = ("robustness.json", "sweep.json", "suite.json", "metrics.json")
 _SIDE_METRICS = (
-    ("rms_theta_error", "RMS theta err (rad)"),
-    ("max_abs_alpha", "max abs alpha (rad)"),
-    ("settling_time_pendulum", "Settle alpha (s)"),
+    ("rms_tracked_error", "RMS tracked err (rad)"),
+    ("max_abs_balanced", "max abs balanced (rad)"),
+    ("settling_time_balanced", "Settle alpha (s)"),
     ("control_effort_V2s", "Effort (V^2 s)"),
 )
 

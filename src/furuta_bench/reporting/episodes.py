@@ -42,7 +42,7 @@ from collections.abc import Mapping, Sequence
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.io import json_safe, write_atomic
 from furuta_bench.reporting.html import definition_table, escape, page
-from furuta_bench.sim.metrics import TIMING_KEYS
+from furuta_bench.sim.metrics import TIMING_KEYS, with_current_names
 
 __all__ = [
     "EPISODE_PAGES",
@@ -102,6 +102,7 @@ def results_table(directory: pathlib.Path) -> tuple[str, dict]:
                 raise ConfigError(f"report: cannot read {path} ({error})") from None
             if not isinstance(data, dict) or not isinstance(data.get("episodes"), list):
                 raise ConfigError(f"report: {path} is not a results table (no 'episodes' list)")
+            data["episodes"] = [with_current_names(e) if isinstance(e, dict) else e for e in data["episodes"]]  # schema 2's names
             return name, data
     raise ConfigError(f"report {directory}: no sweep.json or suite.json there (run furuta-bench suite, sweep or robustness first)")
 
@@ -130,7 +131,7 @@ def saved_episodes(directory: pathlib.Path, entries: Sequence[Mapping] | None = 
         trajectory = _read_json(directory / name / "trajectory.json")
         if metrics is None or trajectory is None:
             continue
-        episodes.append(SavedEpisode(directory / name, metrics, trajectory.get("metadata") or {}))
+        episodes.append(SavedEpisode(directory / name, with_current_names(metrics), trajectory.get("metadata") or {}))
     return episodes
 
 

@@ -41,7 +41,7 @@ _ROBUSTNESS_COLUMNS = (
     ("delay", "Delay [%]", "percent"),
     ("perturbations", "Perturbations [%]", "percent"),
     ("overall", "Overall", "score"),
-    ("cvar_0.5_rms_theta_error", "CVaR0.5 RMS theta err (rad)", "number"),
+    ("cvar_0.5_rms_tracked_error", "CVaR0.5 RMS tracked err (rad)", "number"),
     ("failure_rate", "Failure rate [%]", "percent"),
 )
 _EPISODE_COLUMNS = (
@@ -51,9 +51,9 @@ _EPISODE_COLUMNS = (
     ("settings", "Settings", "text"),
     ("success", "Success", "text"),
     ("status", "Status", "text"),
-    ("rms_theta_error", "RMS theta err (rad)", "number"),
-    ("max_abs_alpha", "max abs alpha (rad)", "number"),
-    ("settling_time_pendulum", "Settle alpha (s)", "number"),
+    ("rms_tracked_error", "RMS tracked err (rad)", "number"),
+    ("max_abs_balanced", "max abs balanced (rad)", "number"),
+    ("settling_time_balanced", "Settle alpha (s)", "number"),
     ("control_effort_V2s", "Effort (V^2 s)", "number"),
     ("max_abs_voltage", "max abs V", "number"),
 )
@@ -116,7 +116,7 @@ def leaderboard_data(directory: pathlib.Path) -> dict:
         columns = [
             c
             for c in _ROBUSTNESS_COLUMNS
-            if c[0] in ("controller", "overall", "cvar_0.5_rms_theta_error", "failure_rate") or any(r.get(c[0]) is not None for r in rows)
+            if c[0] in ("controller", "overall", "cvar_0.5_rms_tracked_error", "failure_rate") or any(r.get(c[0]) is not None for r in rows)
         ]
         title = f"Robustness leaderboard: {data.get('scenario')} ({data.get('distinct_episodes')} episodes)"
         result = {

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -283,6 +284,27 @@ def _finite_prefix(trajectory: Trajectory, n_states: int) -> Trajectory:
     )
 
 
+METRIC_RENAMES = {
+    "rms_theta_error": "rms_tracked_error",
+    "max_abs_theta": "max_abs_tracked",
+    "rms_alpha": "rms_balanced",
+    "max_abs_alpha": "max_abs_balanced",
+    "pendulum_band_rad": "balanced_band",
+    "settling_time_pendulum": "settling_time_balanced",
+    "arm_band_rad": "tracked_band",
+    "settling_time_arm": "settling_time_tracked",
+    "rise_time_arm": "rise_time_tracked",
+    "cvar_0.5_rms_theta_error": "cvar_0.5_rms_tracked_error",
+}
+"""Schema 2's metric keys (named after the Furuta arm and pendulum) -> schema 3's (named by the channel's role:
+the tracked channel, the balanced one), for every device. Readers of saved results apply it."""
+
+
+def with_current_names(metrics: Mapping) -> dict:
+    """``metrics`` with schema 2's keys renamed to the current ones (a current dict comes back equal)."""
+    return {METRIC_RENAMES.get(key, key): value for key, value in metrics.items()}
+
+
 def episode_metrics(trajectory: Trajectory, scenario: Scenario) -> dict[str, object]:
     """All metrics of one episode as a flat, JSON-ready dict.
 
@@ -315,16 +337,16 @@ def episode_metrics(trajectory: Trajectory, scenario: Scenario) -> dict[str, obj
     if theta is not None:
         theta_error = theta - trajectory.reference
         metrics.update(
-            rms_theta_error=float(np.sqrt(np.mean(theta_error**2))),
-            max_abs_theta=float(np.abs(theta).max()),
+            rms_tracked_error=float(np.sqrt(np.mean(theta_error**2))),
+            max_abs_tracked=float(np.abs(theta).max()),
             steady_state_error=float(np.mean(np.abs(theta_error[t >= t[-1] - 1.0 - 1e-12]))),
         )
     if alpha is not None:
         metrics.update(
-            rms_alpha=float(np.sqrt(np.mean(alpha**2))),
-            max_abs_alpha=float(np.abs(alpha).max()),
-            pendulum_band_rad=PENDULUM_BAND,
-            settling_time_pendulum=settling_time(t, alpha, 0.0, PENDULUM_BAND),
+            rms_balanced=float(np.sqrt(np.mean(alpha**2))),
+            max_abs_balanced=float(np.abs(alpha).max()),
+            balanced_band=PENDULUM_BAND,
+            settling_time_balanced=settling_time(t, alpha, 0.0, PENDULUM_BAND),
         )
     step = _step_of(trajectory)
     if theta is None:
@@ -333,17 +355,17 @@ def episode_metrics(trajectory: Trajectory, scenario: Scenario) -> dict[str, obj
         start, initial, final = step
         band = max(ARM_BAND_FRACTION * abs(final - initial), ARM_BAND_MIN)
         metrics.update(
-            arm_band_rad=band,
-            settling_time_arm=settling_time(t, theta, final, band, start=start),
-            rise_time_arm=rise_time(t, theta, initial, final, start=start),
+            tracked_band=band,
+            settling_time_tracked=settling_time(t, theta, final, band, start=start),
+            rise_time_tracked=rise_time(t, theta, initial, final, start=start),
             overshoot_percent=overshoot_percent(theta[t >= start - 1e-12], initial, final),
         )
     else:
         band = ARM_BAND_MIN
         metrics.update(
-            arm_band_rad=band,
-            settling_time_arm=settling_time(t, theta_error, 0.0, band),
-            rise_time_arm=None,
+            tracked_band=band,
+            settling_time_tracked=settling_time(t, theta_error, 0.0, band),
+            rise_time_tracked=None,
             overshoot_percent=None,
         )
     if scenario.success.level_band_fraction is not None and theta is not None:

@@ -145,7 +145,7 @@ def _closed_loops(plant: str, identified: tuple[np.ndarray, np.ndarray], true: t
             trajectory = run(scenario, designs[design](A, B), seed, controller_name=f"{design}_{label}")
             m = episode_metrics(trajectory, scenario)
             closed_loop[f"{scenario_id} {design} from {label} model"] = {
-                key: m[key] for key in ("success", "status", "rms_theta_error", "max_abs_alpha", "max_abs_theta", "settling_time_arm")
+                key: m[key] for key in ("success", "status", "rms_tracked_error", "max_abs_balanced", "max_abs_tracked", "settling_time_tracked")
             }
     return closed_loop
 
@@ -242,7 +242,7 @@ def identification_study(
         },
         "identification_data": {
             "samples": len(u),
-            "max_abs_theta": float(np.abs(y[:, 0]).max()),
+            "max_abs_tracked": float(np.abs(y[:, 0]).max()),
             "max_abs_alpha_from_hanging": float(np.abs(y[:, 1]).max()),
         },
         "validation": validation,
@@ -363,8 +363,9 @@ def markdown_sections(report: dict, level: int = 2) -> str:
         "|---|---|---|---|---|---|",
     ]
     for name, m in report["closed_loop"].items():
-        settle = "-" if m["settling_time_arm"] is None else f"{m['settling_time_arm']:.2f}"
-        lines.append(f"| {name} | {m['success']} | {m['rms_theta_error']:.3f} | {m['max_abs_alpha']:.3f} | {m['max_abs_theta']:.3f} | {settle} |")
+        settle = "-" if m["settling_time_tracked"] is None else f"{m['settling_time_tracked']:.2f}"
+        errors = f"{m['rms_tracked_error']:.3f} | {m['max_abs_balanced']:.3f} | {m['max_abs_tracked']:.3f}"
+        lines.append(f"| {name} | {m['success']} | {errors} | {settle} |")
     dz, gb = report["dead_zone"], report["grey_box"]
     lines += [
         "",

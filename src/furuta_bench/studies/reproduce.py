@@ -683,7 +683,7 @@ def rows_seed002(seed: int = 0, figures: dict | None = None) -> list[Row]:
         trajectory = run(scenario, factory, seed, controller_options=options or {})
         metrics = episode_metrics(trajectory, scenario)
         balanced = _balanced(trajectory)
-        return trajectory, (metrics["rise_time_arm"] if balanced else None), balanced
+        return trajectory, (metrics["rise_time_tracked"] if balanced else None), balanced
 
     def balanced_text(trajectory, ok: bool, value, unit: str = "input") -> str:
         peak = float(np.abs(trajectory.u_cmd).max())

@@ -257,7 +257,7 @@ def _cvar(values: Sequence[float], alpha: float = 0.5) -> float | None:
 
 
 def scores(rows: Sequence[tuple], results: Mapping[str, Mapping]) -> dict[str, dict]:
-    """Per controller: the six criterion scores, ``overall``, ``cvar_0.5_rms_theta_error``, ``failure_rate``, episode counts."""
+    """Per controller: the six criterion scores, ``overall``, ``cvar_0.5_rms_tracked_error``, ``failure_rate``, episode counts."""
     board: dict[str, dict] = {}
     for controller in dict.fromkeys(r[0] for r in rows):
         mine = [r for r in rows if r[0] == controller]
@@ -278,7 +278,7 @@ def scores(rows: Sequence[tuple], results: Mapping[str, Mapping]) -> dict[str, d
         entry.update(criterion_scores)
         entry["overall"] = round(float(np.mean(list(criterion_scores.values()))), 3)
         outcomes = [results[e.key] for _, _, _, e in mine]
-        entry["cvar_0.5_rms_theta_error"] = _cvar([o.get("rms_theta_error") for o in outcomes])
+        entry["cvar_0.5_rms_tracked_error"] = _cvar([o.get("rms_tracked_error") for o in outcomes])
         entry["failure_rate"] = 1.0 - sum(bool(o.get("success")) for o in outcomes) / len(outcomes)
         entry["episodes"] = counts
         entry["worker_crashes"] = sum(o.get("status") == "worker_crash" for o in outcomes)
@@ -290,7 +290,7 @@ COLUMNS = (
     ("controller", "Controller", "{}"),
     *((c, f"{c.replace('_', ' ').title()} [%]", "{:.1%}") for c in CRITERIA),
     ("overall", "Overall robustness score", "{:.3f}"),
-    ("cvar_0.5_rms_theta_error", "CVaR0.5 RMS theta err (rad)", "{:.4f}"),
+    ("cvar_0.5_rms_tracked_error", "CVaR0.5 RMS tracked err (rad)", "{:.4f}"),
     ("failure_rate", "Failure rate", "{:.1%}"),
 )
 
@@ -309,7 +309,9 @@ def leaderboard_rows(board: Mapping[str, Mapping]) -> list[Mapping]:
 
 def markdown(board: Mapping[str, Mapping]) -> str:
     columns = [
-        c for c in COLUMNS if c[0] in ("controller", "overall", "cvar_0.5_rms_theta_error", "failure_rate") or any(c[0] in e for e in board.values())
+        c
+        for c in COLUMNS
+        if c[0] in ("controller", "overall", "cvar_0.5_rms_tracked_error", "failure_rate") or any(c[0] in e for e in board.values())
     ]
     lines = ["| " + " | ".join(title for _, title, _ in columns) + " |", "|" + "---|" * len(columns)]
     for entry in leaderboard_rows(board):
@@ -346,14 +348,14 @@ def _plots(out_dir: pathlib.Path, rows, results, board) -> list[pathlib.Path]:
                         points.setdefault(v.value, []).append(results[e.key])
                 xs = sorted(points)
                 success = [np.mean([bool(o.get("success")) for o in points[x]]) for x in xs]
-                cost = [np.nanmean([o.get("rms_theta_error") if o.get("rms_theta_error") is not None else np.nan for o in points[x]]) for x in xs]
+                cost = [np.nanmean([o.get("rms_tracked_error") if o.get("rms_tracked_error") is not None else np.nan for o in points[x]]) for x in xs]
                 axes[0, j].plot(xs, success, marker="o", label=controller)
                 axes[1, j].plot(xs, cost, marker="o", label=controller)
             axes[0, j].set_title(quantity, fontsize=9)
             axes[0, j].set_ylim(-0.05, 1.05)
             axes[1, j].set_xlabel(quantity, fontsize=8)
         axes[0, 0].set_ylabel("success fraction")
-        axes[1, 0].set_ylabel("RMS theta err (rad)")
+        axes[1, 0].set_ylabel("RMS tracked err (rad)")
         axes[0, 0].legend(fontsize=7)
         fig.suptitle(f"robustness: {criterion}")
         fig.tight_layout()
