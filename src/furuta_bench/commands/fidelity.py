@@ -23,6 +23,7 @@ ADD_PARSER = dict(
 
 
 def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The plant, parameter overrides and outputs."""
     plants = device_names()
     parser.add_argument("--plant", required=True, choices=plants, help="which plant")
     add_set(parser, "override a plant parameter (repeatable), e.g. mp=0.026")
@@ -32,6 +33,7 @@ def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def command(args: argparse.Namespace) -> int:
+    """Run the fidelity episodes, print the table, write fidelity.json (and the recording); exit 1 if a target fails."""
     from furuta_bench.core.io import ensure_output_dir, write_json_atomic
     from furuta_bench.devices import get_device
     from furuta_bench.devices.furuta.params import FurutaParams

@@ -23,6 +23,7 @@ ADD_PARSER = dict(
 
 
 def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The experiment's amplitude, duration and seed, and the output folder."""
     plants = device_names()
     parser.add_argument("--plant", required=True, choices=plants)
     parser.add_argument("--amplitude", type=float, default=1.0, help="PRBS amplitude, V")
@@ -33,6 +34,7 @@ def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def command(args: argparse.Namespace) -> int:
+    """Run the identification study, print its report, write the model file, report and plot; exit 0."""
     from furuta_bench.core.io import ensure_output_dir, write_atomic, write_json_atomic
 
     try:

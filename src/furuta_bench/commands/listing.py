@@ -14,11 +14,13 @@ ADD_PARSER = dict(help="list plants, controllers and scenarios")
 
 
 def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """``--controller NAME`` describes one controller instead of listing everything."""
     parser.add_argument("--controller", default=None, metavar="NAME", help="describe one controller's options (types, defaults, docs)")
     return parser
 
 
 def command(args: argparse.Namespace) -> int:
+    """Print the plants, controllers and scenarios (or one controller's typed options); exit 0."""
     from furuta_bench.execution.registry import controller_statuses
     from furuta_bench.sim.scenarios import builtin_scenarios
 

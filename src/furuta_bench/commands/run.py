@@ -21,6 +21,7 @@ ADD_PARSER = dict(help="run one controller on one scenario", description="Run on
 
 
 def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """One episode's options: plant, controller, scenario, ``--set``, seed, outputs, ``--perturb``."""
     plants = device_names()
     parser.add_argument("--plant", choices=plants, default=None, help="plant (needed when --scenario is a short name)")
     parser.add_argument("--controller", required=True, action="append", help="a registered controller (see list), FILE.py:FACTORY or MODULE:FACTORY")
@@ -42,6 +43,7 @@ def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def command(args: argparse.Namespace) -> int:
+    """Run one episode and write its folder; exit 0 if it met its success criteria, 1 if not."""
     from furuta_bench.core.io import ensure_output_dir
     from furuta_bench.execution.suite import markdown_table, prepare_episode, run_episode
     from furuta_bench.sim.scenarios import get_scenario

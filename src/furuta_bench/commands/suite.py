@@ -25,6 +25,7 @@ ADD_PARSER = dict(
 
 
 def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Filters of the default suite, ``--set``, seed, outputs, ``--jobs``, ``--knife-edge``."""
     plants = device_names()
     parser.add_argument("--plant", choices=plants, default=None, help="only this plant's scenarios")
     parser.add_argument(
@@ -60,6 +61,7 @@ def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def command(args: argparse.Namespace) -> int:
+    """Run the (filtered) suite into ``--out``, resuming what is done; exit 0 when it ran."""
     from furuta_bench.execution.suite import SuiteInterrupted, markdown_table, run_suite, select_pairs
 
     settings = parse_set_arguments(args.set)
