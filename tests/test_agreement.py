@@ -7,7 +7,7 @@ import pytest
 
 from furuta_bench.core.events import Status
 from furuta_bench.devices.mjcf import ModelOptions
-from furuta_bench.sim.fidelity.furuta import HOLD, Episode, default_episodes, run_fidelity
+from furuta_bench.sim.fidelity.furuta import HOLD, OpenLoopEpisode, default_episodes, run_fidelity
 from furuta_bench.sim.plant import MujocoPlant, OdePlant
 
 
@@ -63,5 +63,5 @@ def test_bad_initial_state_is_rejected():
 
 
 def test_episode_times_match_holds():
-    e = Episode("x", "d", (0.0, 0.0, 0.0, 0.0), np.zeros(10))
+    e = OpenLoopEpisode("x", "d", (0.0, 0.0, 0.0, 0.0), np.zeros(10))
     assert e.times[-1] == pytest.approx(10 * HOLD)

@@ -29,7 +29,7 @@ from furuta_bench.sim.plant import MujocoPlant
 
 __all__ = [
     "HOLD",
-    "Episode",
+    "OpenLoopEpisode",
     "default_episodes",
     "error_metrics",
     "mujoco_continuous_jacobians",
@@ -47,7 +47,7 @@ TARGET_LINEARIZATION_REL_ERROR = 0.01
 
 
 @dataclasses.dataclass(frozen=True)
-class Episode:
+class OpenLoopEpisode:
     """An open-loop experiment: initial state and one voltage per hold period."""
 
     name: str
@@ -61,27 +61,30 @@ class Episode:
         return np.arange(len(self.voltages) + 1) * HOLD
 
 
-def default_episodes(duration: float = DURATION) -> list[Episode]:
+def default_episodes(duration: float = DURATION) -> list[OpenLoopEpisode]:
     """The standard fidelity episodes (deterministic: the PRBS is a maximum-length sequence)."""
     n = int(round(duration / HOLD))
     t = np.arange(n) * HOLD
     hanging = math.pi
     episodes = [
-        Episode(f"free_swing_{deg}deg", f"0 V, released at rest {deg} deg from hanging", (0.0, hanging - math.radians(deg), 0.0, 0.0), np.zeros(n))
+        OpenLoopEpisode(
+            f"free_swing_{deg}deg", f"0 V, released at rest {deg} deg from hanging", (0.0, hanging - math.radians(deg), 0.0, 0.0), np.zeros(n)
+        )
         for deg in (6, 60, 120)
     ]
-    episodes.append(Episode("fall_from_30deg", "0 V, released at rest 30 deg from upright", (0.0, math.radians(30.0), 0.0, 0.0), np.zeros(n)))
+    episodes.append(OpenLoopEpisode("fall_from_30deg", "0 V, released at rest 30 deg from upright", (0.0, math.radians(30.0), 0.0, 0.0), np.zeros(n)))
     f0, f1, amplitude = 0.2, 5.0, 2.0
     phase = 2.0 * math.pi * (f0 * t + (f1 - f0) * t**2 / (2.0 * duration))
-    episodes.append(Episode("chirp", f"{amplitude:g} V chirp {f0:g}-{f1:g} Hz from hanging", (0.0, hanging, 0.0, 0.0), amplitude * np.sin(phase)))
+    chirp = f"{amplitude:g} V chirp {f0:g}-{f1:g} Hz from hanging"
+    episodes.append(OpenLoopEpisode("chirp", chirp, (0.0, hanging, 0.0, 0.0), amplitude * np.sin(phase)))
     bit_holds = 4  # 20 ms per PRBS bit
     bits = scipy.signal.max_len_seq(8)[0].astype(float) * 2.0 - 1.0
     prbs = 1.5 * np.resize(np.repeat(bits, bit_holds), n)
-    episodes.append(Episode("prbs", "+-1.5 V PRBS (8-bit MLS, 20 ms bits) from hanging", (0.0, hanging, 0.0, 0.0), prbs))
+    episodes.append(OpenLoopEpisode("prbs", "+-1.5 V PRBS (8-bit MLS, 20 ms bits) from hanging", (0.0, hanging, 0.0, 0.0), prbs))
     return episodes
 
 
-def _mujoco_trajectory(plant: MujocoPlant, episode: Episode) -> np.ndarray:
+def _mujoco_trajectory(plant: MujocoPlant, episode: OpenLoopEpisode) -> np.ndarray:
     steps_per_hold = int(round(HOLD / plant.timestep))
     plant.reset(episode.x0)
     states = np.empty((len(episode.voltages) + 1, 4))
@@ -94,7 +97,7 @@ def _mujoco_trajectory(plant: MujocoPlant, episode: Episode) -> np.ndarray:
     return states
 
 
-def _model_trajectory(dynamics: FurutaDynamics, episode: Episode) -> np.ndarray:
+def _model_trajectory(dynamics: FurutaDynamics, episode: OpenLoopEpisode) -> np.ndarray:
     """Integrate the analytic model once per run of equal voltages (DOP853, rtol 1e-11)."""
     v_max = dynamics.params.V_max
     voltages = np.clip(episode.voltages, -v_max, v_max)
@@ -175,7 +178,7 @@ class FidelityReport:
     mujoco_version: str
     integrator: str
     timestep: float
-    episodes: list[Episode]
+    episodes: list[OpenLoopEpisode]
     trajectories: dict[str, dict[str, np.ndarray]]
     """episode name -> model name ("mujoco", "exact", "workbook") -> states (n+1, 4)"""
     errors: dict[str, dict[str, dict[str, float | None]]]
@@ -263,7 +266,7 @@ def run_fidelity(
     *,
     params: FurutaParams | None = None,
     overrides: Mapping[str, object] | None = None,
-    episodes: list[Episode] | None = None,
+    episodes: list[OpenLoopEpisode] | None = None,
 ) -> FidelityReport:
     """Run every episode on MuJoCo and on each analytic variant; compare; check the Jacobians."""
     base = params if params is not None else params_for(plant)
