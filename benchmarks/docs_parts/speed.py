@@ -32,54 +32,47 @@ def _cell(value: float | None, fmt: str) -> str:
     return "not in the committed JSON" if value is None else format(value, fmt)
 
 
+MEDIAN_RATIOS = (
+    # (quantity, file, numerator test, denominator test, target): a ratio of two rows' medians of one run
+    ("QUBE LQR episode / bare `mj_step` loop, medians", "runner_and_render.json", "test_runner_lqr_episode", "test_bare_mj_step_loop", "<= 1.3"),
+    (
+        "QUBE replayed commands / bare loop (the runner without the controller)",
+        "runner_and_render.json",
+        "test_runner_replayed_lqr_commands",
+        "test_bare_mj_step_loop",
+        "-",
+    ),
+    ("QUBE episode's physics alone / bare loop", "runner_and_render.json", "test_physics_of_the_lqr_episode", "test_bare_mj_step_loop", "-"),
+    ("NXT servo-LQR episode / bare loop, medians", "nxt.json", "test_nxt_runner_servo_lqr_episode", "test_nxt_bare_mj_step_loop", "<= 1.3"),
+    ("NXT episode's physics alone / bare loop", "nxt.json", "test_nxt_physics_of_the_servo_lqr_episode", "test_nxt_bare_mj_step_loop", "-"),
+)
+PAIRED_RATIOS = (
+    # (quantity, file, test, extra_info key, target): the median of per-round ratios, timed back to back
+    ("QUBE LQR episode / bare loop, paired per round", "runner_and_render.json", "test_runner_to_bare_ratio_paired", "ratio_median", "<= 1.3"),
+    ("NXT servo-LQR episode / bare loop, paired per round", "nxt.json", "test_nxt_runner_to_bare_ratio_paired", "servo_lqr_ratio_median", "<= 1.3"),
+)
+
+
 def _rows(machine: pathlib.Path) -> list[tuple[str, str, str, str]]:
     """(quantity, value, target, source) for one machine's folder."""
     runner = _benchmarks(machine / "runner_and_render.json")
     nxt = _benchmarks(machine / "nxt.json")
     gp = _benchmarks(machine / "gp.json")
-    paired = runner.get("test_runner_to_bare_ratio_paired", {}).get("extra_info", {})
-    nxt_paired = nxt.get("test_nxt_runner_to_bare_ratio_paired", {}).get("extra_info", {})
     bare = _median(runner.get("test_bare_mj_step_loop"))
-    rows = [
-        (
-            "QUBE LQR episode / bare `mj_step` loop, medians",
-            _cell(_ratio(runner, "test_runner_lqr_episode", "test_bare_mj_step_loop"), ".2f"),
-            "<= 1.3",
-            "runner_and_render.json",
-        ),
-        ("the same, paired per round (median of the ratios)", _cell(paired.get("ratio_median"), ".2f"), "<= 1.3", "runner_and_render.json"),
-        (
-            "QUBE replayed commands / bare loop (the runner without the controller)",
-            _cell(_ratio(runner, "test_runner_replayed_lqr_commands", "test_bare_mj_step_loop"), ".2f"),
-            "-",
-            "runner_and_render.json",
-        ),
-        (
-            "QUBE episode's physics alone / bare loop",
-            _cell(_ratio(runner, "test_physics_of_the_lqr_episode", "test_bare_mj_step_loop"), ".2f"),
-            "-",
-            "runner_and_render.json",
-        ),
+    files = {"runner_and_render.json": runner, "nxt.json": nxt}
+    rows = [(label, _cell(_ratio(files[source], top, bottom), ".2f"), target, source) for label, source, top, bottom, target in MEDIAN_RATIOS]
+    rows += [
+        (label, _cell(files[source].get(test, {}).get("extra_info", {}).get(key), ".2f"), target, source)
+        for label, source, test, key, target in PAIRED_RATIOS
+    ]
+    rows.append(
         (
             "bare RK4 loop, simulated time / wall time (10 s simulated)",
             _cell(None if bare is None else 10.0 / bare, ".0f"),
             "150",
             "runner_and_render.json",
-        ),
-        (
-            "NXT servo-LQR episode / bare loop, medians",
-            _cell(_ratio(nxt, "test_nxt_runner_servo_lqr_episode", "test_nxt_bare_mj_step_loop"), ".2f"),
-            "<= 1.3",
-            "nxt.json",
-        ),
-        ("the same, paired per round", _cell(nxt_paired.get("servo_lqr_ratio_median"), ".2f"), "<= 1.3", "nxt.json"),
-        (
-            "NXT episode's physics alone / bare loop",
-            _cell(_ratio(nxt, "test_nxt_physics_of_the_servo_lqr_episode", "test_nxt_bare_mj_step_loop"), ".2f"),
-            "-",
-            "nxt.json",
-        ),
-    ]
+        )
+    )
     for plant in ("qube", "srv02"):
         frame = _median(runner.get(f"test_render_frame_640x480[{plant}]"))
         rows.append(
