@@ -46,7 +46,7 @@ def test_recording_reads_back_with_overlaid_models(fidelity_run):
         (["fidelity", "--plant", "qube", "--set", "mass=1"], "unknown parameter 'mass'"),
         (["fidelity", "--plant", "qube", "--set", "mp"], "expected key=value"),
         (["fidelity", "--plant", "qube", "--set", "mp=heavy"], "FurutaParams.mp: expected a real number"),
-        (["fidelity", "--plant", "qube", "--set", "Rm=0"], "FurutaParams.Rm: must be > 0"),
+        (["fidelity", "--plant", "qube", "--set", "Rm=0"], "FurutaParams.Rm: expected a real number in [0.01, 1000], got 0"),
         (["fidelity", "--plant", "qube", "--out", "/proc/no/such/dir"], "output directory"),
     ],
 )

@@ -55,9 +55,9 @@ def test_params_validate_and_replace():
         P.replace({"mass": 1.0})
     with pytest.raises(ConfigError, match="derived quantity"):
         P.replace({"V_max": 7.0})
-    with pytest.raises(ConfigError, match=r"NXTParams\.M: must be > 0"):
+    with pytest.raises(ConfigError, match=r"NXTParams\.M: expected a real number in \[0\.0001, 1000\]"):
         P.replace({"M": -0.6})
-    with pytest.raises(ConfigError, match=r"NXTParams\.fm: must be >= 0"):
+    with pytest.raises(ConfigError, match=r"NXTParams\.fm: expected a real number in \[0, 100\]"):
         P.replace({"fm": -1e-3})
     with pytest.raises(ConfigError, match=r"NXTParams\.R: expected a real number"):
         P.replace({"R": True})
@@ -278,8 +278,9 @@ def test_gyro_noise_is_seeded():
     assert readings(1) != readings(2)
     with pytest.raises(ConfigError, match="sensor.gyro_rate"):
         NXTSensorSpec(gyro_rate=0.0)
-    with pytest.raises(ConfigError, match="sensor.encoder_counts"):
-        NXTSensorSpec(encoder_counts=360.0)
+    with pytest.raises(ConfigError, match="sensor.encoder_counts: expected a whole number"):
+        NXTSensorSpec(encoder_counts=360.5)
+    assert type(NXTSensorSpec(encoder_counts=360.0).encoder_counts) is int  # a --set value (a float) is normalised
 
 
 # --- device, scenarios, controllers --------------------------------------------------------------

@@ -1,6 +1,7 @@
 """One source of truth: the MJCF files encode exactly the preset parameters, and overrides go through MjSpec."""
 
 import math
+import re
 
 import mujoco
 import numpy as np
@@ -106,11 +107,13 @@ def test_overrides_take_effect_in_the_compiled_model(plant_name, overrides):
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        ({"mp": -0.1}, "FurutaParams.mp: must be > 0"),
-        ({"Rm": 0.0}, "FurutaParams.Rm: must be > 0"),
-        ({"Dr": -1e-3}, "FurutaParams.Dr: must be >= 0"),
-        ({"eta_g": 1.5}, "FurutaParams.eta_g: must be in (0, 1]"),
-        ({"mp": float("nan")}, "FurutaParams.mp: expected a finite number"),
+        ({"mp": -0.1}, "FurutaParams.mp: expected a real number in [0.0001, 100], got -0.1"),
+        ({"Rm": 0.0}, "FurutaParams.Rm: expected a real number in [0.01, 1000], got 0"),
+        ({"Dr": -1e-3}, "FurutaParams.Dr: expected a real number in [0, 100], got -0.001"),
+        ({"eta_g": 1.5}, "FurutaParams.eta_g: expected a real number in (0, 1], got 1.5"),
+        ({"mp": 1e30}, "FurutaParams.mp: expected a real number in [0.0001, 100], got 1e+30"),
+        ({"mp": 1e-320}, "FurutaParams.mp: expected a real number in [0.0001, 100], got 1e-320"),
+        ({"mp": float("nan")}, "FurutaParams.mp: expected a real number in [0.0001, 100], got nan"),
         ({"mp": "heavy"}, "FurutaParams.mp: expected a real number"),
         ({"lp": 1.0}, "FurutaParams.lp: the centre of mass"),
         ({"mass": 1.0}, "unknown parameter 'mass'"),
@@ -118,7 +121,7 @@ def test_overrides_take_effect_in_the_compiled_model(plant_name, overrides):
     ],
 )
 def test_bad_overrides_are_rejected_with_the_parameter_named(overrides, message):
-    with pytest.raises(ConfigError, match=message.replace("(", r"\(").replace(")", r"\)").replace(".", r"\.")):
+    with pytest.raises(ConfigError, match=re.escape(message)):
         load_model("qube", overrides=overrides)
 
 

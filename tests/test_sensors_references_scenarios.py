@@ -99,7 +99,7 @@ def test_scenario_file_errors_name_the_file_and_field(tmp_path):
     with pytest.raises(ConfigError, match=r"mine.toml: fast.duration: expected a finite number, got 'long'"):
         load_scenario_file(path)
     path.write_text('plant = "qube"\n[fast]\nduration = 1.0\ncontrol_period = 0.01\ninitial_state = {}\ntrue_params = {mp = -1}\n')
-    with pytest.raises(ConfigError, match=r"mine.toml: fast: FurutaParams.mp: must be > 0"):
+    with pytest.raises(ConfigError, match=r"mine.toml: fast: FurutaParams.mp: expected a real number in \[0.0001, 100\], got -1"):
         load_scenario_file(path)
     path.write_text("not toml [")
     with pytest.raises(ConfigError, match="mine.toml: not valid TOML"):

@@ -12,6 +12,7 @@ from furuta_bench.core.set_arguments import parse_set_arguments
 from furuta_bench.devices import device_names
 from furuta_bench.outputs.recording import rerun_command
 from furuta_bench.sim.scenarios import scenario_id
+from furuta_bench.sim.settings import controller_settings
 
 __all__ = ["NAME", "ADD_PARSER", "build_parser", "command"]
 
@@ -58,7 +59,7 @@ def command(args: argparse.Namespace) -> int:
     if args.plant is not None and scenario.plant != args.plant:
         raise ConfigError(f"scenario {scenario.id} is for plant {scenario.plant}, not {args.plant}")
     scenario = scenario.with_settings(settings)
-    options = {k.removeprefix("ctrl."): v for k, v in settings.items() if k.startswith("ctrl.")}
+    options = controller_settings(settings)
     if args.rerun:
         from furuta_bench.outputs.recording import require_rerun
 

@@ -22,13 +22,22 @@ the controller, the option and what was expected, e.g.
 :func:`describe_settings` and :func:`format_options` turn the same declarations into the
 option table of ``furuta-bench list --controller NAME``. Contestant packages may import this
 module (it depends only on the standard library and :mod:`furuta_bench.core.errors`).
+
+The judge declares its own settings the same way: the scenario's scalar fields, the sensor,
+actuator and success specs and every physical parameter of every device carry :func:`option`
+(or, for a field without a default, :func:`quantity`) metadata, and their ``__post_init__``
+calls :func:`check_declared_fields`. One validator, one wording: ``actuator.delay_periods:
+expected a whole number in [0, 1000], got 1.5``. A field of type :class:`InputFile` names a file
+whose bytes belong to the run's identity (:func:`input_file_digests`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import numbers
+import pathlib
 import types
 import typing
 from collections.abc import Mapping
@@ -36,12 +45,34 @@ from typing import Any, Literal
 
 from furuta_bench.core.errors import ConfigError
 
-__all__ = ["option", "OptionInfo", "settings_from_options", "validate_settings", "describe_settings", "format_options"]
+__all__ = [
+    "option",
+    "quantity",
+    "InputFile",
+    "OptionInfo",
+    "settings_from_options",
+    "validate_settings",
+    "check_declared_fields",
+    "coerce_declared",
+    "coerce_value",
+    "input_file_digests",
+    "describe_settings",
+    "format_options",
+]
 
 _DOC, _LOW, _HIGH, _LOW_EXCLUSIVE = "doc", "low", "high", "low_exclusive"
 _TRUE = frozenset({"true", "yes", "on", "1"})
 _FALSE = frozenset({"false", "no", "off", "0"})
 _NONE_TEXT = "none"
+
+
+class InputFile(str):
+    """A settings type: the path of an existing file the run reads (a policy, a data set).
+
+    Coerced from non-empty text naming a readable file (``~`` expanded); the file's sha256
+    enters the run key (:func:`input_file_digests`), so editing the file never resumes stale
+    results. The value stays the path text as given.
+    """
 
 
 def option(default: Any, doc: str, *, low: float | None = None, high: float | None = None, low_exclusive: bool = False) -> Any:
@@ -55,6 +86,15 @@ def option(default: Any, doc: str, *, low: float | None = None, high: float | No
         raise ValueError(f"option doc must be one non-empty line, got {doc!r}")
     metadata = {_DOC: doc.strip(), _LOW: low, _HIGH: high, _LOW_EXCLUSIVE: bool(low_exclusive)}
     return dataclasses.field(default=default, metadata=metadata)
+
+
+def quantity(
+    *, low: float | None = None, high: float | None = None, low_exclusive: bool = False, default: Any = dataclasses.MISSING, doc: str = ""
+) -> Any:
+    """A declared field of a judge record (a physical parameter, a scenario's duration) whose
+    range is stated where it is declared; unlike :func:`option` it may have no default and its
+    doc may stay in the attribute docstring."""
+    return dataclasses.field(default=default, metadata={_DOC: doc.strip(), _LOW: low, _HIGH: high, _LOW_EXCLUSIVE: bool(low_exclusive)})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -109,6 +149,8 @@ def _base_text(tp, field: dataclasses.Field) -> str:
         return "int" + _bounds_text(field)
     if tp is float:
         return "float" + _bounds_text(field)
+    if tp is InputFile:
+        return "file"
     if tp is str:
         return "str"
     raise TypeError(f"unsupported settings type {tp!r} for field {field.name!r}")
@@ -131,6 +173,8 @@ def _expected(tp, field: dataclasses.Field) -> str:
         text = "a whole number" + _bounds_text(field)
     elif inner is float:
         text = "a real number" + _bounds_text(field)
+    elif inner is InputFile:
+        text = "the path of a readable file"
     else:
         text = "text"
     return f"{text} or none" if optional else text
@@ -222,6 +266,10 @@ def _coerce(value, tp, field: dataclasses.Field) -> Any:
         result = _to_int(value)
     elif inner is float:
         result = _to_float(value)
+    elif inner is InputFile:
+        if not isinstance(value, str) or not value.strip() or not pathlib.Path(value).expanduser().is_file():
+            raise _Rejected
+        return InputFile(value)
     elif inner is str:
         if not isinstance(value, str):
             raise _Rejected
@@ -247,15 +295,56 @@ def _fields_and_types(settings_type) -> tuple[tuple[dataclasses.Field, ...], dic
     return dataclasses.fields(cls), typing.get_type_hints(cls)
 
 
-def _coerce_field(value, field: dataclasses.Field, hints: Mapping[str, Any], controller: str) -> Any:
+def _declared(field: dataclasses.Field) -> bool:
+    """Whether a field was made with :func:`option` or :func:`quantity` (only those are checked)."""
+    return _DOC in field.metadata
+
+
+def _coerce_field(value, field: dataclasses.Field, hints: Mapping[str, Any], where: str) -> Any:
     tp = hints[field.name]
     try:
         return _coerce(value, tp, field)
     except _Rejected:
-        raise ConfigError(f"controller {controller}: ctrl.{field.name}: expected {_expected(tp, field)}, got {_shown(value)}") from None
+        raise ConfigError(f"{where}{field.name}: expected {_expected(tp, field)}, got {_shown(value)}") from None
 
 
-# --- public API ----------------------------------------------------------------------------------
+def coerce_declared(defaults, values: Mapping[str, Any], where: str):
+    """``defaults`` (an instance of a declared dataclass) with ``values`` applied, each coerced
+    against its field's declared type and bounds.
+
+    ``where`` prefixes every message and the field name (``"actuator."``); an unknown name
+    raises a ConfigError listing the declared ones.
+    """
+    if not isinstance(values, Mapping):
+        raise ConfigError(f"{where.rstrip('.')}: expected a table of names to values, got {type(values).__name__}")
+    fields, hints = _fields_and_types(defaults)
+    declared = {f.name: f for f in fields if _declared(f)}
+    for name in values:
+        if name not in declared:
+            raise ConfigError(f"{where}{name}: unknown field; expected one of {', '.join(sorted(declared))}")
+    changed = {name: _coerce_field(value, declared[name], hints, where) for name, value in values.items()}
+    return dataclasses.replace(defaults, **changed) if changed else defaults
+
+
+def coerce_value(record, name: str, value, where: str):
+    """``value`` coerced for the declared field ``name`` of ``record`` (a declared dataclass or its
+    class), without building a new record (fields that constrain each other are checked when it is
+    built). ConfigError names ``where`` + ``name``: unknown, or what was expected."""
+    fields, hints = _fields_and_types(record)
+    declared = {f.name: f for f in fields if _declared(f)}
+    if name not in declared:
+        raise ConfigError(f"{where}{name}: unknown field; expected one of {', '.join(sorted(declared))}")
+    return _coerce_field(value, declared[name], hints, where)
+
+
+def check_declared_fields(instance, where: str) -> None:
+    """Check (and normalise in place: ``1`` -> ``1.0`` for a float field) every declared field of
+    a frozen dataclass instance; called from its ``__post_init__``. ConfigError names
+    ``where`` + the field and what was expected."""
+    fields, hints = _fields_and_types(instance)
+    for field in fields:
+        if _declared(field):
+            object.__setattr__(instance, field.name, _coerce_field(getattr(instance, field.name), field, hints, where))
 
 
 def settings_from_options(defaults, options: Mapping[str, Any], controller: str):
@@ -268,14 +357,14 @@ def settings_from_options(defaults, options: Mapping[str, Any], controller: str)
     """
     fields, hints = _fields_and_types(defaults)
     names = {f.name for f in fields}
-    unknown = sorted(set(options) - names)
+    unknown = sorted(str(name) for name in set(options) - names)
     if unknown:
         known = ", ".join("ctrl." + n for n in sorted(names)) or "none"
         raise ConfigError(f"controller {controller}: unknown option(s) {', '.join('ctrl.' + u for u in unknown)}; options: {known}")
     values = {}
     for field in fields:
         raw = options[field.name] if field.name in options else getattr(defaults, field.name)
-        values[field.name] = _coerce_field(raw, field, hints, controller)
+        values[field.name] = _coerce_field(raw, field, hints, f"controller {controller}: ctrl.")
     changed = {name: value for name, value in values.items() if name in options}
     return dataclasses.replace(defaults, **changed) if changed else defaults
 
@@ -284,6 +373,18 @@ def validate_settings(settings, controller: str) -> None:
     """ConfigError (as :func:`settings_from_options` words it) if any field of ``settings``
     breaks its declared type or bounds; for settings built directly in Python."""
     settings_from_options(settings, {}, controller)
+
+
+def input_file_digests(settings) -> dict[str, str]:
+    """``{field: sha256 of the file's bytes}`` for every :class:`InputFile` field of ``settings``
+    that is set: what enters the run key beside the path text."""
+    fields, hints = _fields_and_types(settings)
+    digests = {}
+    for field in fields:
+        value = getattr(settings, field.name)
+        if _is_optional(hints[field.name])[1] is InputFile and value:
+            digests[field.name] = hashlib.sha256(pathlib.Path(value).expanduser().read_bytes()).hexdigest()
+    return digests
 
 
 def describe_settings(settings_type_or_instance) -> list[OptionInfo]:

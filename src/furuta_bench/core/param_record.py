@@ -2,7 +2,10 @@
 
 The three presets' dataclasses (:class:`~furuta_bench.devices.furuta.params.FurutaParams`,
 ``DiskParams``, ``NXTParams``) inherit this mixin: ``replace`` names an unknown field (and
-says when it is a derived quantity) in a ConfigError, ``as_dict`` gives the stored fields.
+says when it is a derived quantity) in a ConfigError, ``as_dict`` gives the stored fields, and
+``check_ranges`` checks every physical parameter against the range its declaration states
+(:func:`furuta_bench.core.options.quantity`): ``--set mp=1e30`` or ``mp=1e-320`` is refused with
+one line naming the parameter and its range, before anything is built.
 """
 
 from __future__ import annotations
@@ -11,12 +14,23 @@ import dataclasses
 from collections.abc import Mapping
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import check_declared_fields
 
 __all__ = ["ParamsRecord"]
 
 
 class ParamsRecord:
-    """Mixin for frozen parameter dataclasses (validation stays in each ``__post_init__``)."""
+    """Mixin for frozen parameter dataclasses (each ``__post_init__`` calls :meth:`check_ranges`,
+    then checks what relates several fields)."""
+
+    def check_ranges(self) -> None:
+        """ConfigError unless ``device`` is a non-empty name and every declared parameter is a real
+        number in its stated range (ints become floats)."""
+        name = type(self).__name__
+        device = getattr(self, "device", None)
+        if not isinstance(device, str) or not device:
+            raise ConfigError(f"{name}.device: expected a non-empty string")
+        check_declared_fields(self, f"{name}.")
 
     def replace(self, overrides: Mapping[str, object]):
         """A copy with some fields changed; unknown names and bad values raise ConfigError.

@@ -42,6 +42,7 @@ from furuta_bench.execution.results import (
 from furuta_bench.sim.metrics import TIMING_KEYS, episode_metrics
 from furuta_bench.sim.runner import controller_context, controller_options, run
 from furuta_bench.sim.scenarios import Scenario, get_scenario
+from furuta_bench.sim.settings import controller_settings
 from furuta_bench.sim.trajectory import environment_metadata
 
 __all__ = [
@@ -308,7 +309,7 @@ def run_suite(
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ConfigError(f"--jobs: expected a whole number >= 1, got {jobs!r}")
     settings = dict(settings or {})
-    options = {k.removeprefix("ctrl."): v for k, v in settings.items() if k.startswith("ctrl.")}
+    options = controller_settings(settings)
     specs: dict[str, ControllerSpec] = {}
     episodes: list[tuple[Episode, ControllerSpec]] = []
     used_options: set[str] = set()

@@ -53,6 +53,7 @@ from furuta_bench.gym.reward import REWARDS, make_reward
 from furuta_bench.sim.metrics import episode_metrics
 from furuta_bench.sim.runner import EpisodeLoop
 from furuta_bench.sim.scenarios import Scenario, get_scenario
+from furuta_bench.sim.settings import parse_settings
 
 __all__ = ["ACTION_UNITS", "RANDOMIZE_STREAM", "FurutaBenchEnv"]
 
@@ -84,11 +85,10 @@ def _resolve(scenario: str | Scenario, overrides: Mapping[str, object] | None) -
         scenario = get_scenario(scenario)
     elif not isinstance(scenario, Scenario):
         raise ConfigError(f"scenario: expected a scenario id or a Scenario, got {type(scenario).__name__}")
-    overrides = dict(overrides or {})
-    controller_keys = sorted(key for key in overrides if key.startswith("ctrl."))
-    if controller_keys:
-        raise ConfigError(f"overrides: {controller_keys[0]}: ctrl. settings configure a controller; the environment has none")
-    return scenario.with_settings(overrides) if overrides else scenario
+    settings = parse_settings({} if overrides is None else overrides, scenario, where="overrides")
+    if settings.controller:
+        raise ConfigError(f"overrides: ctrl.{sorted(settings.controller)[0]}: ctrl. settings configure a controller; the environment has none")
+    return settings.apply(scenario) if settings.raw else scenario
 
 
 class FurutaBenchEnv(gymnasium.Env):

@@ -48,6 +48,7 @@ from furuta_bench.reporting.episodes import (
     saved_episodes,
 )
 from furuta_bench.reporting.html import escape, page, table_section
+from furuta_bench.sim.settings import recorded_settings
 
 __all__ = [
     "DEFAULT_RTOL",
@@ -92,8 +93,7 @@ def _controller_name(spec: str) -> str:
 def episode_identity(episode: SavedEpisode) -> str:
     """What makes two saved episodes the same episode (see the module docstring), as canonical JSON."""
     m = episode.metrics
-    settings = {k: _number_or_text(v) for k, v in (m.get("settings") or {}).items() if not k.startswith("ctrl.")}
-    settings.update({f"ctrl.{k}": _number_or_text(v) for k, v in (m.get("controller_options") or {}).items()})
+    settings = {k: _number_or_text(v) for k, v in recorded_settings(m).items()}
     scenario = episode.metadata.get("scenario") or {}
     data = {
         "scenario": m.get("scenario"),

@@ -43,6 +43,7 @@ from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.io import json_safe, write_atomic
 from furuta_bench.reporting.html import definition_table, escape, page
 from furuta_bench.sim.metrics import TIMING_KEYS, with_current_names
+from furuta_bench.sim.settings import controller_settings, recorded_settings
 
 __all__ = [
     "EPISODE_PAGES",
@@ -242,7 +243,7 @@ def _rebuilt_key(argv: Sequence[str]) -> str:
     args = _cli_parser().parse_args(list(argv))
     settings = parse_set_arguments(args.set)
     scenario = get_scenario(scenario_id(args.plant, args.scenario)).with_settings(settings)
-    options = {k.removeprefix("ctrl."): v for k, v in settings.items() if k.startswith("ctrl.")}
+    options = controller_settings(settings)
     episode, _ = with_perturbation(Episode(scenario, args.controller[0], args.seed, options, settings), None, getattr(args, "perturb", None) or [])
     return episode.key
 
@@ -260,8 +261,7 @@ def reproduction(episode: SavedEpisode) -> Reproduction:
     metrics, notes = episode.metrics, []
     scenario_id = str(metrics.get("scenario") or episode.metadata.get("scenario_id"))
     controller, seed = str(metrics.get("controller")), int(metrics.get("seed") or 0)
-    settings = {k: v for k, v in (metrics.get("settings") or {}).items() if not k.startswith("ctrl.")}
-    settings.update({f"ctrl.{k}": v for k, v in (metrics.get("controller_options") or {}).items()})
+    settings = recorded_settings(metrics)
     stored = episode.metadata.get("scenario")
     try:
         base = get_scenario(scenario_id)
@@ -345,9 +345,8 @@ def _scenario_of(reproduce: Reproduction, episode: SavedEpisode):
     pulses do not enter the success criteria either."""
     from furuta_bench.sim.scenarios import get_scenario
 
-    settings = {k: v for k, v in reproduce.settings.items() if not k.startswith("ctrl.")}
     try:
-        return get_scenario(str(episode.metrics["scenario"])).with_settings(settings)
+        return get_scenario(str(episode.metrics["scenario"])).with_settings(reproduce.settings)
     except ConfigError:
         return None
 

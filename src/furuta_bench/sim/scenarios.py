@@ -19,13 +19,16 @@ import json
 import math
 import pathlib
 import tomllib
+import typing
 from collections.abc import Mapping
+from typing import Literal
 
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.frozen import FrozenMap
+from furuta_bench.core.options import check_declared_fields, coerce_declared, option, quantity
 from furuta_bench.devices import Device, device_names, get_device
-from furuta_bench.interfaces import TASKS
 from furuta_bench.sim.references import make_reference
+from furuta_bench.sim.settings import SCENARIO_KEYS, parse_settings
 
 __all__ = [
     "Disturbance",
@@ -41,8 +44,10 @@ __all__ = [
 ]
 
 SIMULATORS = ("mujoco", "analytic", "analytic:VARIANT")
-DEADLINE_MODES = ("ideal", "hold")
 """``simulator`` values: the MJCF model, or the device's analytic model (default or named variant)."""
+Deadline = Literal["ideal", "hold"]
+DEADLINE_MODES = typing.get_args(Deadline)
+Task = Literal["balance", "swingup"]
 
 LIMITS = {
     "duration": (1e-3, 3600.0),
@@ -54,24 +59,22 @@ LIMITS = {
 """Sane ranges of the scenario's numeric settings (inclusive); outside them a ConfigError says so."""
 
 
+def _range(name: str, **extra):
+    low, high = LIMITS[name]
+    return {"low": low, "high": high, **extra}
+
+
 @dataclasses.dataclass(frozen=True)
 class Disturbance:
     """A rectangular pulse: a torque on a joint (N m) or a voltage added to the command (V)."""
 
-    kind: str
-    time: float
-    duration: float
-    magnitude: float
+    kind: str = quantity(doc="what is pushed: one of the device's disturbance kinds (qube: arm_torque, pendulum_torque, voltage)")
+    time: float = quantity(low=0.0, high=LIMITS["duration"][1], doc="start of the pulse, s")
+    duration: float = quantity(low=0.0, high=LIMITS["duration"][1], low_exclusive=True, doc="length of the pulse, s")
+    magnitude: float = quantity(low=-1e6, high=1e6, doc="height of the pulse: N m for a torque, V for a voltage")
 
     def __post_init__(self) -> None:
-        if not isinstance(self.kind, str):
-            raise ConfigError(f"disturbance.kind: expected a name, got {self.kind!r}")
-        for name in ("time", "duration", "magnitude"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ConfigError(f"disturbance.{name}: expected a finite number, got {value!r}")
-        if not self.duration > 0.0 or not self.time >= 0.0:
-            raise ConfigError(f"disturbance at t = {self.time!r}: needs time >= 0 and duration > 0")
+        check_declared_fields(self, "disturbance.")
 
     def impulse(self) -> float:
         """Integral of the pulse (N m s or V s)."""
@@ -82,55 +85,43 @@ class Disturbance:
 class ActuatorSpec:
     """Amplifier: voltage limit (None: the plant's ``V_max``) and a delay of whole control periods."""
 
-    voltage_limit: float | None = None
-    delay_periods: int = 0
+    voltage_limit: float | None = option(
+        None, "voltage limit of the amplifier, V (none: the plant's V_max; never above it)", low=0.0, high=1000.0, low_exclusive=True
+    )
+    delay_periods: int = option(0, "delay of the command, whole control periods", **_range("delay_periods"))
 
     def __post_init__(self) -> None:
-        if self.voltage_limit is not None and (isinstance(self.voltage_limit, bool) or not isinstance(self.voltage_limit, (int, float))):
-            raise ConfigError(f"actuator.voltage_limit: expected a number of volts, got {self.voltage_limit!r}")
-        if self.voltage_limit is not None and not self.voltage_limit > 0.0:
-            raise ConfigError(f"actuator.voltage_limit: must be > 0 V, got {self.voltage_limit!r}")
-        low, high = LIMITS["delay_periods"]
-        if isinstance(self.delay_periods, bool) or not isinstance(self.delay_periods, int) or not low <= self.delay_periods <= high:
-            raise ConfigError(f"actuator.delay_periods: expected a whole number in [{low}, {high}], got {self.delay_periods!r}")
+        check_declared_fields(self, "actuator.")
 
 
 @dataclasses.dataclass(frozen=True)
 class SuccessSpec:
     """When an episode counts as a success (all given criteria must hold, and no fault).
 
-    Attributes:
-        alpha_band: |alpha| (wrapped, from upright) must stay below this from ``upright_by``
-            to the end, rad. For balance scenarios ``upright_by = 0``; for swing-up it is the
-            deadline to reach upright.
-        upright_by: see ``alpha_band``, s.
-        theta_error_band: |theta - theta_ref| must be below this over the last
-            ``final_window`` seconds, rad (None: not checked).
-        final_window: s.
-        theta_limit_tolerance: the arm may exceed the scenario's ``theta_limit`` by at most
-            this, rad (checked only when the scenario has a ``theta_limit``).
-        level_band_fraction: for a piecewise-constant reference: after every level change the
-            tracked channel must come within this fraction of the change and stay there before
-            the next change (seed 003's 2 % criterion; None: not checked).
-
-    A criterion that cannot be evaluated (a deadline after the episode's end, a window longer
-    than the episode, no level change) counts as not met.
+    For balance scenarios ``upright_by = 0``; for swing-up it is the deadline to reach upright.
+    ``level_band_fraction`` is seed 003's 2 % criterion. A criterion that cannot be evaluated (a
+    deadline after the episode's end, a window longer than the episode, no level change) counts
+    as not met.
     """
 
-    alpha_band: float = 0.35
-    upright_by: float = 0.0
-    theta_error_band: float | None = None
-    final_window: float = 1.0
-    theta_limit_tolerance: float = 0.02
-    level_band_fraction: float | None = None
+    alpha_band: float = option(
+        0.35, "|balanced channel| (wrapped, from upright) must stay below this from upright_by to the end, rad", low=0.0, high=10.0
+    )
+    upright_by: float = option(0.0, "see alpha_band, s", low=0.0, high=LIMITS["duration"][1])
+    theta_error_band: float | None = option(
+        None, "|tracked - reference| must be below this over the last final_window, rad (none: not checked)", low=0.0, high=100.0
+    )
+    final_window: float = option(1.0, "see theta_error_band, s", low=0.0, high=LIMITS["duration"][1])
+    theta_limit_tolerance: float = option(0.02, "the tracked channel may exceed the scenario's theta_limit by at most this, rad", low=0.0, high=100.0)
+    level_band_fraction: float | None = option(
+        None,
+        "after each level change of a piecewise-constant reference, come within this fraction of the change and stay (none: not checked)",
+        low=0.0,
+        high=1.0,
+    )
 
     def __post_init__(self) -> None:
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if value is None and field.name in ("theta_error_band", "level_band_fraction"):
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise ConfigError(f"success.{field.name}: expected a number >= 0, got {value!r}")
+        check_declared_fields(self, "success.")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -141,8 +132,8 @@ class Scenario:
     plant: str
     """The device's name (``qube``, ``srv02``, ...)."""
     description: str
-    duration: float
-    control_period: float
+    duration: float = quantity(**_range("duration"), doc="episode length, s (a whole number of control periods)")
+    control_period: float = quantity(**_range("control_period"), doc="seconds between controller steps")
     initial_state: tuple[float, ...]
     """In the device's state layout (``[theta, alpha, dtheta, dalpha]`` for the Furuta plants)."""
     true_overrides: Mapping[str, float]
@@ -153,18 +144,20 @@ class Scenario:
     actuator: ActuatorSpec = ActuatorSpec()
     disturbances: tuple[Disturbance, ...] = ()
     success: SuccessSpec = SuccessSpec()
-    theta_limit: float | None = None
+    theta_limit: float | None = quantity(
+        default=None, low=0.0, high=100.0, low_exclusive=True, doc="|tracked channel| the controller should respect, rad"
+    )
     """Constraint |tracked channel| <= theta_limit that the controller should respect (rad)."""
     watchdog_limits: Mapping[str, float] = dataclasses.field(default_factory=FrozenMap)
     """Device watchdog name -> limit; a watchdog not named here keeps the device's limit."""
-    physics_timestep: float | None = None
+    physics_timestep: float | None = quantity(default=None, **_range("physics_timestep"), doc="physics step, s (none: the model's)")
     """None: the MJCF model's step (1 ms)."""
-    simulator: str = "mujoco"
+    simulator: str = quantity(default="mujoco", doc="mujoco, analytic or analytic:VARIANT (the device's analytic model, RK4)")
     """``mujoco`` or ``analytic`` / ``analytic:VARIANT`` (the device's analytic model, RK4 at the physics step)."""
-    deadline: str = "ideal"
+    deadline: Deadline = quantity(default="ideal", doc="ideal: compute time never reaches the plant; hold: a late step holds the previous command")
     """``ideal``: compute time never reaches the plant (bit-identical on any machine); ``hold``: a late
     ``step`` leaves the previous voltage on for the periods it overran (machine-dependent)."""
-    task: str = "balance"
+    task: Task = quantity(default="balance", doc="what the controller must do: balance or swingup")
     """What the controller must do (:data:`furuta_bench.interfaces.TASKS`): ``balance`` or ``swingup``.
     It changes nothing in the episode; it tells the judge which controllers attempt it."""
 
@@ -175,15 +168,7 @@ class Scenario:
         object.__setattr__(self, "initial_state", tuple(self.initial_state))
         object.__setattr__(self, "disturbances", tuple(self.disturbances))
         device = self.device
-        for name in ("duration", "control_period"):
-            low, high = LIMITS[name]
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
-                raise ConfigError(f"{where}: {name} must be a number in [{low:g}, {high:g}] s, got {value!r}")
-        if self.physics_timestep is not None:
-            low, high = LIMITS["physics_timestep"]
-            if not low <= self.physics_timestep <= high:
-                raise ConfigError(f"{where}: physics_timestep must be in [{low:g}, {high:g}] s, got {self.physics_timestep!r}")
+        check_declared_fields(self, f"{where}: ")
         if len(self.initial_state) != device.n_state or not all(math.isfinite(v) for v in self.initial_state):
             raise ConfigError(
                 f"{where}: initial_state needs {device.n_state} finite numbers ({', '.join(device.state_names)}), got {self.initial_state!r}"
@@ -192,8 +177,6 @@ class Scenario:
             device.watchdog(name)
             if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0.0:
                 raise ConfigError(f"{where}: {name} must be > 0, got {limit!r}")
-        if self.theta_limit is not None and not self.theta_limit > 0.0:
-            raise ConfigError(f"{where}: theta_limit must be > 0 rad, got {self.theta_limit!r}")
         ratio = self.duration / self.control_period
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
             raise ConfigError(f"{where}: duration {self.duration:g} s is not a whole number of control periods ({self.control_period:g} s)")
@@ -207,10 +190,6 @@ class Scenario:
             if d.kind not in kinds:
                 raise ConfigError(f"{where}: disturbance.kind: expected one of {', '.join(kinds)}, got {d.kind!r}")
         _check_simulator(self.simulator, device, where)
-        if self.task not in TASKS:
-            raise ConfigError(f"{where}: task: expected one of {', '.join(TASKS)}, got {self.task!r}")
-        if self.deadline not in DEADLINE_MODES:
-            raise ConfigError(f"{where}: deadline: expected one of {', '.join(DEADLINE_MODES)}, got {self.deadline!r}")
         self.true_params()  # validate both parameter sets now, not mid-run
         self.prior_params()
         self.reference()
@@ -253,53 +232,17 @@ class Scenario:
 
     def reserved_keys(self) -> tuple[str, ...]:
         """Top-level ``--set`` names that set the scenario, never a plant parameter."""
-        return ("duration", "control_period", "theta_limit", "physics_timestep", "simulator", "deadline", *(w.name for w in self.device.watchdogs))
+        return (*SCENARIO_KEYS, *(w.name for w in self.device.watchdogs))
 
-    def with_settings(self, settings: Mapping[str, object]) -> Scenario:
-        """Apply ``--set`` style settings.
+    def with_settings(self, settings: Mapping[str, object], *, where: str = "--set") -> Scenario:
+        """Apply ``--set`` style settings (the keys of :mod:`furuta_bench.sim.settings`).
 
         ``KEY`` changes the true plant only; ``prior.KEY`` the controller's prior; ``sensor.X``,
-        ``actuator.X``, ``success.X`` those specs; ``duration``, ``control_period``,
-        ``theta_limit``, ``physics_timestep``, ``simulator``, ``deadline`` and the device's watchdog names
-        (``arm_trip``) the scenario itself: these are reserved, never taken for plant
-        parameters. ``ctrl.X`` keys are not handled here (they go to the controller factory).
+        ``actuator.X``, ``success.X`` those specs; the scenario's own fields and the device's
+        watchdog names (``arm_trip``) are reserved, never taken for plant parameters. ``ctrl.X``
+        keys are not applied here (they go to the controller).
         """
-        true_o, prior_o = dict(self.true_overrides), dict(self.prior_overrides)
-        specs = {"sensor": {}, "actuator": {}, "success": {}}
-        top: dict[str, object] = {}
-        watchdogs = dict(self.watchdog_limits)
-        reserved = self.reserved_keys()
-        for key, value in settings.items():
-            head, _, rest = key.partition(".")
-            if key.startswith("ctrl."):
-                continue
-            if head == "prior" and rest:
-                prior_o[rest] = value
-            elif head in specs and rest:
-                specs[head][rest] = _coerce(getattr(self, head), rest, value, head)
-            elif key in ("simulator", "deadline"):
-                if not isinstance(value, str):
-                    expected = SIMULATORS if key == "simulator" else DEADLINE_MODES
-                    raise ConfigError(f"{key}: expected one of {', '.join(expected)}, got {value!r}")
-                top[key] = value
-            elif key in reserved and key not in ("duration", "control_period", "theta_limit", "physics_timestep", "deadline"):
-                watchdogs[key] = _number(value, key)
-            elif key in reserved:
-                top[key] = _number(value, key)
-            elif "." in key:
-                raise ConfigError(f"--set {key}: unknown section {head!r}; expected prior., ctrl., sensor., actuator. or success.")
-            else:
-                true_o[key] = value
-        return dataclasses.replace(
-            self,
-            true_overrides=true_o,
-            prior_overrides=prior_o,
-            sensor=dataclasses.replace(self.sensor, **specs["sensor"]),
-            actuator=dataclasses.replace(self.actuator, **specs["actuator"]),
-            success=dataclasses.replace(self.success, **specs["success"]),
-            watchdog_limits=watchdogs,
-            **top,
-        )
+        return parse_settings(settings, self, where=where).apply(self)
 
     def to_dict(self) -> dict:
         """Plain data (JSON-ready) that fully describes the scenario."""
@@ -335,22 +278,6 @@ def _check_simulator(simulator: str, device: Device, where: str) -> None:
             + ", ".join(f"analytic:{v}" for v in device.analytic_variants)
         )
     raise ConfigError(f"{where}: simulator: expected one of {', '.join(SIMULATORS)}, got {simulator!r}")
-
-
-def _coerce(spec, name: str, value, where: str):
-    """A ``--set`` value for ``spec.name``, converted to the field's kind (ConfigError if it cannot be)."""
-    fields = {f.name: f for f in dataclasses.fields(spec)}
-    if name not in fields:
-        raise ConfigError(f"{where}.{name}: unknown field (fields: {', '.join(sorted(fields))})")
-    current = getattr(spec, name)
-    if isinstance(current, str):
-        return str(value)
-    number = _number(value, f"{where}.{name}")
-    if isinstance(current, int) and not isinstance(current, bool):
-        if number != int(number):
-            raise ConfigError(f"{where}.{name}: expected a whole number, got {value!r}")
-        return int(number)
-    return number
 
 
 # --- loading from TOML --------------------------------------------------------------------------
@@ -392,25 +319,17 @@ def _angles_table(table: Mapping[str, object], where: str) -> dict[str, float]:
     return out
 
 
-def _spec(cls, table, where: str, defaults: Mapping[str, object] | None = None):
+def _spec(defaults, table, where: str):
+    """``defaults`` (a declared spec) with a TOML table applied; ``NAME_deg`` keys are degrees."""
     if not isinstance(table, Mapping):
         raise ConfigError(f"{where}: expected a table")
-    names = {f.name for f in dataclasses.fields(cls)}
-    values = dict(defaults or {})
+    values = {}
     for key, value in table.items():
-        name = key[:-4] if key.endswith("_deg") else key
-        if name not in names:
-            raise ConfigError(f"{where}.{key}: unknown field (fields: {', '.join(sorted(names))})")
-        if isinstance(value, str) and not key.endswith("_deg"):
-            values[name] = value
+        if key.endswith("_deg"):
+            values[key[:-4]] = math.radians(_number(value, f"{where}.{key}"))
         else:
-            values.update(_angles_table({key: value}, where))
-    for f in dataclasses.fields(cls):  # TOML integers for integer fields
-        if f.name in values and f.type in ("int", int):
-            if isinstance(values[f.name], str) or float(values[f.name]) != int(values[f.name]):
-                raise ConfigError(f"{where}.{f.name}: expected a whole number, got {values[f.name]!r}")
-            values[f.name] = int(values[f.name])
-    return cls(**values)
+            values[key] = value
+    return coerce_declared(defaults, values, f"{where}.")
 
 
 def _parse_scenario(scenario_id: str, plant: str, table: Mapping[str, object], where: str) -> Scenario:
@@ -436,8 +355,7 @@ def _parse_scenario(scenario_id: str, plant: str, table: Mapping[str, object], w
         missing = [k for k in ("time", "duration", "magnitude") if k not in d and f"{k}_deg" not in d]
         if missing:
             raise ConfigError(f"{where}.disturbances[{i}].{missing[0]}: missing (a disturbance needs kind, time, duration, magnitude)")
-        numbers = {k: v for k, v in d.items() if k != "kind"}
-        parsed_disturbances.append(_spec(Disturbance, numbers, f"{where}.disturbances[{i}]", {"kind": d["kind"]}))
+        parsed_disturbances.append(_spec(Disturbance(d["kind"], 0.0, 1.0, 0.0), d, f"{where}.disturbances[{i}]"))
     reference = table.get("reference", {"kind": "constant", "value": 0.0})
     if not isinstance(reference, Mapping):
         raise ConfigError(f"{where}.reference: expected a table")
@@ -458,10 +376,10 @@ def _parse_scenario(scenario_id: str, plant: str, table: Mapping[str, object], w
             true_overrides=_angles_table(table.get("true_params", {}), f"{where}.true_params"),
             prior_overrides=_angles_table(table.get("prior_params", {}), f"{where}.prior_params"),
             reference_spec=dict(reference),
-            sensor=_spec(type(device.sensor_spec), table.get("sensor", {}), f"{where}.sensor", dataclasses.asdict(device.sensor_spec)),
-            actuator=_spec(ActuatorSpec, table.get("actuator", {}), f"{where}.actuator"),
+            sensor=_spec(device.sensor_spec, table.get("sensor", {}), f"{where}.sensor"),
+            actuator=_spec(ActuatorSpec(), table.get("actuator", {}), f"{where}.actuator"),
             disturbances=tuple(parsed_disturbances),
-            success=_spec(SuccessSpec, table.get("success", {}), f"{where}.success"),
+            success=_spec(SuccessSpec(), table.get("success", {}), f"{where}.success"),
             theta_limit=_number(table["theta_limit"], f"{where}.theta_limit") if "theta_limit" in table else None,
             watchdog_limits={name: _number(table[name], f"{where}.{name}") for name in sorted(watchdog_names) if name in table},
             physics_timestep=_number(table["physics_timestep"], f"{where}.physics_timestep") if "physics_timestep" in table else None,

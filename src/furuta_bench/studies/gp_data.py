@@ -381,7 +381,7 @@ def command(args: argparse.Namespace) -> int:
     restarts = getattr(args, "restarts", 0)
     if isinstance(restarts, bool) or not isinstance(restarts, int) or restarts < 0:
         raise ConfigError(f"--restarts: expected a whole number >= 0, got {restarts!r}")
-    if any(key.startswith(("ctrl.", "prior.", "sensor.", "actuator.", "success.")) for key in overrides):
+    if any("." in key for key in overrides):  # a section (prior., sensor., ctrl., ...): not a true-plant parameter
         raise ConfigError("--set: gp-train takes true-plant parameters only (e.g. mp=0.03)")
     data = collect_gp_data(args.plant, ExcitationSettings(points=args.points), seed=args.seed, overrides=overrides)
     started = time.perf_counter()

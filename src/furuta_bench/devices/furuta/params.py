@@ -14,9 +14,9 @@ pendulum's centre of mass is at distance ``lp`` from its pivot.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import quantity
 from furuta_bench.core.param_record import ParamsRecord
 
 __all__ = ["FurutaParams", "QUBE_SERVO2", "SRV02_ROTPEN", "params_for"]
@@ -35,85 +35,64 @@ class FurutaParams(ParamsRecord):
     """Human-readable name of the device these numbers describe."""
 
     # --- motor and gearbox ------------------------------------------------------------------
-    Rm: float
+    Rm: float = quantity(low=0.01, high=1000.0)
     """Armature resistance, ohm."""
-    kt: float
+    kt: float = quantity(low=1e-4, high=10.0)
     """Motor torque constant, N m / A."""
-    km: float
+    km: float = quantity(low=1e-4, high=10.0)
     """Motor back-EMF constant, V s / rad."""
-    Lm: float
+    Lm: float = quantity(low=0.0, high=1.0)
     """Armature inductance, H (only used when the motor's electrical dynamics are enabled)."""
-    Jm: float
+    Jm: float = quantity(low=0.0, high=1e-2)
     """Rotor inertia on the motor side of the gearbox, kg m^2 (reflected as Kg^2 * Jm)."""
-    Kg: float = 1.0
+    Kg: float = quantity(default=1.0, low=0.01, high=1000.0)
     """Total gear ratio, motor turns per arm turn (1 for the direct-drive QUBE)."""
-    eta_g: float = 1.0
+    eta_g: float = quantity(default=1.0, low=0.0, high=1.0, low_exclusive=True)
     """Gearbox efficiency (dimensionless, 0 < eta_g <= 1)."""
-    eta_m: float = 1.0
+    eta_m: float = quantity(default=1.0, low=0.0, high=1.0, low_exclusive=True)
     """Motor efficiency (dimensionless, 0 < eta_m <= 1)."""
-    V_max: float = 10.0
+    V_max: float = quantity(default=10.0, low=0.1, high=100.0)
     """Amplifier voltage limit, V: commands are clipped to [-V_max, V_max]."""
 
     # --- rotary arm ---------------------------------------------------------------------------
-    mr: float
+    mr: float = quantity(low=1e-4, high=100.0)
     """Arm mass, kg."""
-    Lr: float
+    Lr: float = quantity(low=1e-3, high=10.0)
     """Distance from the motor axis to the pendulum pivot, m."""
-    lr: float
+    lr: float = quantity(low=0.0, high=10.0)
     """Distance from the motor axis to the arm's centre of mass, m."""
-    Jr: float
+    Jr: float = quantity(low=1e-9, high=100.0)
     """Arm moment of inertia about its centre of mass, vertical axis, kg m^2."""
-    J_hub: float
+    J_hub: float = quantity(low=0.0, high=100.0)
     """Inertia fixed to the arm shaft on the load side (QUBE hub, SRV02 external gears), kg m^2."""
-    Dr: float
+    Dr: float = quantity(low=0.0, high=100.0)
     """Viscous damping of the arm joint, N m s / rad."""
-    K_cable: float
+    K_cable: float = quantity(low=0.0, high=100.0)
     """Cable stiffness: restoring torque per radian of arm angle, N m / rad (seed 002 sec. II)."""
-    arm_friction: float = 0.0
+    arm_friction: float = quantity(default=0.0, low=0.0, high=100.0)
     """Coulomb (dry) friction torque on the arm, N m: MuJoCo's joint ``frictionloss``. It makes the
     motor's dead zone of seed 002 sec. III-B (no motion below ``arm_friction Rm / (eta Kg kt)``
     volts). Off by default; the analytic models ignore it."""
 
     # --- pendulum -----------------------------------------------------------------------------
-    mp: float
+    mp: float = quantity(low=1e-4, high=100.0)
     """Pendulum mass, kg."""
-    Lp: float
+    Lp: float = quantity(low=1e-3, high=10.0)
     """Pendulum total length, m (geometry; the dynamics use ``lp``)."""
-    lp: float
+    lp: float = quantity(low=1e-3, high=10.0)
     """Distance from the pendulum pivot to its centre of mass, m."""
-    Jp: float
+    Jp: float = quantity(low=1e-9, high=100.0)
     """Pendulum moment of inertia about its centre of mass, about an axis normal to the rod, kg m^2."""
-    Jp_axial: float
+    Jp_axial: float = quantity(low=1e-12, high=100.0)
     """Pendulum moment of inertia about its own long axis, kg m^2 (small, nonzero for a real rod)."""
-    Dp: float
+    Dp: float = quantity(low=0.0, high=100.0)
     """Viscous damping of the pendulum joint, N m s / rad."""
 
-    g: float = 9.81
+    g: float = quantity(default=9.81, low=0.1, high=100.0)
     """Gravitational acceleration, m / s^2."""
 
     def __post_init__(self) -> None:
-        for field in dataclasses.fields(self):
-            if field.name == "device":
-                if not isinstance(self.device, str) or not self.device:
-                    raise ConfigError("FurutaParams.device: expected a non-empty string")
-                continue
-            value = getattr(self, field.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"FurutaParams.{field.name}: expected a real number, got {value!r}")
-            if not math.isfinite(value):
-                raise ConfigError(f"FurutaParams.{field.name}: expected a finite number, got {value!r}")
-            object.__setattr__(self, field.name, float(value))
-        strictly_positive = ("Rm", "kt", "km", "Kg", "V_max", "mr", "Lr", "Jr", "mp", "Lp", "lp", "Jp", "Jp_axial", "g")
-        non_negative = ("Lm", "Jm", "lr", "J_hub", "Dr", "K_cable", "Dp", "arm_friction")
-        for name in strictly_positive:
-            if getattr(self, name) <= 0.0:
-                raise ConfigError(f"FurutaParams.{name}: must be > 0 (got {getattr(self, name)!r})")
-        for name in non_negative:
-            if getattr(self, name) < 0.0:
-                raise ConfigError(f"FurutaParams.{name}: must be >= 0 (got {getattr(self, name)!r})")
-        for name in ("eta_g", "eta_m"):
-            if not 0.0 < getattr(self, name) <= 1.0:
-                raise ConfigError(f"FurutaParams.{name}: must be in (0, 1] (got {getattr(self, name)!r})")
+        self.check_ranges()
         if self.lp > self.Lp:
             raise ConfigError(f"FurutaParams.lp: the centre of mass ({self.lp} m) must lie on the pendulum (Lp = {self.Lp} m)")
 

@@ -18,36 +18,37 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
+from typing import Literal
 
 import numpy as np
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import check_declared_fields, option
 
-__all__ = ["VELOCITY_MODES", "SensorSpec", "validate_encoder_spec", "EncoderSensor", "Sensor"]
+__all__ = ["Velocity", "VELOCITY_MODES", "COUNTS_RANGE", "SensorSpec", "EncoderSensor", "Sensor"]
 
-VELOCITY_MODES = ("filtered", "ideal", "none")
+
+Velocity = Literal["filtered", "ideal", "none"]
+"""How the velocity entries of ``y`` are made (see the module docstring)."""
+VELOCITY_MODES = typing.get_args(Velocity)
+
+COUNTS_RANGE = {"low": 0, "high": 10_000_000}
+"""Encoder counts per revolution: 0 (no quantisation) up to a 10-million-count encoder."""
 
 
 @dataclasses.dataclass(frozen=True)
 class SensorSpec:
-    """Measurement model.
+    """Measurement model of the Furuta plants (scenario ``sensor`` table, ``--set sensor.X``)."""
 
-    Attributes:
-        arm_counts: encoder counts per revolution on the arm (0: no quantisation).
-        pendulum_counts: encoder counts per revolution on the pendulum (0: no quantisation).
-        velocity: ``filtered``, ``ideal`` or ``none`` (see the module docstring).
-        velocity_cutoff: wc of the velocity filter, rad/s.
-        angle_noise_std: standard deviation of Gaussian noise added to both angles, rad.
-    """
-
-    arm_counts: int = 2048
-    pendulum_counts: int = 2048
-    velocity: str = "filtered"
-    velocity_cutoff: float = 50.0
-    angle_noise_std: float = 0.0
+    arm_counts: int = option(2048, "encoder counts per revolution on the arm (0: no quantisation)", **COUNTS_RANGE)
+    pendulum_counts: int = option(2048, "encoder counts per revolution on the pendulum (0: no quantisation)", **COUNTS_RANGE)
+    velocity: Velocity = option("filtered", "velocity entries: filtered encoder differences, the true rates, or none (NaN)")
+    velocity_cutoff: float = option(50.0, "cutoff wc of the velocity filter, rad/s", low=0.0, high=1e6, low_exclusive=True)
+    angle_noise_std: float = option(0.0, "standard deviation of Gaussian noise added to both angles, rad", low=0.0, high=10.0)
 
     def __post_init__(self) -> None:
-        validate_encoder_spec(self, ("arm_counts", "pendulum_counts"))
+        check_declared_fields(self, "sensor.")
 
     @property
     def arm_resolution(self) -> float:
@@ -57,26 +58,6 @@ class SensorSpec:
     @property
     def pendulum_resolution(self) -> float:
         return 2.0 * math.pi / self.pendulum_counts if self.pendulum_counts else 0.0
-
-
-def validate_encoder_spec(spec, counts_fields: tuple[str, ...]) -> None:
-    """ConfigError naming the field unless ``spec`` has whole counts >= 0 in ``counts_fields``, a
-    known ``velocity`` mode, ``velocity_cutoff > 0`` and ``angle_noise_std >= 0`` (every encoder
-    sensor spec: the Furuta plants', the inertia disk's)."""
-    for name in ("velocity_cutoff", "angle_noise_std"):
-        value = getattr(spec, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ConfigError(f"sensor.{name}: expected a finite number, got {value!r}")
-    for name in counts_fields:
-        value = getattr(spec, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ConfigError(f"sensor.{name}: expected a whole number of counts >= 0, got {value!r}")
-    if spec.velocity not in VELOCITY_MODES:
-        raise ConfigError(f"sensor.velocity: expected one of {', '.join(VELOCITY_MODES)}, got {spec.velocity!r}")
-    if not spec.velocity_cutoff > 0.0:
-        raise ConfigError(f"sensor.velocity_cutoff: must be > 0 rad/s, got {spec.velocity_cutoff!r}")
-    if not spec.angle_noise_std >= 0.0:
-        raise ConfigError(f"sensor.angle_noise_std: must be >= 0, got {spec.angle_noise_std!r}")
 
 
 def _quantise(angle: float, resolution: float) -> float:

@@ -15,9 +15,9 @@ by the preset, so each can be overridden on its own; change the ones they come f
 from __future__ import annotations
 
 import dataclasses
-import math
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import quantity
 from furuta_bench.core.param_record import ParamsRecord
 
 __all__ = ["NXTParams", "NXTWAY_GS", "PWM_FULL_SCALE"]
@@ -40,89 +40,64 @@ class NXTParams(ParamsRecord):
     device: str
     """Human-readable name of the robot these numbers describe."""
 
-    g: float = 9.81
+    g: float = quantity(default=9.81, low=0.1, high=100.0)
     """Gravitational acceleration, m / s^2."""
 
     # --- wheels -------------------------------------------------------------------------------
-    m: float
+    m: float = quantity(low=1e-4, high=100.0)
     """Mass of one wheel, kg."""
-    R: float
+    R: float = quantity(low=1e-3, high=10.0)
     """Wheel radius, m."""
-    Jw: float
+    Jw: float = quantity(low=1e-9, high=100.0)
     """Wheel inertia about its axle, kg m^2 ([NXT]: m R^2 / 2)."""
-    Jw_diameter: float
+    Jw_diameter: float = quantity(low=1e-9, high=100.0)
     """Wheel inertia about a diameter, kg m^2 (MJCF only: the document's yaw model leaves it out)."""
-    wheel_width: float
+    wheel_width: float = quantity(low=1e-4, high=10.0)
     """Tyre width, m (MJCF geometry only)."""
 
     # --- body ---------------------------------------------------------------------------------
-    M: float
+    M: float = quantity(low=1e-4, high=1000.0)
     """Body mass (everything but the wheels), kg."""
-    W: float
+    W: float = quantity(low=1e-3, high=10.0)
     """Body width = distance between the wheels' mid-planes, m."""
-    D: float
+    D: float = quantity(low=1e-3, high=10.0)
     """Body depth, m."""
-    H: float
+    H: float = quantity(low=1e-3, high=10.0)
     """Body height, m."""
-    L: float
+    L: float = quantity(low=1e-3, high=10.0)
     """Distance from the wheel axle to the body's centre of mass, m ([NXT]: H / 2)."""
-    J_psi: float
+    J_psi: float = quantity(low=1e-9, high=1000.0)
     """Body pitch inertia about its centre of mass, kg m^2 ([NXT]: M L^2 / 3)."""
-    J_phi: float
+    J_phi: float = quantity(low=1e-9, high=1000.0)
     """Body yaw inertia about its centre of mass, kg m^2 ([NXT]: M (W^2 + D^2) / 12)."""
-    J_roll: float
+    J_roll: float = quantity(low=1e-9, high=1000.0)
     """Body roll inertia about its centre of mass, kg m^2 (MJCF only; not in the document)."""
 
     # --- motors -------------------------------------------------------------------------------
-    Jm: float
+    Jm: float = quantity(low=0.0, high=1e-2)
     """Rotor inertia of one DC motor, kg m^2 (reflected to the wheel as n^2 Jm)."""
-    Rm: float
+    Rm: float = quantity(low=0.01, high=1000.0)
     """Armature resistance, ohm."""
-    Kb: float
+    Kb: float = quantity(low=1e-4, high=10.0)
     """Back-EMF constant, V s / rad."""
-    Kt: float
+    Kt: float = quantity(low=1e-4, high=10.0)
     """Torque constant, N m / A."""
-    n: float
+    n: float = quantity(low=0.01, high=1000.0)
     """Gear ratio, motor turns per wheel turn relative to the body."""
-    fm: float
+    fm: float = quantity(low=0.0, high=100.0)
     """Viscous friction between body and motor (each wheel), N m s / rad."""
-    fw: float
+    fw: float = quantity(low=0.0, high=100.0)
     """Viscous friction between wheel and floor (each wheel), N m s / rad."""
 
     # --- power and floor ----------------------------------------------------------------------
-    V_B: float
+    V_B: float = quantity(low=1.0, high=100.0)
     """Battery voltage, V. The largest motor voltage is ``V_max = 1.089 V_B - 0.625`` ([NXT]
     eq. 6.1, written there with V_B in mV: 0.001089 V_B - 0.625)."""
-    floor_friction: float
+    floor_friction: float = quantity(low=1e-3, high=10.0)
     """Sliding friction coefficient between tyre and floor (MuJoCo contact ``friction[0]``)."""
 
     def __post_init__(self) -> None:
-        for field in dataclasses.fields(self):
-            if field.name == "device":
-                if not isinstance(self.device, str) or not self.device:
-                    raise ConfigError("NXTParams.device: expected a non-empty string")
-                continue
-            value = getattr(self, field.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"NXTParams.{field.name}: expected a real number, got {value!r}")
-            if not math.isfinite(value):
-                raise ConfigError(f"NXTParams.{field.name}: expected a finite number, got {value!r}")
-            object.__setattr__(self, field.name, float(value))
-        non_negative = ("Jm", "fm", "fw")
-        for field in dataclasses.fields(self):
-            if field.name == "device":
-                continue
-            value = getattr(self, field.name)
-            if field.name in non_negative:
-                if value < 0.0:
-                    raise ConfigError(f"NXTParams.{field.name}: must be >= 0 (got {value!r})")
-            elif value <= 0.0:
-                raise ConfigError(f"NXTParams.{field.name}: must be > 0 (got {value!r})")
-        if self.V_max <= 0.0:
-            raise ConfigError(
-                f"NXTParams.V_B: the battery voltage {self.V_B!r} V gives no motor voltage "
-                f"(V_max = 1.089 V_B - 0.625 must be > 0, i.e. V_B > 0.574 V)"
-            )
+        self.check_ranges()
         if self.wheel_width >= self.W:
             raise ConfigError(f"NXTParams.wheel_width: the tyres ({self.wheel_width} m) must be narrower than the track W = {self.W} m")
 

@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import check_declared_fields, option
 from furuta_bench.devices.nxt.params import PWM_FULL_SCALE, NXTParams
 
 __all__ = ["MEASUREMENT_NAMES", "NXTSensorSpec", "NXTSensor", "make_nxt_sensor", "pwm_input_model", "pwm_duty"]
@@ -40,46 +41,20 @@ MEASUREMENT_NAMES = ("theta_m_l", "theta_m_r", "gyro")
 
 @dataclasses.dataclass(frozen=True)
 class NXTSensorSpec:
-    """Sensor settings (scenario ``sensor`` table, ``--set sensor.X``); SI units.
+    """Sensor settings (scenario ``sensor`` table, ``--set sensor.X``); SI units."""
 
-    Attributes:
-        encoder_counts: counts per wheel revolution (360: whole degrees; 0: unquantised).
-        encoder_rate: largest encoder sample rate, 1/s ([NXT] Table 2-1: 1000).
-        gyro_resolution: gyro quantum, rad/s (1 deg/s; 0: unquantised).
-        gyro_rate: largest gyro sample rate, 1/s ([NXT] Table 2-1: 300).
-        gyro_offset: constant gyro bias, rad/s.
-        gyro_drift: linear change of the bias with time, rad/s per s.
-        gyro_bias_walk: random-walk density of the bias, rad/s per sqrt(s).
-        gyro_noise_std: white noise on each gyro sample, rad/s.
-        encoder_noise_counts: standard deviation of noise on the encoders before quantisation, counts.
-    """
-
-    encoder_counts: int = 360
-    encoder_rate: float = 1000.0
-    gyro_resolution: float = math.radians(1.0)
-    gyro_rate: float = 300.0
-    gyro_offset: float = 0.0
-    gyro_drift: float = 0.0
-    gyro_bias_walk: float = 0.0
-    gyro_noise_std: float = 0.0
-    encoder_noise_counts: float = 0.0
+    encoder_counts: int = option(360, "counts per wheel revolution (360: whole degrees; 0: unquantised)", low=0, high=10_000_000)
+    encoder_rate: float = option(1000.0, "largest encoder sample rate, 1/s ([NXT] Table 2-1: 1000)", low=0.0, high=1e6, low_exclusive=True)
+    gyro_resolution: float = option(math.radians(1.0), "gyro quantum, rad/s (1 deg/s; 0: unquantised)", low=0.0, high=10.0)
+    gyro_rate: float = option(300.0, "largest gyro sample rate, 1/s ([NXT] Table 2-1: 300)", low=0.0, high=1e6, low_exclusive=True)
+    gyro_offset: float = option(0.0, "constant gyro bias, rad/s", low=-100.0, high=100.0)
+    gyro_drift: float = option(0.0, "linear change of the gyro bias with time, rad/s per s", low=-100.0, high=100.0)
+    gyro_bias_walk: float = option(0.0, "random-walk density of the gyro bias, rad/s per sqrt(s)", low=0.0, high=100.0)
+    gyro_noise_std: float = option(0.0, "white noise on each gyro sample, rad/s", low=0.0, high=100.0)
+    encoder_noise_counts: float = option(0.0, "standard deviation of noise on the encoders before quantisation, counts", low=0.0, high=1e6)
 
     def __post_init__(self) -> None:
-        if isinstance(self.encoder_counts, bool) or not isinstance(self.encoder_counts, int) or self.encoder_counts < 0:
-            raise ConfigError(f"sensor.encoder_counts: expected a whole number of counts >= 0, got {self.encoder_counts!r}")
-        for field in dataclasses.fields(self):
-            if field.name == "encoder_counts":
-                continue
-            value = getattr(self, field.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ConfigError(f"sensor.{field.name}: expected a finite number, got {value!r}")
-            object.__setattr__(self, field.name, float(value))
-        for name in ("encoder_rate", "gyro_rate"):
-            if not getattr(self, name) > 0.0:
-                raise ConfigError(f"sensor.{name}: must be > 0 samples/s, got {getattr(self, name)!r}")
-        for name in ("gyro_resolution", "gyro_bias_walk", "gyro_noise_std", "encoder_noise_counts"):
-            if getattr(self, name) < 0.0:
-                raise ConfigError(f"sensor.{name}: must be >= 0, got {getattr(self, name)!r}")
+        check_declared_fields(self, "sensor.")
 
     @property
     def encoder_resolution(self) -> float:

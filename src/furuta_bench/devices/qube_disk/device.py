@@ -15,8 +15,9 @@ import math
 
 import numpy as np
 
+from furuta_bench.core.options import check_declared_fields, option
 from furuta_bench.devices.base import Channel, Device, DisturbanceChannel, JointCodec
-from furuta_bench.devices.furuta.sensors import EncoderSensor, validate_encoder_spec
+from furuta_bench.devices.furuta.sensors import COUNTS_RANGE, EncoderSensor, Velocity
 from furuta_bench.devices.qube_disk.dynamics import VARIANTS, analytic_model
 from furuta_bench.devices.qube_disk.mjcf import apply_params
 from furuta_bench.devices.qube_disk.params import QUBE_DISK, DiskParams
@@ -26,22 +27,16 @@ __all__ = ["DiskSensorSpec", "make_disk_sensor", "DEVICE"]
 
 @dataclasses.dataclass(frozen=True)
 class DiskSensorSpec:
-    """The disk's measurement model (scenario ``sensor`` table, ``--set sensor.X``).
+    """The disk's measurement model (scenario ``sensor`` table, ``--set sensor.X``; the encoder
+    chain of :mod:`furuta_bench.devices.furuta.sensors`)."""
 
-    Attributes:
-        counts: encoder counts per revolution (0: no quantisation, the ideal angle sensor).
-        velocity: ``filtered``, ``ideal`` or ``none`` (:mod:`furuta_bench.devices.furuta.sensors`).
-        velocity_cutoff: wc of the velocity filter, rad/s (Quanser's labs: 50).
-        angle_noise_std: standard deviation of Gaussian noise added to the angle, rad.
-    """
-
-    counts: int = 2048
-    velocity: str = "filtered"
-    velocity_cutoff: float = 50.0
-    angle_noise_std: float = 0.0
+    counts: int = option(2048, "encoder counts per revolution (0: no quantisation, the ideal angle sensor)", **COUNTS_RANGE)
+    velocity: Velocity = option("filtered", "velocity entry: filtered encoder differences, the true rate, or none (NaN)")
+    velocity_cutoff: float = option(50.0, "cutoff wc of the velocity filter, rad/s (Quanser's labs: 50)", low=0.0, high=1e6, low_exclusive=True)
+    angle_noise_std: float = option(0.0, "standard deviation of Gaussian noise added to the angle, rad", low=0.0, high=10.0)
 
     def __post_init__(self) -> None:
-        validate_encoder_spec(self, ("counts",))
+        check_declared_fields(self, "sensor.")
 
     @property
     def resolution(self) -> float:

@@ -18,9 +18,8 @@ which is seed 003's eq. (8) ``theta / V = K / (s (tau s + 1))`` with ``K = (kt /
 from __future__ import annotations
 
 import dataclasses
-import math
 
-from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import quantity
 from furuta_bench.core.param_record import ParamsRecord
 from furuta_bench.devices.furuta.params import QUBE_SERVO2
 
@@ -35,47 +34,31 @@ class DiskParams(ParamsRecord):
     """Human-readable name of the device these numbers describe."""
 
     # --- motor (direct drive: no gearbox) --------------------------------------------------------
-    Rm: float
+    Rm: float = quantity(low=0.01, high=1000.0)
     """Armature resistance, ohm."""
-    kt: float
+    kt: float = quantity(low=1e-4, high=10.0)
     """Motor torque constant, N m / A."""
-    km: float
+    km: float = quantity(low=1e-4, high=10.0)
     """Motor back-EMF constant, V s / rad."""
-    Lm: float
+    Lm: float = quantity(low=0.0, high=1.0)
     """Armature inductance, H (used only when the motor's electrical dynamics are enabled)."""
-    Jm: float
+    Jm: float = quantity(low=0.0, high=1e-2)
     """Rotor inertia, kg m^2."""
-    V_max: float = 10.0
+    V_max: float = quantity(default=10.0, low=0.1, high=100.0)
     """Amplifier voltage limit, V: commands are clipped to [-V_max, V_max]."""
 
     # --- load ------------------------------------------------------------------------------------
-    J_hub: float
+    J_hub: float = quantity(low=0.0, high=100.0)
     """Module attachment hub on the motor shaft, kg m^2."""
-    md: float
+    md: float = quantity(low=1e-4, high=100.0)
     """Disk mass, kg."""
-    rd: float
+    rd: float = quantity(low=1e-3, high=10.0)
     """Disk radius, m."""
-    D_disk: float = 0.0
+    D_disk: float = quantity(default=0.0, low=0.0, high=100.0)
     """Viscous friction of the shaft, N m s / rad (no source gives one: 0, back-EMF damping only)."""
 
     def __post_init__(self) -> None:
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if field.name == "device":
-                if not isinstance(value, str) or not value:
-                    raise ConfigError("DiskParams.device: expected a non-empty string")
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"DiskParams.{field.name}: expected a real number, got {value!r}")
-            if not math.isfinite(value):
-                raise ConfigError(f"DiskParams.{field.name}: expected a finite number, got {value!r}")
-            object.__setattr__(self, field.name, float(value))
-        for name in ("Rm", "kt", "km", "V_max", "md", "rd"):
-            if getattr(self, name) <= 0.0:
-                raise ConfigError(f"DiskParams.{name}: must be > 0 (got {getattr(self, name)!r})")
-        for name in ("Lm", "Jm", "J_hub", "D_disk"):
-            if getattr(self, name) < 0.0:
-                raise ConfigError(f"DiskParams.{name}: must be >= 0 (got {getattr(self, name)!r})")
+        self.check_ranges()
 
     # --- derived quantities (never stored) -------------------------------------------------------
     @property

@@ -28,6 +28,7 @@ from collections.abc import Mapping, Sequence
 
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.execution.sweeps.work import SignalPerturbation, SweepEpisode
+from furuta_bench.sim.settings import controller_settings
 
 __all__ = ["parse_values", "parse_grid", "grid_points", "SweepDefinition", "load_sweep_file", "build_episodes"]
 
@@ -155,24 +156,24 @@ def build_episodes(definition: SweepDefinition) -> list[SweepEpisode]:
             raise ConfigError(f"--seed: expected whole numbers >= 0, got {seed!r}")
     specs = {name: resolve_controller(name) for name in dict.fromkeys(definition.controllers)}
     points = grid_points(definition.grid)
-    option_keys = {k for p in points for k in p if k.startswith("ctrl.")} | {k for k in definition.settings if k.startswith("ctrl.")}
+    option_keys = {k for p in points for k in controller_settings(p)} | set(controller_settings(definition.settings))
     declared: dict[str, set[str] | None] = {}
     for name, spec in specs.items():
         settings_type = getattr(spec.factory, "settings_type", None)
         declared[name] = {f.name for f in dataclasses.fields(settings_type)} if settings_type and dataclasses.is_dataclass(settings_type) else None
-    unused = sorted(k for k in option_keys if not any(d is None or k.removeprefix("ctrl.") in d for d in declared.values()))
+    unused = sorted(k for k in option_keys if not any(d is None or k in d for d in declared.values()))
     if unused:
-        raise ConfigError(f"--grid/--set {unused[0]}: no selected controller declares this option (see furuta-bench list --controller NAME)")
+        raise ConfigError(f"--grid/--set ctrl.{unused[0]}: no selected controller declares this option (see furuta-bench list --controller NAME)")
     episodes: list[SweepEpisode] = []
     for scenario_id in definition.scenarios:
         base = get_scenario(scenario_id)
         for name, spec in specs.items():  # validate the pair once, with the fixed settings
-            fixed = {k.removeprefix("ctrl."): v for k, v in definition.settings.items() if k.startswith("ctrl.")}
+            fixed = controller_settings(definition.settings)
             prepare_episode(base.with_settings(definition.settings), spec, 0, options=_mine(fixed, declared[name]))
         for point in points:
             settings = {**dict(definition.settings), **point}
             scenario = base.with_settings(settings)
-            options = {k.removeprefix("ctrl."): v for k, v in settings.items() if k.startswith("ctrl.")}
+            options = controller_settings(settings)
             for name, spec in specs.items():
                 for seed in definition.seeds:
                     episodes.append(
