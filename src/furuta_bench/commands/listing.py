@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
+from furuta_bench.core.errors import ConfigError
 from furuta_bench.devices import all_devices
 
 __all__ = ["NAME", "ADD_PARSER", "build_parser", "command"]
@@ -16,6 +18,12 @@ ADD_PARSER = dict(help="list plants, controllers and scenarios")
 def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """``--controller NAME`` describes one controller instead of listing everything."""
     parser.add_argument("--controller", default=None, metavar="NAME", help="describe one controller's options (types, defaults, docs)")
+    parser.add_argument(
+        "--settings",
+        default=None,
+        metavar="SCENARIO",
+        help="every --set key of a scenario (e.g. qube/balance-v1): type, stated range, the scenario's value, meaning",
+    )
     return parser
 
 
@@ -24,8 +32,12 @@ def command(args: argparse.Namespace) -> int:
     from furuta_bench.execution.registry import controller_statuses
     from furuta_bench.sim.scenarios import builtin_scenarios
 
+    if args.controller and args.settings:
+        raise ConfigError("list: give --controller or --settings, not both")
     if args.controller:
         return describe_controller(args.controller)
+    if args.settings:
+        return describe_scenario_settings(args.settings)
     print("plants:")
     for name, device in all_devices().items():
         print(f"  {name:10s} {device.describe()}")
@@ -45,12 +57,25 @@ def command(args: argparse.Namespace) -> int:
 
 def _has_noise(sensor) -> bool:
     """Whether a sensor spec draws random numbers (any field named *noise* or *std* above 0)."""
-    import dataclasses
-
     return any(
         ("noise" in f.name or f.name.endswith("_std")) and isinstance(getattr(sensor, f.name), (int, float)) and getattr(sensor, f.name) > 0
         for f in dataclasses.fields(sensor)
     )
+
+
+def describe_scenario_settings(scenario_name: str) -> int:
+    """Every ``--set`` key of one scenario, from the declarations that check them (exit 0)."""
+    from furuta_bench.core.caps import COUNT_CAPS
+    from furuta_bench.core.options import format_options
+    from furuta_bench.sim.scenarios import get_scenario
+    from furuta_bench.sim.settings import describe_keys
+
+    scenario = get_scenario(scenario_name)
+    print(f"{scenario.id}: --set KEY=VALUE keys (prior.NAME: a parameter in the controller's model; ctrl.NAME: list --controller NAME)")
+    infos = [dataclasses.replace(info, name=key) for key, info in describe_keys(scenario)]
+    print(format_options(infos, prefix="", default_word="value"))
+    print("count caps (one command): " + ", ".join(f"{what} {cap:,}" for what, cap in COUNT_CAPS.items()))
+    return 0
 
 
 def describe_controller(name: str) -> int:

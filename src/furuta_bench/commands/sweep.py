@@ -15,6 +15,7 @@ import argparse
 import pathlib
 import sys
 
+from furuta_bench.core.caps import check_count
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.execution.arguments import add_executor_arguments
 
@@ -57,8 +58,8 @@ def command(args: argparse.Namespace) -> int:
         if args.scenario or args.controller or args.grid:
             raise ConfigError("--file: give the scenarios, controllers and grid in the file or on the command line, not both")
     else:
-        if args.seeds is not None and args.seeds < 1:
-            raise ConfigError(f"--seeds: expected a whole number >= 1, got {args.seeds}")
+        if args.seeds is not None:
+            check_count("seeds", args.seeds, "--seeds")
         definition = SweepDefinition(
             scenarios=tuple(scenario_id(args.plant, s) for s in args.scenario),
             controllers=tuple(args.controller),

@@ -33,11 +33,14 @@ whose bytes belong to the run's identity (:func:`input_file_digests`).
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import hashlib
+import inspect
 import math
 import numbers
 import pathlib
+import textwrap
 import types
 import typing
 from collections.abc import Mapping
@@ -387,12 +390,33 @@ def input_file_digests(settings) -> dict[str, str]:
     return digests
 
 
+def attribute_docstrings(cls: type) -> dict[str, str]:
+    """The first line of each field's attribute docstring (the string literal under it in the
+    class body, as Sphinx and mkdocstrings read it), for fields declared without a doc; {} when
+    the source is not available."""
+    docs: dict[str, str] = {}
+    for klass in reversed(cls.__mro__):
+        try:
+            tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
+        except (OSError, TypeError, SyntaxError):
+            continue
+        body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
+        for statement, following in zip(body, body[1:]):
+            if isinstance(statement, ast.AnnAssign) and isinstance(statement.target, ast.Name):
+                if isinstance(following, ast.Expr) and isinstance(following.value, ast.Constant) and isinstance(following.value.value, str):
+                    docs[statement.target.id] = following.value.value.strip().splitlines()[0]
+    return docs
+
+
 def describe_settings(settings_type_or_instance) -> list[OptionInfo]:
     """The options of a settings dataclass (class: its defaults; instance: its values), in order."""
     fields, hints = _fields_and_types(settings_type_or_instance)
     instance = None if isinstance(settings_type_or_instance, type) else settings_type_or_instance
     infos = []
+    attribute_docs: dict[str, str] | None = None
     for field in fields:
+        if not _declared(field):  # a record's structural field (a judge record's id, its tables): not a setting
+            continue
         if instance is not None:
             default = getattr(instance, field.name)
         elif field.default is not dataclasses.MISSING:
@@ -401,7 +425,15 @@ def describe_settings(settings_type_or_instance) -> list[OptionInfo]:
             default = field.default_factory()
         else:
             default = dataclasses.MISSING
-        infos.append(OptionInfo(field.name, _type_text(hints[field.name], field), default, field.metadata.get(_DOC, "")))
+        doc = field.metadata.get(_DOC, "")
+        if not doc:
+            attribute_docs = (
+                attribute_docstrings(type(settings_type_or_instance) if instance is not None else settings_type_or_instance)
+                if attribute_docs is None
+                else attribute_docs
+            )
+            doc = attribute_docs.get(field.name, "")
+        infos.append(OptionInfo(field.name, _type_text(hints[field.name], field), default, doc))
     return infos
 
 
@@ -419,11 +451,11 @@ def _default_text(value) -> str:
     return str(value)
 
 
-def format_options(infos: list[OptionInfo]) -> str:
+def format_options(infos: list[OptionInfo], prefix: str = "ctrl.", default_word: str = "default") -> str:
     """A plain-text table: ``ctrl.NAME  TYPE  default DEFAULT  DOC``, one option a line."""
     if not infos:
         return "  (no options)"
-    rows = [(f"ctrl.{i.name}", i.type_text, f"default {_default_text(i.default)}", i.doc) for i in infos]
+    rows = [(f"{prefix}{i.name}", i.type_text, f"{default_word} {_default_text(i.default)}", i.doc) for i in infos]
     widths = [max(len(row[column]) for row in rows) for column in range(3)]
     return "\n".join(
         "  " + "  ".join(cell.ljust(width) for cell, width in zip(row[:3], widths, strict=True)) + ("  " + row[3] if row[3] else "") for row in rows

@@ -405,8 +405,8 @@ def load_scenario_file(path: str | pathlib.Path, plant: str | None = None) -> di
         raise ConfigError(f"{path}: cannot read ({error.strerror or error})") from None
     except UnicodeDecodeError as error:
         raise ConfigError(f"{path}: not UTF-8 text (byte {error.start}: {error.reason}); scenario files are UTF-8 TOML") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML ({error})") from None
+    except (tomllib.TOMLDecodeError, RecursionError) as error:
+        raise ConfigError(f"{path}: not valid TOML ({'nested too deeply' if isinstance(error, RecursionError) else error})") from None
     plant = data.pop("plant", plant)
     if plant not in device_names():
         raise ConfigError(f"{path}: plant: expected one of {', '.join(device_names())}, got {plant!r}")
@@ -432,6 +432,8 @@ def builtin_scenarios() -> dict[str, Scenario]:
 
 def get_scenario(name: str) -> Scenario:
     """A built-in scenario by id, or ``path/to/file.toml:NAME`` from a file."""
+    if not isinstance(name, str):
+        raise ConfigError(f"scenario: expected a scenario id such as qube/balance-v1 or FILE.toml:NAME, got {type(name).__name__}")
     if ".toml:" in name:
         path, _, table = name.rpartition(":")
         scenarios = load_scenario_file(path)

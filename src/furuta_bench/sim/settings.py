@@ -206,7 +206,7 @@ def describe_keys(scenario) -> list[tuple[str, OptionInfo]]:
             rows.append(
                 (
                     info.name,
-                    dataclasses.replace(info, doc=info.doc or f"physical parameter of {device.name} (prior.{info.name}: the controller's model)"),
+                    dataclasses.replace(info, doc=info.doc or f"physical parameter of {device.name}"),
                 )
             )
     return rows

@@ -35,7 +35,10 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from furuta_bench.core.caps import COUNT_CAPS
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import check_declared_fields, option
+from furuta_bench.sim.scenarios import LIMITS
 
 __all__ = [
     "CRITERIA",
@@ -65,21 +68,19 @@ QUICK_PARAMETERS = ("mp", "Jp", "Rm", "kt", "Dr", "arm_friction")
 class StudyPlan:
     """How many levels and repetitions (RealAIGym v2: 21 levels, 10 repetitions, 50 perturbation episodes)."""
 
-    levels: int = 21
-    repetitions: int = 10
-    perturbation_episodes: int = 50
-    delay_periods: int = 4
-    duration: float | None = None
-    """Override of the scenario's duration (s; quick mode: 3 s), None: the scenario's."""
+    levels: int = option(21, "levels of each perturbation, from none to the criterion's largest", low=2, high=COUNT_CAPS["levels"])
+    repetitions: int = option(10, "episodes per level of a noisy criterion (different seeds)", low=1, high=COUNT_CAPS["repetitions"])
+    perturbation_episodes: int = option(50, "episodes of the random-pulse criterion", low=1, high=COUNT_CAPS["perturbation episodes"])
+    delay_periods: int = option(4, "largest actuator delay of the delay criterion, control periods", low=0, high=LIMITS["delay_periods"][1])
+    duration: float | None = option(
+        None, "override of the scenario's duration, s (none: the scenario's)", low=LIMITS["duration"][0], high=LIMITS["duration"][1]
+    )
     parameters: tuple[str, ...] | None = None
     """Model parameters to vary (None: every one the device has)."""
     criteria: tuple[str, ...] = CRITERIA
 
     def __post_init__(self) -> None:
-        for name, low in (("levels", 2), ("repetitions", 1), ("perturbation_episodes", 1), ("delay_periods", 0)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ConfigError(f"robustness: {name}: expected a whole number >= {low}, got {value!r}")
+        check_declared_fields(self, "robustness: ")
         unknown = [c for c in self.criteria if c not in CRITERIA]
         if unknown or not self.criteria:
             raise ConfigError(f"--criterion {unknown[0] if unknown else ''!s}: expected one of {', '.join(CRITERIA)}")
