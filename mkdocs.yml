@@ -14,6 +14,7 @@ nav:
   - Using it: usage.md
   - Controllers: controllers.md
   - Devices: devices.md
+  - Settings: settings.md
   - Results:
       - Default suite: suite.md
       - Robustness leaderboard: leaderboard.md
