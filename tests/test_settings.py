@@ -210,3 +210,37 @@ def test_a_deeply_nested_scenario_file_and_a_non_text_id_are_one_line(tmp_path):
         load_scenario_file(path)
     with pytest.raises(ConfigError, match="scenario: expected a scenario id"):
         get_scenario(None)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["identify", "--plant", "qube", "--seed", "-1"], "identify: seed: expected a whole number in [0, "),
+        (["identify", "--plant", "qube", "--duration", "inf"], "identify: duration: expected a real number in [1, 3600], got inf"),
+        (["identify", "--plant", "qube", "--duration", "1e9"], "identify: duration: expected a real number in [1, 3600], got 1000000000"),
+        (["identify", "--plant", "nxt"], "--plant nxt: the identification study is for qube, srv02"),
+        (["ilc", "--plant", "qube_disk", "--scenario", "ilc-v1", "--set", "ctrl.x=1"], "--set ctrl.x: ilc takes its learning settings as flags"),
+        (["run", "--plant", "qube", "--scenario", "balance-v1", "--controller", "lqr", "--set", "mp=1e30"], "--set mp: expected a real number in"),
+        (["sweep", "--plant", "qube", "--scenario", "balance-v1", "--controller", "lqr", "--grid", "mp=1e-320,1e-310"], "--set mp: expected a real"),
+    ],
+)
+def test_a_refused_command_is_one_line_and_touches_no_disk(tmp_path, capsys, argv, message):
+    from furuta_bench.commands.cli import main
+
+    out = tmp_path / "out"
+    assert main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_gym_randomize_keys_are_checked_like_overrides():
+    import gymnasium
+    import furuta_bench.gym  # noqa: F401  (registers the ids)
+
+    env = gymnasium.make("FurutaBench/QubeBalance-v1").unwrapped
+    with pytest.raises(ConfigError, match="reset options: randomize: ctrl.r: ctrl. settings configure a controller"):
+        env.reset(seed=0, options={"randomize": {"ctrl.r": (0.1, 0.2)}})
+    with pytest.raises(ConfigError, match="reset options: randomize mp: expected a real number in"):
+        env.reset(seed=0, options={"randomize": {"mp": (1e29, 1e30)}})
+    env.close()

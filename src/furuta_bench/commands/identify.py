@@ -39,6 +39,7 @@ def command(args: argparse.Namespace) -> int:
 
     try:
         from furuta_bench.studies.identification import (
+            CALIBRATION_ARM_FRICTION,
             IdentificationSettings,
             identification_study,
             markdown_report,
@@ -46,10 +47,10 @@ def command(args: argparse.Namespace) -> int:
         )
     except ImportError as error:  # the study calls the contestants' estimators
         raise ConfigError(f"system identification needs furuta_controllers: {error}") from None
-    if not args.amplitude > 0.0 or not args.duration > 0.0:
-        raise ConfigError("--amplitude and --duration must be > 0")
-    out_dir = ensure_output_dir(args.out if args.out is not None else pathlib.Path("out") / f"identify-{args.plant}")
     settings = IdentificationSettings(amplitude=args.amplitude, duration=args.duration, seed=args.seed)
+    if args.plant not in CALIBRATION_ARM_FRICTION:
+        raise ConfigError(f"--plant {args.plant}: the identification study is for {', '.join(sorted(CALIBRATION_ARM_FRICTION))}")
+    out_dir = ensure_output_dir(args.out if args.out is not None else pathlib.Path("out") / f"identify-{args.plant}")  # validated: now the disk
     report = identification_study(args.plant, settings, progress=lambda m: print(m, file=sys.stderr, flush=True))
     text = markdown_report(report)
     print(text)

@@ -158,7 +158,12 @@ class FurutaBenchEnv(gymnasium.Env):
         if unknown:
             raise ConfigError(f"reset options: unknown {unknown[0]!r}; expected 'randomize'")
         settings = self._sample_settings(options.get("randomize") or {}, episode_seed)
-        scenario = self.scenario.with_settings(settings) if settings else self.scenario
+        parsed = parse_settings(settings, self.scenario, where="reset options: randomize")
+        if parsed.controller:
+            raise ConfigError(
+                f"reset options: randomize: ctrl.{sorted(parsed.controller)[0]}: ctrl. settings configure a controller; the environment has none"
+            )
+        scenario = parsed.apply(self.scenario) if settings else self.scenario
         self.episode_scenario, self.episode_seed = scenario, episode_seed
         self._loop = EpisodeLoop(scenario, _agent_factory, episode_seed, controller_name=CONTROLLER_NAME)
         self._volts_buffer = np.zeros(self.device.n_inputs)

@@ -19,12 +19,13 @@ from collections.abc import Callable
 import numpy as np
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import check_declared_fields, option
 from furuta_bench.devices.furuta.conventions import wrap_to_pi
 from furuta_bench.devices.furuta.dynamics import HANGING, UPRIGHT, FurutaDynamics, discretize_zoh
 from furuta_bench.interfaces import ControllerContext
 from furuta_bench.sim.metrics import episode_metrics
 from furuta_bench.sim.runner import run
-from furuta_bench.sim.scenarios import builtin_scenarios, get_scenario
+from furuta_bench.sim.scenarios import LIMITS, builtin_scenarios, get_scenario
 from furuta_bench.studies.experiments import chirp, coloured_prbs, prbs, record_open_loop, square_wave
 from furuta_controllers.lqr import LQRSettings, design_lqr
 from furuta_controllers.mpc.constrained import ConstrainedMPC
@@ -59,19 +60,23 @@ a least-squares fit is the slow part of the study."""
 
 @dataclasses.dataclass(frozen=True)
 class IdentificationSettings:
-    amplitude: float = 1.0
-    """PRBS and validation amplitude, V."""
-    duration: float = 30.0
-    """Identification experiment, s."""
-    validation_amplitude: float = 0.3
-    """Square waves and coloured PRBS of validation, V: the QUBE's cable spring is so weak that
-    0.5 V of coloured PRBS already drives its arm past the 2 rad trip."""
-    validation_duration: float = 15.0
-    period: float = 0.01
-    block_rows: int = 15
-    seed: int = 0
-    compare_prediction_error: bool = True
-    """Also fit the prediction-error model with a noise model (seed 002 Fig. 12); the slow part."""
+    """The study's experiment (``furuta-bench identify --amplitude --duration --seed``), each field declared with its range.
+
+    ``validation_amplitude``: the QUBE's cable spring is so weak that 0.5 V of coloured PRBS already
+    drives its arm past the 2 rad trip, hence 0.3 V.
+    """
+
+    amplitude: float = option(1.0, "PRBS and validation amplitude, V", low=0.0, high=100.0, low_exclusive=True)
+    duration: float = option(30.0, "identification experiment, s", low=1.0, high=LIMITS["duration"][1])
+    validation_amplitude: float = option(0.3, "square waves and coloured PRBS of validation, V", low=0.0, high=100.0, low_exclusive=True)
+    validation_duration: float = option(15.0, "each validation experiment, s", low=1.0, high=LIMITS["duration"][1])
+    period: float = option(0.01, "sample period of the experiments, s", low=LIMITS["control_period"][0], high=LIMITS["control_period"][1])
+    block_rows: int = option(15, "block rows of the subspace method's Hankel matrices", low=2, high=1000)
+    seed: int = option(0, "seed of the excitation and the sensor noise", low=0, high=2**63 - 1)
+    compare_prediction_error: bool = option(True, "also fit the prediction-error model with a noise model (seed 002 Fig. 12); the slow part")
+
+    def __post_init__(self) -> None:
+        check_declared_fields(self, "identify: ")
 
 
 class ModelLQR:

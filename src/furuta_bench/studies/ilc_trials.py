@@ -32,8 +32,10 @@ import numpy as np
 
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.events import Status
+from furuta_bench.core.set_arguments import parse_set_arguments
 from furuta_bench.sim.runner import run
 from furuta_bench.sim.scenarios import Scenario, get_scenario
+from furuta_bench.sim.settings import controller_settings
 
 # The contestants' learner (furuta_controllers.disk.ilc) is imported where it is used, so that
 # building the command line (furuta_bench.commands.cli calls build_parser) loads no contestant module.
@@ -293,22 +295,6 @@ def build_parser(parser: argparse.ArgumentParser | None = None) -> argparse.Argu
     return parser
 
 
-def _settings_from(items: Sequence[str]) -> dict[str, object]:
-    values: dict[str, object] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        if not sep or not key:
-            raise ConfigError(f"--set {item!r}: expected key=value, e.g. --set prior.md=0.08")
-        try:
-            value: object = float(text)
-        except ValueError:
-            value = text
-        if isinstance(value, float) and not math.isfinite(value):
-            raise ConfigError(f"--set {item!r}: value must be finite")
-        values[key] = value
-    return values
-
-
 def command(args: argparse.Namespace) -> int:
     """Run the study for parsed arguments; ConfigError propagates (the caller prints it, exit 2)."""
     from furuta_bench.devices import get_device
@@ -318,7 +304,12 @@ def command(args: argparse.Namespace) -> int:
     scenario = get_scenario(name)
     if scenario.plant != args.plant:
         raise ConfigError(f"--scenario {args.scenario}: a {scenario.plant} scenario, not {args.plant}")
-    scenario = scenario.with_settings(_settings_from(args.set))
+    values = parse_set_arguments(args.set)
+    if controller_settings(values):
+        raise ConfigError(
+            f"--set ctrl.{sorted(controller_settings(values))[0]}: ilc takes its learning settings as flags (--trials, --q, --r, ...), not ctrl. keys"
+        )
+    scenario = scenario.with_settings(values)
     settings = ILCSettings(
         trials=args.trials, update=args.update, q=args.q, r=args.r, amplitude=args.amplitude, period=args.period, samples=args.samples
     )
