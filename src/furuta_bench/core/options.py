@@ -58,6 +58,7 @@ __all__ = [
     "check_declared_fields",
     "coerce_declared",
     "coerce_value",
+    "declared_bounds",
     "input_file_digests",
     "describe_settings",
     "format_options",
@@ -338,6 +339,16 @@ def coerce_value(record, name: str, value, where: str):
     if name not in declared:
         raise ConfigError(f"{where}{name}: unknown field; expected one of {', '.join(sorted(declared))}")
     return _coerce_field(value, declared[name], hints, where)
+
+
+def declared_bounds(record, name: str) -> tuple[float | None, float | None]:
+    """``(low, high)`` a declared field states (None where it states none): for searches that must
+    stay inside what the record accepts (a grey-box fit of physical parameters)."""
+    fields, _ = _fields_and_types(record)
+    field = next((f for f in fields if f.name == name and _declared(f)), None)
+    if field is None:
+        raise KeyError(f"{name!r} is not a declared field of {getattr(record, '__name__', type(record).__name__)}")
+    return field.metadata.get(_LOW), field.metadata.get(_HIGH)
 
 
 def check_declared_fields(instance, where: str) -> None:

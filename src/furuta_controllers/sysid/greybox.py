@@ -21,6 +21,7 @@ import dataclasses
 import numpy as np
 import scipy.optimize
 
+from furuta_bench.core.options import declared_bounds
 from furuta_bench.devices.furuta.dynamics import HANGING, FurutaDynamics
 from furuta_bench.devices.furuta.params import FurutaParams
 from furuta_controllers.sysid.identify import check_data
@@ -50,6 +51,15 @@ class GreyBoxFit:
             values["km"] = self.prior.kt
         return self.prior.replace(values)
 
+    def _log_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The fitted parameters' stated ranges (their declarations on :class:`FurutaParams`), in log space:
+        the search never leaves the physical parameters the plant accepts."""
+        stated = [declared_bounds(FurutaParams, name) for name in self._names()]
+        low = [0.0 if bound is None else bound for bound, _ in stated]
+        high = [np.inf if bound is None else bound for _, bound in stated]
+        with np.errstate(divide="ignore"):
+            return np.log(np.asarray(low, dtype=float)), np.log(np.asarray(high, dtype=float))
+
     def fit(self, u, y) -> GreyBoxFit:
         u, y = check_data(u, y)
         scale = np.std(y, axis=0) + 1e-12
@@ -62,7 +72,9 @@ class GreyBoxFit:
         # a few deterministic starts a decade apart (the damping pair has shallow valleys); best cost wins
         base = np.log(self.start[: len(self._names())])
         starts = [base, base + np.log(10.0), base - np.log(10.0)]
-        results = [scipy.optimize.least_squares(residuals, start, method="trf", max_nfev=300) for start in starts]
+        bounds = self._log_bounds()
+        starts = [np.clip(start, bounds[0] + 1e-9, bounds[1] - 1e-9) for start in starts]
+        results = [scipy.optimize.least_squares(residuals, start, method="trf", bounds=bounds, max_nfev=300) for start in starts]
         result = min(results, key=lambda r: r.cost)
         self.params_ = self._params(result.x)
         self.values_ = {name: float(getattr(self.params_, name)) for name in FITTED}
