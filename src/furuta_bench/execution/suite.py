@@ -300,8 +300,9 @@ def run_suite(
 
     ``ctrl.X`` settings go to the controllers that declare option ``X`` (an option no selected
     controller declares is a ConfigError). Everything is validated before the disk is touched.
-    ``jobs`` > 1 runs the episodes on a process pool of that many workers (the sweep engine's
-    executor: crash retry, ``worker_crash``); the results and tables are the same as with one.
+    The episodes go through the sweep engine's executors, one path for any ``jobs``: the serial
+    executor for one, a process pool of ``jobs`` workers otherwise (crash retry, ``worker_crash``);
+    the results and tables are the same for any number.
     A folder holding episodes of another numeric environment is refused unless ``allow_mixed_env``.
     """
     if videos not in ("all", "highlights", "none"):
@@ -332,11 +333,7 @@ def run_suite(
     results: list[dict | None] = [None] * len(episodes)
     try:
         with watch_sigint():
-            if jobs == 1:
-                for i, (episode, spec) in enumerate(episodes):
-                    results[i] = _suite_episode(i + 1, len(episodes), episode, spec, out_dir, rerun, videos, progress)
-            else:
-                _run_on_pool(episodes, out_dir, rerun, videos, jobs, progress, results)
+            _run_episodes(episodes, out_dir, rerun, videos, jobs, progress, results)
     except KeyboardInterrupt:
         finished = [r for r in results if r is not None]
         _write_tables(out_dir, finished)
@@ -363,9 +360,10 @@ def _verdict(metrics: Mapping) -> str:
     return "success" if metrics["success"] else f"failed ({metrics['status']})"
 
 
-def _run_on_pool(episodes, out_dir: pathlib.Path, rerun: bool, videos: str, jobs: int, progress, results: list) -> None:
-    """The suite's episodes on a process pool (:mod:`furuta_bench.execution.sweeps.executors`), each result
-    put in its slot of ``results`` as it finishes (so an interrupt keeps the finished ones)."""
+def _run_episodes(episodes, out_dir: pathlib.Path, rerun: bool, videos: str, jobs: int, progress, results: list) -> None:
+    """The suite's episodes on the serial executor (``jobs`` 1) or a process pool
+    (:mod:`furuta_bench.execution.sweeps.executors`), each result put in its slot of ``results`` as it
+    finishes (so an interrupt keeps the finished ones)."""
     from furuta_bench.execution.sweeps.engine import outcome_metrics
     from furuta_bench.execution.sweeps.executors import run_tasks
     from furuta_bench.execution.sweeps.work import SweepEpisode, Task
@@ -384,25 +382,12 @@ def _run_on_pool(episodes, out_dir: pathlib.Path, rerun: bool, videos: str, jobs
         tasks.append(Task(i, SweepEpisode(**fields), plot=True, rerun=rerun, video=video))
     if not tasks:
         return
-    print(f"{len(tasks)} episodes on {jobs} workers ...", file=progress, flush=True)
-    for count, (task, outcome) in enumerate(run_tasks(tasks, "processes", jobs), start=1):
+    print(f"{len(tasks)} episodes {'in this process' if jobs == 1 else f'on {jobs} workers'} ...", file=progress, flush=True)
+    for count, (task, outcome) in enumerate(run_tasks(tasks, "serial" if jobs == 1 else "processes", jobs), start=1):
         metrics = results[task.index] = outcome_metrics(out_dir, task.episode, outcome)
         label = f"[{task.index + 1}/{total}] {task.episode.scenario.id} x {task.episode.controller}"
         wall = f", {metrics['wall_time_s']:.2f} s" if "wall_time_s" in metrics else ""
         print(f"{label}: {_verdict(metrics)}{wall} ({count} of {len(tasks)} finished)", file=progress, flush=True)
-
-
-def _suite_episode(i: int, total: int, episode: Episode, spec: ControllerSpec, out_dir, rerun, videos, progress) -> dict:
-    label = f"[{i}/{total}] {episode.scenario.id} x {episode.controller}"
-    video = _wants_video(episode, videos)
-    done = _already_done(out_dir, episode, rerun, video)
-    if done is not None:
-        print(f"{label}: already done ({_verdict(done)})", file=progress, flush=True)
-        return done
-    print(f"{label} ...", end="", file=progress, flush=True)
-    metrics = run_episode(episode, out_dir, rerun=rerun, video=video, factory=spec.factory, log=lambda m: print(m, file=progress, flush=True))
-    print(f" {_verdict(metrics)}, {metrics['wall_time_s']:.2f} s", file=progress, flush=True)
-    return metrics
 
 
 def folder_results(out_dir: pathlib.Path, first: Sequence[Mapping] = ()) -> list[dict]:
