@@ -8,11 +8,10 @@ import pytest
 
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.devices.furuta.conventions import wrap_to_pi
+from furuta_bench.execution.registry import load_controller
 from furuta_bench.sim.metrics import episode_metrics
 from furuta_bench.sim.runner import disturbance_profiles, run, substeps_per_period
 from furuta_bench.sim.scenarios import Disturbance, get_scenario
-from furuta_controllers.lqr import make_lqr
-from furuta_controllers.swingup import make_swingup_lqr
 
 
 class Scripted:
@@ -34,7 +33,7 @@ class Scripted:
 def test_lqr_balances_from_10_degrees_under_encoder_quantisation(plant):
     scenario = get_scenario(f"{plant}/balance-v1")
     assert scenario.sensor.arm_counts >= 2048 and scenario.sensor.velocity == "filtered"
-    trajectory = run(scenario, make_lqr, 0)
+    trajectory = run(scenario, load_controller("lqr"), 0)
     metrics = episode_metrics(trajectory, scenario)
     assert metrics["success"], metrics["failure_reasons"]
     assert metrics["max_abs_balanced"] == pytest.approx(math.radians(10.0), abs=1e-9)
@@ -47,7 +46,7 @@ def test_lqr_balances_from_10_degrees_under_encoder_quantisation(plant):
 
 def test_swingup_lqr_brings_the_qube_up_within_10_s_and_holds_it():
     scenario = get_scenario("qube/swingup-v1")
-    trajectory = run(scenario, make_swingup_lqr, 0)
+    trajectory = run(scenario, load_controller("swingup_lqr"), 0)
     metrics = episode_metrics(trajectory, scenario)
     assert metrics["success"], metrics["failure_reasons"]
     assert metrics["swingup_time"] is not None and metrics["swingup_time"] < 10.0
@@ -57,7 +56,7 @@ def test_swingup_lqr_brings_the_qube_up_within_10_s_and_holds_it():
 
 def test_same_seed_gives_bit_identical_trajectories_and_another_seed_does_not():
     scenario = get_scenario("qube/balance-v1").with_settings({"sensor.angle_noise_std": 1e-3})
-    a, b, c = run(scenario, make_lqr, 3), run(scenario, make_lqr, 3), run(scenario, make_lqr, 4)
+    a, b, c = run(scenario, load_controller("lqr"), 3), run(scenario, load_controller("lqr"), 3), run(scenario, load_controller("lqr"), 4)
     for name in ("x", "y", "u_cmd", "u_applied", "reference"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert not np.array_equal(a.y, c.y)
@@ -110,7 +109,7 @@ def test_physics_step_must_divide_the_control_period():
         substeps_per_period(0.0015, 0.001)
     scenario = get_scenario("qube/balance-v1").with_settings({"control_period": 0.0025})
     with pytest.raises(ConfigError, match="not a whole multiple"):
-        run(scenario, make_lqr, 0)
+        run(scenario, load_controller("lqr"), 0)
 
 
 def test_disturbance_impulses_are_exact_even_between_ticks():
@@ -142,7 +141,7 @@ def test_set_changes_the_true_plant_but_not_the_prior_unless_prefixed():
     assert true_only.true_params().mp == 0.0264 and true_only.prior_params().mp == 0.024
     prior_only = scenario.with_settings({"prior.mp": 0.03})
     assert prior_only.true_params().mp == 0.024 and prior_only.prior_params().mp == 0.03
-    trajectory = run(true_only, make_lqr, 0)
+    trajectory = run(true_only, load_controller("lqr"), 0)
     assert trajectory.metadata["true_params"]["mp"] == 0.0264
     assert trajectory.metadata["prior_params"]["mp"] == 0.024
 
@@ -151,7 +150,7 @@ def test_a_diverging_simulation_ends_the_episode_as_diverged_not_silently_reset(
     base = get_scenario("qube/balance-v1")
     absurd = Disturbance("pendulum_torque", 0.05, 0.01, 1e20)
     scenario = dataclasses.replace(base, disturbances=(absurd,))
-    trajectory = run(scenario, make_lqr, 0)
+    trajectory = run(scenario, load_controller("lqr"), 0)
     assert trajectory.status == "diverged"
     assert trajectory.events[-1].kind == "diverged" and trajectory.t[-1] < 0.1
     assert not episode_metrics(trajectory, scenario)["success"]
@@ -180,3 +179,19 @@ def test_a_diverged_episode_still_gets_its_metrics_written(tmp_path):
     assert metrics["status"] == "diverged" and metrics["success"] is False
     saved = (tmp_path / Episode(scenario, "lqr").directory_name / "metrics.json").read_text()
     assert '"status": "diverged"' in saved and "NaN" not in saved
+
+
+def test_the_episode_loop_drives_any_plant_object_it_is_given():
+    """EpisodeLoop takes a Plant: a plant built by hand gives the bits of the one the scenario names."""
+    from furuta_bench.devices import get_device
+    from furuta_bench.sim.plant import AnalyticPlant
+
+    scenario = get_scenario("qube/balance-v1").with_settings({"duration": 1.0, "simulator": "analytic"})
+    factory = load_controller("lqr")
+    named = run(scenario, factory, 0, controller_name="lqr")
+    device = get_device("qube")
+    assert get_device(device) is device  # a device is looked up by object as well as by name
+    given = run(scenario, factory, 0, controller_name="lqr", plant=AnalyticPlant(device, scenario.true_params()))
+    assert np.array_equal(named.x, given.x) and np.array_equal(named.u_applied, given.u_applied) and len(named.t) == 101
+    with pytest.raises(ConfigError, match="plant: expected a furuta_bench Plant"):
+        run(scenario, factory, 0, plant=object())

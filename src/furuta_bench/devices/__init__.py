@@ -42,8 +42,11 @@ def device_names() -> list[str]:
     return list(_registry())
 
 
-def get_device(name: str) -> Device:
-    """The device called ``name``; ConfigError naming the known ones otherwise."""
+def get_device(name: str | Device) -> Device:
+    """The device called ``name`` (a :class:`Device` is returned as it is, so every function that
+    takes a device takes the record or its name); ConfigError naming the known ones otherwise."""
+    if isinstance(name, Device):
+        return name
     devices = _registry()
     try:
         return devices[name]

@@ -23,10 +23,14 @@ import importlib.resources
 import math
 import pathlib
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 import mujoco
 
 from furuta_bench.core.errors import ConfigError
+
+if TYPE_CHECKING:
+    from furuta_bench.devices.base import Device
 
 __all__ = [
     "INTEGRATORS",
@@ -82,7 +86,7 @@ class ModelOptions:
                 raise ConfigError(f"ModelOptions.{name}: expected true or false, got {getattr(self, name)!r}")
 
 
-def model_path(plant: str) -> pathlib.Path:
+def model_path(plant: str | Device) -> pathlib.Path:
     """Path of a device's MJCF file, inside the installed package."""
     from furuta_bench.devices import get_device
 
@@ -90,7 +94,7 @@ def model_path(plant: str) -> pathlib.Path:
     return pathlib.Path(str(importlib.resources.files("furuta_bench.models").joinpath(name)))
 
 
-def load_spec(plant: str) -> mujoco.MjSpec:
+def load_spec(plant: str | Device) -> mujoco.MjSpec:
     """The device's MJCF as an editable ``MjSpec`` (no parameters applied)."""
     return mujoco.MjSpec.from_file(str(model_path(plant)))
 
@@ -186,9 +190,9 @@ def compiled_model(plant: str, params, options: ModelOptions = ModelOptions()) -
     from furuta_bench.devices import get_device
 
     device = get_device(plant)
-    path = model_path(plant)
+    path = model_path(device)
     stat = path.stat()
-    key = (plant, str(path), stat.st_size, stat.st_mtime_ns, device.apply_params, _exact(params), _exact(options))
+    key = (device.name, str(path), stat.st_size, stat.st_mtime_ns, device.apply_params, _exact(params), _exact(options))
     model = _MODELS.get(key)
     if model is not None:
         _MODELS.move_to_end(key)
@@ -208,7 +212,7 @@ def compiled_model(plant: str, params, options: ModelOptions = ModelOptions()) -
 
 
 def load_model(
-    plant: str,
+    plant: str | Device,
     params=None,
     *,
     overrides: Mapping[str, object] | None = None,
@@ -220,7 +224,7 @@ def load_model(
     bit-identical to compiling the spec again, and free to edit.
 
     Args:
-        plant: a device name (``qube``, ``srv02``, ...; see :mod:`furuta_bench.devices`).
+        plant: a device or its name (``qube``, ``srv02``, ...; see :mod:`furuta_bench.devices`).
         params: full parameter set; default: the device's preset.
         overrides: field name -> value changes on top of ``params`` (``{"mp": 0.026}``);
             unknown names and non-physical values raise :class:`ConfigError`.
@@ -231,4 +235,4 @@ def load_model(
     device = get_device(plant)
     base = params if params is not None else device.params
     used = base.replace(overrides) if overrides else base
-    return copy.copy(compiled_model(plant, used, options)), used
+    return copy.copy(compiled_model(device, used, options)), used

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Mapping
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import mujoco
 import numpy as np
@@ -30,6 +30,9 @@ from furuta_bench.devices.furuta.dynamics import FurutaDynamics
 from furuta_bench.devices.furuta.params import FurutaParams
 from furuta_bench.devices.mjcf import ModelOptions, compiled_model
 
+if TYPE_CHECKING:
+    from furuta_bench.devices.base import Device
+
 route_mujoco_log_to_logging()  # MuJoCo's warnings go to logging, never to MUJOCO_LOG.TXT in the current directory
 
 __all__ = ["Plant", "MujocoPlant", "AnalyticPlant", "OdePlant", "EXPLODED", "divergence", "make_plant"]
@@ -38,8 +41,9 @@ EXPLODED = 1e8
 """rad, rad/s (or m, m/s): a state entry beyond this has diverged."""
 
 
+@runtime_checkable
 class Plant(Protocol):
-    """What the runner needs from a plant."""
+    """What the runner needs from a plant (``EpisodeLoop(..., plant=P)`` drives any object with these)."""
 
     params: object
     timestep: float
@@ -127,10 +131,10 @@ class MujocoPlant:
         self.device = get_device(plant)
         base = params if params is not None else self.device.params
         self.params = base.replace(overrides) if overrides else base
-        self.model = compiled_model(plant, self.params, options)  # shared with every plant of these parameters: read-only
+        self.model = compiled_model(self.device, self.params, options)  # shared with every plant of these parameters: read-only
         self.data = mujoco.MjData(self.model)
         self.timestep = float(self.model.opt.timestep)
-        self.plant = plant
+        self.plant = self.device.name
         self._codec = _bound_codec(self.device, self.model)
         self._cached: tuple[float, np.ndarray] | None = None
         self._warnings_seen = 0
@@ -209,6 +213,7 @@ class AnalyticPlant:
         from furuta_bench.devices import get_device
 
         device = get_device(plant)
+        plant = device.name
         if device.analytic is None:
             raise ConfigError(f"simulator: device {plant} has no analytic model")
         variant = variant or device.analytic_variants[0]
@@ -254,7 +259,7 @@ class AnalyticPlant:
         return Event(t_start, Status.DIVERGED, reason) if reason else None
 
 
-def make_plant(plant: str, params, simulator: str, timestep: float | None) -> MujocoPlant | AnalyticPlant:
+def make_plant(plant: str | Device, params, simulator: str, timestep: float | None) -> MujocoPlant | AnalyticPlant:
     """The plant a scenario's ``simulator`` setting names: ``mujoco``, ``analytic`` or ``analytic:VARIANT``."""
     kind, _, variant = simulator.partition(":")
     if kind == "mujoco" and not variant:

@@ -41,7 +41,7 @@ from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.events import Event, Status
 from furuta_bench.core.interrupts import is_real_interrupt
 from furuta_bench.interfaces import Controller, ControllerContext
-from furuta_bench.sim.plant import make_plant
+from furuta_bench.sim.plant import Plant, make_plant
 from furuta_bench.sim.scenarios import Scenario
 from furuta_bench.sim.trajectory import Trajectory, environment_metadata
 
@@ -152,13 +152,18 @@ class EpisodeLoop:
         *,
         controller_name: str,
         controller_options=None,
+        plant: Plant | None = None,
     ) -> None:
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ConfigError(f"seed: expected a whole number >= 0, got {seed!r}")
         self.scenario, self.seed, self.controller_name = scenario, seed, controller_name
         self.user_options = dict(controller_options or {})
         device = self.device = scenario.device
-        self.plant = make_plant(scenario.plant, scenario.true_params(), scenario.simulator, scenario.physics_timestep)
+        if plant is None:
+            plant = make_plant(device, scenario.true_params(), scenario.simulator, scenario.physics_timestep)
+        elif not isinstance(plant, Plant):
+            raise ConfigError(f"plant: expected a furuta_bench Plant (reset, state, advance, timestep, params), got {type(plant).__name__}")
+        self.plant = plant
         self.T = T = scenario.control_period
         self.n_sub = substeps_per_period(T, self.plant.timestep)
         self.n = n = episode_ticks(scenario.duration, T)
@@ -457,9 +462,14 @@ def run(
     *,
     controller_name: str = "controller",
     controller_options=None,
+    plant: Plant | None = None,
 ) -> Trajectory:
-    """Run one episode and return its Trajectory (faults, trips and divergence are recorded, never raised)."""
-    loop = EpisodeLoop(scenario, make_controller, seed, controller_name=controller_name, controller_options=controller_options)
+    """Run one episode and return its Trajectory (faults, trips and divergence are recorded, never raised).
+
+    ``plant``: the plant to drive (any :class:`~furuta_bench.sim.plant.Plant`; default: the one the
+    scenario's ``simulator`` names, with its true parameters). It must be reset-able to the
+    scenario's initial state and advance in the device's input layout."""
+    loop = EpisodeLoop(scenario, make_controller, seed, controller_name=controller_name, controller_options=controller_options, plant=plant)
     for k in range(loop.n):
         if loop.ended or not loop.tick(k):
             break

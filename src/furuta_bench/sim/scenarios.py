@@ -71,7 +71,7 @@ class Disturbance:
     kind: str = quantity(doc="what is pushed: one of the device's disturbance kinds (qube: arm_torque, pendulum_torque, voltage)")
     time: float = quantity(low=0.0, high=LIMITS["duration"][1], doc="start of the pulse, s")
     duration: float = quantity(low=0.0, high=LIMITS["duration"][1], low_exclusive=True, doc="length of the pulse, s")
-    magnitude: float = quantity(doc="height of the pulse: N m for a torque, V for a voltage (any finite number: a divergence is detected, not refused)")
+    magnitude: float = quantity(doc="height of the pulse: N m for a torque, V for a voltage (any finite number: divergence is detected)")
 
     def __post_init__(self) -> None:
         check_declared_fields(self, "disturbance.")
