@@ -50,6 +50,7 @@ USER_NAMED_IMPORTS = {
     # (file, function): imports of a module the user names at run time, like the entry points of
     # furuta_bench.execution.registry: no dependency of the code itself, so no layering to check
     ("src/furuta_bench/execution/controller_specs.py", "_from_module"): "--controller MODULE:FACTORY",
+    ("src/furuta_bench/execution/registry.py", "_import_declaring_module"): "the module an installed catalog names for a controller",
 }
 
 
@@ -248,10 +249,7 @@ TOP = ("furuta_bench", "furuta_bench.__main__", "furuta_bench.testing", "furuta_
 """The package's own entry points: the lazy Python API, ``python -m furuta_bench``, the contestants' and the devices' checks."""
 CORE_AT_TOP = ("furuta_bench.interfaces",)
 """The contestants' contract keeps its short public path; it is core (it imports nothing above core)."""
-KNOWN_BACK_EDGES = {
-    ("src/furuta_bench/reporting/episodes.py", "furuta_bench.commands.cli"): "the page checks an episode's reproduction command "
-    "against the run command's own parser; goes with the typed settings model (issue 26 item 2)",
-}
+KNOWN_BACK_EDGES: dict[tuple[str, str], str] = {}
 """Back edges still in the tree, each with what removes it; a new one fails, and a removed one must leave this list."""
 
 

@@ -20,7 +20,7 @@ from furuta_bench.execution.perturb_option import parse_perturbation, with_pertu
 from furuta_bench.execution.suite import prepare_episode, run_episode, run_suite
 from furuta_bench.execution.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
 from furuta_bench.reporting.compare import compare_folders, default_out, metric_differences, write_comparison
-from furuta_bench.reporting.episodes import deterministic_metrics, reproduction, run_takes_perturb, saved_episodes
+from furuta_bench.reporting.episodes import deterministic_metrics, reproduction, saved_episodes
 from furuta_bench.reporting.leaderboard import build_parser, command, write_leaderboard
 from furuta_bench.sim.scenarios import get_scenario
 from furuta_bench.studies.robustness import StudyPlan, run_robustness
@@ -168,26 +168,29 @@ def test_a_suite_command_passes_each_controller_only_its_own_options(tmp_path):
     assert deterministic_metrics(rerun) == deterministic_metrics(episode.metrics)
 
 
-def test_a_whole_number_grid_value_is_named_when_the_command_cannot_match_it(tmp_path):
+def test_a_whole_number_grid_value_is_reproduced_by_the_command_s_float(tmp_path):
+    """The settings model coerces each value to its declared type, so a grid's whole number 1 and the
+    command's --set Kg=1 (a float) make the same scenario data and the same key."""
     definition = SweepDefinition(("qube/balance-v1",), ("lqr",), parse_grid(["Kg=1"]), settings={"duration": 0.3, "success.final_window": 0.1})
     run_sweep(build_episodes(definition), tmp_path, executor="serial", plot=False, progress=None)
     (episode,) = saved_episodes(tmp_path)
     made = reproduction(episode)
     assert episode.metrics["settings"]["Kg"] == 1 and "Kg=1" in made.argv
-    assert not made.verified and len(made.notes) == 1 and "Kg as whole numbers" in made.notes[0]
+    assert made.verified and made.notes == ()
 
 
 def test_a_perturbed_robustness_episode_command(robustness_dir, tmp_path, browse):
     write_leaderboard(robustness_dir)
     episode = next(e for e in saved_episodes(robustness_dir) if e.metrics["perturbation"])
     made = reproduction(episode)
-    if run_takes_perturb():  # commands/run.py wired furuta-bench run --perturb: the command is checked and reproduces the episode
-        assert made.verified and "--perturb" in made.argv
-        assert cli.main([*made.argv, "--out", str(tmp_path / "again")]) in (0, 1)
-        rerun = json.loads((tmp_path / "again" / episode.name / "metrics.json").read_text())
-        assert deterministic_metrics(rerun) == deterministic_metrics(episode.metrics)
-    else:  # the page says why the command is not the same episode
-        assert not made.verified and any("actuator_response" in note and "--perturb" in note for note in made.notes)
+    assert made.verified and "--perturb" in made.argv  # the command is checked and reproduces the episode
+    assert cli.main([*made.argv, "--out", str(tmp_path / "again")]) in (0, 1)
+    rerun = json.loads((tmp_path / "again" / episode.name / "metrics.json").read_text())
+    assert deterministic_metrics(rerun) == deterministic_metrics(episode.metrics)
+    parsed = cli.build_parser().parse_args(list(made.argv))  # the argv the page shows is what the real parser reads
+    given = {flag: [made.argv[i + 1] for i, a in enumerate(made.argv) if a == flag] for flag in ("--set", "--perturb")}
+    assert parsed.set == given["--set"] and parsed.perturb == given["--perturb"] and given["--perturb"]
+    assert parsed.controller == [episode.metrics["controller"]] and parsed.seed == episode.metrics["seed"]
 
     def actions(page):
         return page.get_attribute("#command-check", "class"), page.inner_text("#command-check"), image_widths(page, "#plot")

@@ -11,13 +11,13 @@ values that made it; ``ctrl.X`` taken from its ``controller_options``, so a suit
 for another controller is not passed) plus any scenario value the settings do not account for,
 found by comparing the saved scenario data with the rebuilt one (a robustness study sets its
 episode ``duration`` without recording it). Floats are written with ``repr`` (exact round trip).
-The command is then checked: its arguments go through the real CLI parser and ``_run``'s own
-steps (``parse_set_arguments``, ``get_scenario(...).with_settings``, ``ctrl.`` options) and must
-rebuild the episode's key (scenario data hash, controller, options, seed): then the command runs
-the same episode, and determinism gives the same metrics. A robustness signal perturbation
-(velocity or voltage noise, actuator lag) is given as ``--perturb KEY=VALUE`` where ``run`` has
-that option (:mod:`furuta_bench.execution.perturb_option`); added torque pulses have no ``run`` option: such
-a command is marked unverified, with the reason.
+The command is then checked: its arguments go through ``run``'s own steps
+(``parse_set_arguments``, the settings model, ``ctrl.`` options, ``--perturb``) and must rebuild
+the episode's key (scenario data hash, controller, options, seed): then the command runs the same
+episode, and determinism gives the same metrics. A robustness signal perturbation (velocity or
+voltage noise, actuator lag) is given as ``--perturb KEY=VALUE``
+(:mod:`furuta_bench.execution.perturb_option`); added torque pulses have no ``run`` option: such a
+command is marked unverified, with the reason.
 
 **Pages** (:func:`write_episode_pages`): ``DIR/episodes/<episode-folder>.html``, so the result
 folders themselves are never written to. A page shows the deterministic metrics (the
@@ -31,7 +31,6 @@ disk with no server and make no network request.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import math
 import os
@@ -55,7 +54,6 @@ __all__ = [
     "deterministic_metrics",
     "timing_metrics",
     "reproduction",
-    "run_takes_perturb",
     "episode_page_name",
     "write_episode_pages",
 ]
@@ -170,7 +168,7 @@ class Reproduction:
     settings: Mapping[str, object]
     """Every ``--set`` value of the command (``ctrl.X`` included), as the episode had them."""
     verified: bool
-    """The command's arguments, parsed as the CLI parses them, rebuild the episode's key."""
+    """The command's arguments, taken as ``run`` takes them, rebuild the episode's key."""
     notes: tuple[str, ...] = ()
     """Why the command is not verified, or what else to know."""
 
@@ -225,33 +223,20 @@ def _scenario_differences(stored: Mapping, rebuilt: Mapping) -> tuple[dict[str, 
     return extra, missing
 
 
-@functools.lru_cache(maxsize=1)
-def _cli_parser():
-    from furuta_bench.commands.cli import build_parser
-
-    return build_parser()
-
-
-def _rebuilt_key(argv: Sequence[str]) -> str:
-    """The key of the episode ``furuta-bench ARGV`` runs, found by the same steps as the CLI's ``run``
-    (parse the arguments, apply the settings, take the ``ctrl.`` options), without running it."""
+def _command_key(plant: str, scenario: str, controller: str, seed: int, set_texts: Sequence[str], perturb_texts: Sequence[str]) -> str:
+    """The key of the episode ``furuta-bench run`` runs with these arguments, found by the same
+    functions as ``run`` (``parse_set_arguments`` on the ``--set`` texts, the settings model, the
+    ``--perturb`` option), without running it. That the command's argv parses into these
+    arguments is the CLI's own test (``tests/test_report_pages.py``)."""
     from furuta_bench.core.set_arguments import parse_set_arguments
     from furuta_bench.execution.perturb_option import with_perturbation
     from furuta_bench.execution.suite import Episode
     from furuta_bench.sim.scenarios import get_scenario, scenario_id
 
-    args = _cli_parser().parse_args(list(argv))
-    settings = parse_set_arguments(args.set)
-    scenario = get_scenario(scenario_id(args.plant, args.scenario)).with_settings(settings)
-    options = controller_settings(settings)
-    episode, _ = with_perturbation(Episode(scenario, args.controller[0], args.seed, options, settings), None, getattr(args, "perturb", None) or [])
+    settings = parse_set_arguments(set_texts)
+    built = get_scenario(scenario_id(plant, scenario)).with_settings(settings)
+    episode, _ = with_perturbation(Episode(built, controller, seed, controller_settings(settings), settings), None, list(perturb_texts))
     return episode.key
-
-
-def run_takes_perturb() -> bool:
-    """Whether this ``furuta-bench run`` takes ``--perturb`` (:mod:`furuta_bench.execution.perturb_option`)."""
-    _, unknown = _cli_parser().parse_known_args(["run", "--controller", "x", "--scenario", "x", "--perturb", "actuator_response=1"])
-    return "--perturb" not in unknown
 
 
 def reproduction(episode: SavedEpisode) -> Reproduction:
@@ -272,40 +257,28 @@ def reproduction(episode: SavedEpisode) -> Reproduction:
     except ConfigError as error:
         notes.append(f"the scenario is not a built-in one ({error}); give --scenario FILE.toml:NAME")
     perturbation = {k: float(v) for k, v in (metrics.get("perturbation") or {}).items()}
-    perturb_argv: list[str] = []
-    if perturbation and run_takes_perturb():
-        perturb_argv = [part for k in sorted(perturbation) for part in ("--perturb", f"{k}={perturbation[k]!r}")]
-    elif perturbation:
-        text = " ".join(f"{k}={v:g}" for k, v in sorted(perturbation.items()))
-        notes.append(
-            f"a robustness signal perturbation ({text}) acts around the controller; this furuta-bench run has no --perturb "
-            "option: the command runs the unperturbed episode"
-        )
+    perturb_texts = [f"{k}={perturbation[k]!r}" for k in sorted(perturbation)]
     plant, _, short = scenario_id.partition("/")
     argv = ["run", "--plant", plant, "--scenario", short, "--controller", controller, "--seed", str(seed)]
+    set_texts = []
     for key in sorted(settings):
         text = _format_value(settings[key])
         if text is None:
             notes.append(f"--set {key}: the value {settings[key]!r} cannot be given on the command line")
             continue
-        argv += ["--set", f"{key}={text}"]
-    argv += perturb_argv
+        set_texts.append(f"{key}={text}")
+    argv += [part for text in set_texts for part in ("--set", text)]
+    argv += [part for text in perturb_texts for part in ("--perturb", text)]
     if ".py:" in controller:
         notes.append("the controller is a file: the key holds its source hash, so the command reproduces it only with the same file")
     verified = False
     if not notes:
         try:
-            verified = _rebuilt_key(argv) == metrics.get("key")
-        except (ConfigError, SystemExit) as error:
+            verified = _command_key(plant, short, controller, seed, set_texts, perturb_texts) == metrics.get("key")
+        except ConfigError as error:
             notes.append(f"the command does not parse here ({error})")
         else:
-            whole = sorted(k for k, v in settings.items() if isinstance(v, int) and not isinstance(v, bool))
-            if not verified and whole:
-                notes.append(
-                    f"the episode had {', '.join(whole)} as whole numbers (a grid of whole numbers) and --set gives floats: "
-                    "the same physics, but the scenario data, and so the key, differ in type"
-                )
-            elif not verified:
+            if not verified:
                 notes.append("the command's episode key differs from the saved one (a scenario or tuning default changed since it ran?)")
     return Reproduction(tuple(argv), settings, verified, tuple(notes))
 
