@@ -1,8 +1,13 @@
 """Fidelity of any device's analytic models against its MuJoCo model, through the Plant protocol.
 
-The Furuta plants have their own detailed report (:mod:`furuta_bench.sim.fidelity.furuta`: free swings,
-chirp, PRBS, Jacobians against ``mjd_transitionFD``). Every other device with analytic models
-gets this one: open-loop episodes with piecewise-constant voltages (held for 10 ms) from the
+One job, one open-loop runner: :func:`open_loop` holds each input row on any
+:class:`~furuta_bench.sim.plant.Plant` (MuJoCo or an analytic model) and samples the state after
+each hold; every device's comparison runs through it. The device modules add only what is the
+device's own: the Furuta plants' detailed report and Jacobians against ``mjd_transitionFD``
+(:mod:`~furuta_bench.sim.fidelity.furuta`), the NXT's wheel-slip meter and linearisation
+(:mod:`~furuta_bench.sim.fidelity.nxt`), the inertia disk's exact zero-order-hold reference
+(:mod:`~furuta_bench.sim.fidelity.qube_disk`). Every device with analytic models also gets the
+generic report here: open-loop episodes with piecewise-constant voltages (held for 10 ms) from the
 device's rest state, run on :class:`~furuta_bench.sim.plant.MujocoPlant` and on
 :class:`~furuta_bench.sim.plant.AnalyticPlant` for each variant (RK4 at the same physics step), and
 the largest difference of every position channel over the first second and the whole episode.
@@ -15,11 +20,12 @@ import dataclasses
 import mujoco
 import numpy as np
 
+from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.series import Series
 from furuta_bench.devices import get_device
-from furuta_bench.sim.plant import AnalyticPlant, MujocoPlant
+from furuta_bench.sim.plant import AnalyticPlant, MujocoPlant, Plant
 
-__all__ = ["HOLD", "TARGET_MAX_ERROR_1S", "DeviceEpisode", "default_device_episodes", "DeviceFidelityReport", "run_device_fidelity"]
+__all__ = ["HOLD", "TARGET_MAX_ERROR_1S", "open_loop", "DeviceEpisode", "default_device_episodes", "DeviceFidelityReport", "run_device_fidelity"]
 
 HOLD = 0.01
 """Input hold, s."""
@@ -54,17 +60,29 @@ def default_device_episodes(plant: str, duration: float = 3.0, seed: int = 0) ->
     ]
 
 
-def _trajectory(plant, x0, episode: DeviceEpisode) -> np.ndarray:
-    steps = int(round(HOLD / plant.timestep))
+def open_loop(plant: Plant, x0, inputs, steps_per_hold: int, *, divergence: str = "stop", name: str = "open loop") -> np.ndarray:
+    """The states of ``plant`` from ``x0`` with each row of ``inputs`` (volts, ``(n, n_inputs)``)
+    held for ``steps_per_hold`` physics steps: ``(n + 1, n_state)``, row 0 the start.
+
+    On divergence the rest is NaN (``divergence="stop"``) or a ConfigError naming ``name``
+    (``"raise"``: a reference model must not diverge)."""
+    inputs = np.asarray(inputs, dtype=float)
     plant.reset(x0)
-    states = [plant.state()]
-    for u in episode.voltages:
-        if plant.advance(np.asarray(u, dtype=float), steps) is not None:
+    first = plant.state()
+    out = np.full((len(inputs) + 1, len(first)), np.nan)
+    out[0] = first
+    for k, u in enumerate(inputs):
+        event = plant.advance(u, steps_per_hold)
+        if event is not None:
+            if divergence == "raise":
+                raise ConfigError(f"{name}: the plant diverged ({event.detail})")
             break
-        states.append(plant.state())
-    out = np.full((len(episode.voltages) + 1, len(x0)), np.nan)
-    out[: len(states)] = states
+        out[k + 1] = plant.state()
     return out
+
+
+def _trajectory(plant, x0, episode: DeviceEpisode) -> np.ndarray:
+    return open_loop(plant, x0, episode.voltages, int(round(HOLD / plant.timestep)))
 
 
 @dataclasses.dataclass

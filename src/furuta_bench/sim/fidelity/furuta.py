@@ -20,11 +20,11 @@ import numpy as np
 import scipy.integrate
 import scipy.signal
 
-from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.series import Series
 from furuta_bench.devices.furuta.dynamics import UPRIGHT, VARIANTS, FurutaDynamics
 from furuta_bench.devices.furuta.params import FurutaParams, params_for
 from furuta_bench.devices.mjcf import ModelOptions, load_model
+from furuta_bench.sim.fidelity import open_loop
 from furuta_bench.sim.plant import MujocoPlant
 
 __all__ = [
@@ -85,16 +85,8 @@ def default_episodes(duration: float = DURATION) -> list[OpenLoopEpisode]:
 
 
 def _mujoco_trajectory(plant: MujocoPlant, episode: OpenLoopEpisode) -> np.ndarray:
-    steps_per_hold = int(round(HOLD / plant.timestep))
-    plant.reset(episode.x0)
-    states = np.empty((len(episode.voltages) + 1, 4))
-    states[0] = plant.state()
-    for k, voltage in enumerate(episode.voltages):
-        diverged = plant.advance(np.array([voltage]), steps_per_hold)
-        if diverged is not None:
-            raise ConfigError(f"fidelity episode {episode.name}: the MuJoCo plant diverged ({diverged.detail})")
-        states[k + 1] = plant.state()
-    return states
+    steps = int(round(HOLD / plant.timestep))
+    return open_loop(plant, episode.x0, episode.voltages[:, None], steps, divergence="raise", name=f"fidelity episode {episode.name} on MuJoCo")
 
 
 def _model_trajectory(dynamics: FurutaDynamics, episode: OpenLoopEpisode) -> np.ndarray:

@@ -15,9 +15,10 @@ import mujoco
 import numpy as np
 
 from furuta_bench.devices.mjcf import ModelOptions
-from furuta_bench.devices.nxt.dynamics import NXTDynamics
 from furuta_bench.devices.nxt.mjcf import NXTStateCodec, load_nxt_model
 from furuta_bench.devices.nxt.params import NXTParams
+from furuta_bench.sim.fidelity import open_loop
+from furuta_bench.sim.plant import AnalyticPlant
 
 __all__ = [
     "OpenLoopRun",
@@ -87,19 +88,10 @@ def run_mujoco(params: NXTParams, x0: np.ndarray, u: np.ndarray, duration: float
 
 def run_analytic(params: NXTParams, x0: np.ndarray, u: np.ndarray, duration: float, step: float = 1e-3, variant: str = "nonlinear") -> OpenLoopRun:
     """The same run on the analytic model, fixed-step RK4 (as the analytic plant integrates)."""
-    model = NXTDynamics(params, variant)
-    u = np.asarray(u, dtype=float)
-    x = np.asarray(x0, dtype=float).copy()
+    plant = AnalyticPlant("nxt", params, variant=variant, timestep=step)
     n = int(round(duration / step))
-    states = np.empty((n, 6))
-    for k in range(n):
-        k1 = model.f(x, u)
-        k2 = model.f(x + 0.5 * step * k1, u)
-        k3 = model.f(x + 0.5 * step * k2, u)
-        k4 = model.f(x + step * k3, u)
-        x = x + step / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        states[k] = x
-    return OpenLoopRun(t=step * np.arange(1, n + 1), x=states)
+    states = open_loop(plant, x0, np.tile(np.asarray(u, dtype=float), (n, 1)), 1)
+    return OpenLoopRun(t=step * np.arange(1, n + 1), x=states[1:])
 
 
 LINEARIZATION_OPTIONS = ModelOptions(integrator="Euler", timestep=1e-4)

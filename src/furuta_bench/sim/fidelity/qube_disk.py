@@ -8,13 +8,14 @@ zero-order-hold solution (what separates RK4's own error from a model difference
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 from furuta_bench.devices.furuta.dynamics import discretize_zoh
-from furuta_bench.devices.mjcf import ModelOptions, load_model
+from furuta_bench.devices.mjcf import ModelOptions
 from furuta_bench.devices.qube_disk.dynamics import analytic_model
 from furuta_bench.devices.qube_disk.params import QUBE_DISK, DiskParams
+from furuta_bench.sim.fidelity import open_loop
+from furuta_bench.sim.plant import AnalyticPlant, MujocoPlant
 
 
 def random_steps(seed: int = 0, samples: int = 3000, hold: int = 50) -> np.ndarray:
@@ -24,29 +25,14 @@ def random_steps(seed: int = 0, samples: int = 3000, hold: int = 50) -> np.ndarr
 
 def mujoco_open_loop(voltages, options: ModelOptions | None = None, params: DiskParams = QUBE_DISK, period: float = 1e-3) -> np.ndarray:
     """MuJoCo's ``[theta, dtheta]`` of the disk after each voltage held ``period``, from rest (row 0: the start)."""
-    model, _ = load_model("qube_disk", params, options=options or ModelOptions())
-    data = mujoco.MjData(model)
-    substeps = int(round(period / model.opt.timestep))
-    states = np.zeros((len(voltages) + 1, 2))
-    for k, voltage in enumerate(voltages):
-        data.ctrl[0] = voltage
-        mujoco.mj_step(model, data, nstep=substeps)
-        states[k + 1] = data.qpos[0], data.qvel[0]
-    return states
+    plant = MujocoPlant("qube_disk", params, options=options or ModelOptions())
+    return open_loop(plant, np.zeros(2), np.asarray(voltages, dtype=float)[:, None], int(round(period / plant.timestep)), divergence="raise")
 
 
-def rk4_open_loop(model, voltages, h: float = 1e-3) -> np.ndarray:
-    """``model`` (an analytic disk model) integrated by classical RK4 at ``h``, from rest, the voltage held per step."""
-    x, states, no_torque = np.zeros(2), np.zeros((len(voltages) + 1, 2)), np.zeros(1)
-    for k, voltage in enumerate(voltages):
-        u = np.array([voltage])
-        k1 = model.f(x, u, no_torque)
-        k2 = model.f(x + 0.5 * h * k1, u, no_torque)
-        k3 = model.f(x + 0.5 * h * k2, u, no_torque)
-        k4 = model.f(x + h * k3, u, no_torque)
-        x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        states[k + 1] = x
-    return states
+def rk4_open_loop(variant: str, voltages, params: DiskParams = QUBE_DISK, h: float = 1e-3) -> np.ndarray:
+    """The analytic disk model ``variant`` integrated by classical RK4 at ``h`` (the analytic plant), from rest, the voltage held per step."""
+    plant = AnalyticPlant("qube_disk", params, variant=variant, timestep=h)
+    return open_loop(plant, np.zeros(2), np.asarray(voltages, dtype=float)[:, None], 1, divergence="raise")
 
 
 def zoh_open_loop(voltages, params: DiskParams = QUBE_DISK, h: float = 1e-3) -> np.ndarray:
