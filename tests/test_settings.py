@@ -244,3 +244,38 @@ def test_gym_randomize_keys_are_checked_like_overrides():
     with pytest.raises(ConfigError, match="reset options: randomize mp: expected a real number in"):
         env.reset(seed=0, options={"randomize": {"mp": (1e29, 1e30)}})
     env.close()
+
+
+def test_the_bytes_of_a_file_option_enter_the_run_key(tmp_path):
+    """An InputFile option (a policy, a model file) is hashed into the key: same path, new bytes, new episode."""
+    from furuta_bench.execution.suite import prepare_episode
+
+    controller = tmp_path / "reads_a_file.py"
+    controller.write_text(
+        "import dataclasses\n"
+        "from furuta_bench.core.options import InputFile, option, settings_from_options\n"
+        "@dataclasses.dataclass(frozen=True)\n"
+        "class Settings:\n"
+        "    table: InputFile | None = option(None, 'a gain table')\n"
+        "class Zero:\n"
+        "    def reset(self):\n"
+        "        pass\n"
+        "    def step(self, y, t):\n"
+        "        return 0.0\n"
+        "def make(context):\n"
+        "    settings_from_options(Settings(), context.options, 'reads_a_file')\n"
+        "    return Zero()\n"
+        "make.settings_type = Settings\n"
+    )
+    table = tmp_path / "gains.json"
+    table.write_text("[1]")
+    scenario = get_scenario("qube/balance-v1")
+    first, _ = prepare_episode(scenario, f"{controller}:make", options={"table": str(table)})
+    assert first.input_sha256 == {"table": hashlib.sha256(b"[1]").hexdigest()}
+    table.write_text("[2]")
+    second, _ = prepare_episode(scenario, f"{controller}:make", options={"table": str(table)})
+    assert second.key != first.key and second.directory_name != first.directory_name
+    plain, _ = prepare_episode(scenario, f"{controller}:make")
+    assert plain.input_sha256 == {} and "__input_sha256__" not in plain.key_options()
+    with pytest.raises(ConfigError, match="ctrl.table: expected the path of a readable file or none"):
+        prepare_episode(scenario, f"{controller}:make", options={"table": str(tmp_path / "missing.json")})

@@ -60,6 +60,7 @@ __all__ = [
     "coerce_value",
     "declared_bounds",
     "input_file_digests",
+    "has_input_files",
     "describe_settings",
     "format_options",
 ]
@@ -387,6 +388,12 @@ def validate_settings(settings, controller: str) -> None:
     """ConfigError (as :func:`settings_from_options` words it) if any field of ``settings``
     breaks its declared type or bounds; for settings built directly in Python."""
     settings_from_options(settings, {}, controller)
+
+
+def has_input_files(settings_type) -> bool:
+    """Whether a settings dataclass declares an :class:`InputFile` field (``X`` or ``X | None``)."""
+    fields, hints = _fields_and_types(settings_type)
+    return any(_is_optional(hints[f.name])[1] is InputFile for f in fields)
 
 
 def input_file_digests(settings) -> dict[str, str]:

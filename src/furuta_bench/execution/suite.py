@@ -27,6 +27,7 @@ from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.frozen import FrozenMap
 from furuta_bench.core.interrupts import watch_sigint
 from furuta_bench.core.io import ensure_output_dir, write_atomic, write_json_atomic
+from furuta_bench.core.options import has_input_files, input_file_digests, settings_from_options
 from furuta_bench.execution.controller_specs import ControllerSpec, check_supports, resolve_controller
 from furuta_bench.execution.results import (
     SCHEMA_VERSION,
@@ -107,20 +108,31 @@ class Episode:
     settings: Mapping[str, object] = dataclasses.field(default_factory=FrozenMap)
     source_sha256: str | None = None
     """sha256 of an own controller file (``file.py:factory``), so editing it is a different run."""
+    input_sha256: Mapping[str, str] = dataclasses.field(default_factory=FrozenMap)
+    """sha256 of each file a controller option names (an ``InputFile`` option: a policy, a GP
+    model), by option: editing the file is a different run, as editing the controller is."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "controller_options", FrozenMap(self.controller_options))
         object.__setattr__(self, "settings", FrozenMap(self.settings))
+        object.__setattr__(self, "input_sha256", FrozenMap(self.input_sha256))
+
+    def key_options(self) -> dict[str, object]:
+        """What the run key holds besides the scenario, controller and seed: the options the controller
+        is built with (its device tuning included) and the hashes of the code and files it reads."""
+        options = controller_options(self.scenario, self.controller_options, self.controller)
+        if self.source_sha256:
+            options["__source_sha256__"] = self.source_sha256
+        if self.input_sha256:
+            options["__input_sha256__"] = dict(self.input_sha256)
+        return options
 
     # The key and the folder name are computed once per episode object (hashing the scenario's
     # data takes a few ms and a sweep asks for them several times); the episode is frozen, and a
     # pickled episode carries them to its worker.
     @functools.cached_property
     def key(self) -> str:
-        options = controller_options(self.scenario, self.controller_options, self.controller)
-        if self.source_sha256:
-            options["__source_sha256__"] = self.source_sha256
-        return run_key(self.scenario.spec_hash(), self.controller, options, self.seed)
+        return run_key(self.scenario.spec_hash(), self.controller, self.key_options(), self.seed)
 
     @functools.cached_property
     def directory_name(self) -> str:
@@ -144,6 +156,16 @@ def _declared_options(factory) -> set[str] | None:
     return {f.name for f in dataclasses.fields(settings_type)}
 
 
+def input_digests(spec: ControllerSpec, scenario: Scenario, options: Mapping[str, object]) -> dict[str, str]:
+    """The sha256 of every file the controller's ``InputFile`` options name, by option ({} when its
+    settings declare none); a bad option is the ConfigError its declaration words."""
+    settings_type = getattr(spec.factory, "settings_type", None)
+    if settings_type is None or not has_input_files(settings_type):
+        return {}
+    merged = controller_options(scenario, options, spec.name)
+    return input_file_digests(settings_from_options(settings_type(), merged, spec.name))
+
+
 def prepare_episode(
     scenario: Scenario,
     controller: ControllerSpec | str,
@@ -159,7 +181,8 @@ def prepare_episode(
         raise ConfigError(f"--seed: expected a whole number >= 0, got {seed!r}")
     spec = controller if isinstance(controller, ControllerSpec) else resolve_controller(controller)
     check_supports(spec, scenario.plant)
-    episode = Episode(scenario, spec.name, seed, dict(options or {}), dict(settings or {}), spec.source_sha256)
+    digests = input_digests(spec, scenario, options or {})
+    episode = Episode(scenario, spec.name, seed, dict(options or {}), dict(settings or {}), spec.source_sha256, digests)
     context = controller_context(scenario, episode.controller_options, spec.name)
     try:
         spec.factory(context)
@@ -204,6 +227,7 @@ def run_episode(
         schema_version=SCHEMA_VERSION,
         settings=dict(episode.settings),
         controller_options=dict(episode.controller_options),
+        **({"input_sha256": dict(episode.input_sha256)} if episode.input_sha256 else {}),
         wall_time_s=elapsed,
         real_time_factor=float(trajectory.t[-1] / elapsed) if elapsed > 0 else None,
         key=episode.key,

@@ -271,6 +271,9 @@ def reproduction(episode: SavedEpisode) -> Reproduction:
     argv += [part for text in perturb_texts for part in ("--perturb", text)]
     if ".py:" in controller:
         notes.append("the controller is a file: the key holds its source hash, so the command reproduces it only with the same file")
+    if metrics.get("input_sha256"):
+        files = ", ".join(f"ctrl.{name}" for name in sorted(metrics["input_sha256"]))
+        notes.append(f"the controller reads files ({files}): the key holds their sha256, so the command reproduces it only with the same bytes")
     verified = False
     if not notes:
         try:

@@ -206,6 +206,7 @@ def variations(scenario, plan: StudyPlan) -> dict[str, list[Variation]]:
 
 
 def _episode(scenario, spec, variation: Variation):
+    from furuta_bench.execution.suite import input_digests
     from furuta_bench.execution.sweeps.work import SignalPerturbation, SweepEpisode
     from furuta_bench.sim.scenarios import Disturbance
 
@@ -214,7 +215,16 @@ def _episode(scenario, spec, variation: Variation):
         extra = tuple(Disturbance(kind, t, d, m) for kind, t, d, m in variation.pulses)
         perturbed = dataclasses.replace(perturbed, disturbances=perturbed.disturbances + extra)
     perturbation = SignalPerturbation(variation.velocity_noise_std, variation.voltage_noise_std, variation.actuator_response)
-    return SweepEpisode(perturbed, spec.name, variation.seed, {}, dict(variation.settings), spec.source_sha256, perturbation)
+    return SweepEpisode(
+        perturbed,
+        spec.name,
+        variation.seed,
+        {},
+        dict(variation.settings),
+        spec.source_sha256,
+        input_digests(spec, perturbed, {}),
+        perturbation=perturbation,
+    )
 
 
 def study_episodes(scenario, controllers: Sequence[str], plan: StudyPlan):

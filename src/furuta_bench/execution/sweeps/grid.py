@@ -184,7 +184,7 @@ def build_episodes(definition: SweepDefinition) -> list[SweepEpisode]:
     option is a ConfigError before anything runs); every grid point is validated as a scenario.
     """
     from furuta_bench.execution.controller_specs import resolve_controller
-    from furuta_bench.execution.suite import prepare_episode
+    from furuta_bench.execution.suite import input_digests, prepare_episode
     from furuta_bench.sim.scenarios import get_scenario
 
     if not definition.scenarios or not definition.controllers:
@@ -213,9 +213,11 @@ def build_episodes(definition: SweepDefinition) -> list[SweepEpisode]:
             scenario = base.with_settings(settings)
             options = controller_settings(settings)
             for name, spec in specs.items():
+                mine = _mine(options, declared[name])
+                digests = input_digests(spec, scenario, mine)
                 for seed in definition.seeds:
                     episodes.append(
-                        SweepEpisode(scenario, spec.name, seed, _mine(options, declared[name]), settings, spec.source_sha256, SignalPerturbation())
+                        SweepEpisode(scenario, spec.name, seed, mine, settings, spec.source_sha256, digests, perturbation=SignalPerturbation())
                     )
     return episodes
 

@@ -37,7 +37,6 @@ from collections.abc import Mapping
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.execution.results import run_key
 from furuta_bench.execution.suite import Episode
-from furuta_bench.sim.runner import controller_options
 
 __all__ = [
     "SignalPerturbation",
@@ -93,9 +92,7 @@ class SweepEpisode(Episode):
 
     @functools.cached_property
     def key(self) -> str:
-        options = controller_options(self.scenario, self.controller_options, self.controller)
-        if self.source_sha256:
-            options["__source_sha256__"] = self.source_sha256
+        options = self.key_options()
         if not self.perturbation.nominal:
             options["__perturbation__"] = self.perturbation.changed()
         return run_key(self.scenario.spec_hash(), self.controller, options, self.seed)
