@@ -222,6 +222,7 @@ def test_a_deeply_nested_scenario_file_and_a_non_text_id_are_one_line(tmp_path):
         (["ilc", "--plant", "qube_disk", "--scenario", "ilc-v1", "--set", "ctrl.x=1"], "--set ctrl.x: ilc takes its learning settings as flags"),
         (["run", "--plant", "qube", "--scenario", "balance-v1", "--controller", "lqr", "--set", "mp=1e30"], "--set mp: expected a real number in"),
         (["sweep", "--plant", "qube", "--scenario", "balance-v1", "--controller", "lqr", "--grid", "mp=1e-320,1e-310"], "--set mp: expected a real"),
+        (["gp-train", "--plant", "qube", "--inducing", "1000", "--points", "30"], "--inducing: expected a whole number in [1, 30] (at most --points)"),
     ],
 )
 def test_a_refused_command_is_one_line_and_touches_no_disk(tmp_path, capsys, argv, message):

@@ -383,7 +383,12 @@ def command(args: argparse.Namespace) -> int:
         raise ConfigError(f"--restarts: expected a whole number >= 0, got {restarts!r}")
     if any("." in key for key in overrides):  # a section (prior., sensor., ctrl., ...): not a true-plant parameter
         raise ConfigError("--set: gp-train takes true-plant parameters only (e.g. mp=0.03)")
-    data = collect_gp_data(args.plant, ExcitationSettings(points=args.points), seed=args.seed, overrides=overrides)
+    excitation = ExcitationSettings(points=args.points)
+    if isinstance(args.inducing, bool) or not isinstance(args.inducing, int) or not 1 <= args.inducing <= excitation.points:
+        raise ConfigError(f"--inducing: expected a whole number in [1, {excitation.points}] (at most --points), got {args.inducing!r}")
+    if pathlib.Path(args.out).exists() and not pathlib.Path(args.out).is_dir():
+        raise ConfigError(f"--out {args.out}: exists and is not a folder")
+    data = collect_gp_data(args.plant, excitation, seed=args.seed, overrides=overrides)
     started = time.perf_counter()
     model = train_gp_model(data, inducing=args.inducing, seed=args.seed, restarts=restarts)
     fit_seconds = time.perf_counter() - started
