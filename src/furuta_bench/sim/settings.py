@@ -20,7 +20,7 @@ key                  what it sets (each value checked against its declaration, i
                      knows the controller; here only split off
 ===================  ==========================================================================
 
-``furuta-bench list --settings --plant P`` prints every key with its type, range, default and
+``furuta-bench list --settings SCENARIO`` (and the generated ``docs/settings.md``) prints every key with its type, range, default and
 meaning, generated from the same declarations (:func:`describe_keys`).
 
 The raw mapping stays the record (``metrics.json`` ``settings``; sweep tables): the typed
@@ -151,9 +151,6 @@ def parse_settings(values: Mapping[str, object], scenario, *, where: str = "--se
             sections["watchdogs"][key] = limit
         else:
             sections["true"][key] = value
-    for key, value in sections["scenario"].items():
-        if key == "simulator" and not isinstance(value, str):
-            raise ConfigError(f"{where} simulator: expected mujoco, analytic or analytic:VARIANT, got {value!r}")
     typed = {
         "sensor": coerce_declared(scenario.sensor, sections["sensor"], f"{where} sensor."),
         "actuator": coerce_declared(scenario.actuator, sections["actuator"], f"{where} actuator."),
@@ -173,9 +170,10 @@ def parse_settings(values: Mapping[str, object], scenario, *, where: str = "--se
         except ConfigError as error:
             raise ConfigError(f"{where}: {error}") from None
     for key, value in sections["scenario"].items():
-        if key != "simulator":
-            sections["scenario"][key] = coerce_value(scenario, key, value, f"{where} ")
-    settings = RunSettings(
+        if key == "simulator" and not isinstance(value, str):  # its variants are the device's: the scenario checks them
+            raise ConfigError(f"{where} simulator: expected mujoco, analytic or analytic:VARIANT, got {value!r}")
+        sections["scenario"][key] = coerce_value(scenario, key, value, f"{where} ")
+    return RunSettings(
         raw=raw,
         true_params=sections["true"],
         prior_params=sections["prior"],
@@ -186,7 +184,6 @@ def parse_settings(values: Mapping[str, object], scenario, *, where: str = "--se
         watchdogs=sections["watchdogs"],
         controller=sections["ctrl"],
     )
-    return settings
 
 
 def describe_keys(scenario) -> list[tuple[str, OptionInfo]]:
@@ -200,15 +197,8 @@ def describe_keys(scenario) -> list[tuple[str, OptionInfo]]:
         rows.append((watchdog.name, OptionInfo(watchdog.name, "float > 0", watchdog.limit, "watchdog limit (the episode stops when it trips)")))
     for section, spec in (("sensor", scenario.sensor), ("actuator", scenario.actuator), ("success", scenario.success)):
         rows.extend((f"{section}.{info.name}", info) for info in describe_settings(spec))
-    params = scenario.true_params()
-    for info in describe_settings(params):
-        if info.name != "device":
-            rows.append(
-                (
-                    info.name,
-                    dataclasses.replace(info, doc=info.doc or f"physical parameter of {device.name}"),
-                )
-            )
+    for info in describe_settings(scenario.true_params()):
+        rows.append((info.name, dataclasses.replace(info, doc=info.doc or f"physical parameter of {device.name}")))
     return rows
 
 
