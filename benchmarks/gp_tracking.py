@@ -40,7 +40,6 @@ from furuta_bench.studies.gp_data import (
     train_gp_model,
 )
 from furuta_bench.studies.reproduce_seed004 import mismatch_study
-from furuta_controllers.gp.controller import make_eic, make_gp_mpc
 
 
 def _say(text: str) -> None:
@@ -122,12 +121,12 @@ def size_and_rho_rows(scenario, fits: dict[int, dict], rhos, gp: str = "fitc", p
     """gp_mpc with each fitted model at rho = 1 (Fig. 4a), then the smallest model at each rho (Fig. 4b)."""
     rows = []
     for n, fit in fits.items():
-        rows.append(episode_row(f"gp_mpc, {n} points, rho = 1", scenario, make_gp_mpc, {"model": fit["path"], "gp": gp}))
+        rows.append(episode_row(f"gp_mpc, {n} points, rho = 1", scenario, load_controller("gp_mpc"), {"model": fit["path"], "gp": gp}))
         progress(markdown(rows[-1:]).splitlines()[-1])
     smallest = min(fits)
     for rho in rhos:
         options = {"model": fits[smallest]["path"], "gp": gp, "rho": rho}
-        rows.append(episode_row(f"gp_mpc, {smallest} points, rho = {rho:g}", scenario, make_gp_mpc, options))
+        rows.append(episode_row(f"gp_mpc, {smallest} points, rho = {rho:g}", scenario, load_controller("gp_mpc"), options))
         progress(markdown(rows[-1:]).splitlines()[-1])
     return rows
 
@@ -135,7 +134,7 @@ def size_and_rho_rows(scenario, fits: dict[int, dict], rhos, gp: str = "fitc", p
 def baseline_rows(scenario, progress=_say) -> list[dict]:
     """eic (the prior's physics), lqr and mpc on the same scenario."""
     rows = []
-    for name, factory in (("eic", make_eic), ("lqr", load_controller("lqr")), ("mpc", load_controller("mpc"))):
+    for name, factory in (("eic", load_controller("eic")), ("lqr", load_controller("lqr")), ("mpc", load_controller("mpc"))):
         rows.append(episode_row(name, scenario, factory, {}))
         progress(markdown(rows[-1:]).splitlines()[-1])
     return rows

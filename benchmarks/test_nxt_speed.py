@@ -20,10 +20,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from furuta_bench.execution.registry import load_controller
 from furuta_bench.sim.plant import MujocoPlant
 from furuta_bench.sim.runner import run
 from furuta_bench.sim.scenarios import get_scenario
-from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 
 SCENARIO = get_scenario("nxt/balance-v1")
 GROUP = "NXT episode: 10 s simulated, 4 ms control, 1 ms RK4, wheel contacts"
@@ -42,7 +42,7 @@ def bare_loop(plant: MujocoPlant, n_ticks: int, n_sub: int) -> None:
 @pytest.fixture(scope="module")
 def recorded():
     """The servo-LQR episode, recorded once."""
-    return run(SCENARIO, make_nxt_servo_lqr, 0)
+    return run(SCENARIO, load_controller("nxt_servo_lqr"), 0)
 
 
 @pytest.mark.benchmark(group=GROUP)
@@ -53,7 +53,7 @@ def test_nxt_bare_mj_step_loop(benchmark):
 
 @pytest.mark.benchmark(group=GROUP)
 def test_nxt_runner_servo_lqr_episode(benchmark):
-    trajectory = benchmark.pedantic(run, args=(SCENARIO, make_nxt_servo_lqr, 0), rounds=10, warmup_rounds=1)
+    trajectory = benchmark.pedantic(run, args=(SCENARIO, load_controller("nxt_servo_lqr"), 0), rounds=10, warmup_rounds=1)
     assert trajectory.status == "completed"
 
 
@@ -61,7 +61,11 @@ def test_nxt_runner_servo_lqr_episode(benchmark):
 def test_nxt_runner_servo_lqr_gyro_integration_episode(benchmark):
     """The same LQR with the firmware's cheap gyro-integration estimate."""
     trajectory = benchmark.pedantic(
-        run, args=(SCENARIO, make_nxt_servo_lqr, 0), kwargs={"controller_options": {"estimator": "document"}}, rounds=10, warmup_rounds=1
+        run,
+        args=(SCENARIO, load_controller("nxt_servo_lqr"), 0),
+        kwargs={"controller_options": {"estimator": "document"}},
+        rounds=10,
+        warmup_rounds=1,
     )
     assert trajectory.status == "completed"
 
@@ -93,10 +97,10 @@ def test_nxt_runner_to_bare_ratio_paired(benchmark, replay_of):
     one replayed episode back to back (the order rotating), so a change of load between the rows
     above does not enter the ratios. ``extra_info``: the median of the per-round ratios."""
     plant = MujocoPlant("nxt")
-    recorded = run(SCENARIO, make_nxt_servo_lqr, 0)
+    recorded = run(SCENARIO, load_controller("nxt_servo_lqr"), 0)
     jobs = {
         "bare": lambda: bare_loop(plant, 2500, 4),
-        "servo_lqr": lambda: run(SCENARIO, make_nxt_servo_lqr, 0),
+        "servo_lqr": lambda: run(SCENARIO, load_controller("nxt_servo_lqr"), 0),
         "replayed": lambda: run(SCENARIO, replay_of(recorded.u_cmd), 0),
     }
     rounds = []

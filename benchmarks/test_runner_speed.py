@@ -16,10 +16,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from furuta_bench.execution.registry import load_controller
 from furuta_bench.sim.plant import MujocoPlant
 from furuta_bench.sim.runner import run
 from furuta_bench.sim.scenarios import get_scenario
-from furuta_controllers.lqr import make_lqr
 
 SCENARIO = get_scenario("qube/balance-v1")
 GROUP = "episode: 10 s simulated, 10 ms control, 1 ms RK4"
@@ -35,7 +35,7 @@ def bare_loop(plant: MujocoPlant, n_ticks: int, n_sub: int) -> None:
 @pytest.fixture(scope="module")
 def recorded():
     """The LQR episode, recorded once."""
-    return run(SCENARIO, make_lqr, 0)
+    return run(SCENARIO, load_controller("lqr"), 0)
 
 
 @pytest.mark.benchmark(group=GROUP)
@@ -46,7 +46,7 @@ def test_bare_mj_step_loop(benchmark):
 
 @pytest.mark.benchmark(group=GROUP)
 def test_runner_lqr_episode(benchmark):
-    trajectory = benchmark.pedantic(run, args=(SCENARIO, make_lqr, 0), rounds=20, warmup_rounds=2)
+    trajectory = benchmark.pedantic(run, args=(SCENARIO, load_controller("lqr"), 0), rounds=20, warmup_rounds=2)
     assert trajectory.status == "completed"
 
 
@@ -86,7 +86,7 @@ def test_runner_to_bare_ratio_paired(benchmark):
             if name == "bare":
                 bare_loop(plant, 1000, 10)
             else:
-                assert run(SCENARIO, make_lqr, 0).status == "completed"
+                assert run(SCENARIO, load_controller("lqr"), 0).status == "completed"
             timings[name] = time.perf_counter() - start
         first_bare[0] = not first_bare[0]
         ratios.append(timings["runner"] / timings["bare"])

@@ -10,13 +10,12 @@ import pytest
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.devices.furuta.dynamics import FurutaDynamics
 from furuta_bench.devices.furuta.params import params_for
+from furuta_bench.execution.registry import load_controller
 from furuta_bench.sim.runner import controller_context, run
 from furuta_bench.sim.scenarios import get_scenario
 from furuta_controllers.gp.controller import (
     GPMPC,
     default_model_path,
-    make_eic,
-    make_gp_mpc,
 )
 from furuta_controllers.gp.horizon import GPHorizon
 from furuta_controllers.gp.learned import LearnedModel, fit_learned_model
@@ -329,14 +328,16 @@ def test_gp_mpc_options_and_model_checks(analytic_model, tmp_path):
     path = str(model.save(tmp_path / "m.npz"))
     scenario = get_scenario("qube/sinusoid-v1")
     with pytest.raises(ConfigError, match="ctrl.gp"):
-        make_gp_mpc(controller_context(scenario, {"model": path, "gp": "dense"}))
+        load_controller("gp_mpc")(controller_context(scenario, {"model": path, "gp": "dense"}))
     with pytest.raises(ConfigError, match="not 'srv02'"):
-        make_gp_mpc(controller_context(get_scenario("srv02/balance-v1"), {"model": path}))
-    controller = make_gp_mpc(controller_context(scenario, {"model": path, "horizon": 12.0, "rho": 10.0}))
+        load_controller("gp_mpc")(controller_context(get_scenario("srv02/balance-v1"), {"model": path}))
+    controller = load_controller("gp_mpc")(controller_context(scenario, {"model": path, "horizon": 12.0, "rho": 10.0}))
     assert isinstance(controller, GPMPC) and controller.settings.horizon == 12 and controller.settings.rho == 10.0
 
 
-@pytest.mark.parametrize(("factory", "plant"), [(make_gp_mpc, "qube"), (make_eic, "qube"), (make_eic, "srv02")])
+@pytest.mark.parametrize(
+    ("factory", "plant"), [(load_controller("gp_mpc"), "qube"), (load_controller("eic"), "qube"), (load_controller("eic"), "srv02")]
+)
 def test_gp_mpc_and_eic_pass_the_conformance_check(factory, plant):
     from furuta_bench.testing import check_controller, default_context
 
@@ -346,7 +347,7 @@ def test_gp_mpc_and_eic_pass_the_conformance_check(factory, plant):
 def test_gp_mpc_is_deterministic_and_resets(analytic_model, tmp_path):
     model, _ = analytic_model
     context = controller_context(get_scenario("qube/sinusoid-v1"), {"model": str(model.save(tmp_path / "m.npz"))})
-    controller = make_gp_mpc(context)
+    controller = load_controller("gp_mpc")(context)
     ys = [np.array([0.01 * k, 0.02 * (-1) ** k, 0.1, -0.2]) for k in range(5)]
     first = [controller.step(y, 0.02 * k) for k, y in enumerate(ys)]
     controller.reset()
@@ -357,8 +358,8 @@ def test_gp_mpc_is_deterministic_and_resets(analytic_model, tmp_path):
 def test_eic_balances_on_the_prior_model_and_rejects_gp_options():
     scenario = get_scenario("qube/sinusoid-v1").with_settings({"duration": 0.6})
     with pytest.raises(ConfigError, match="ctrl.rho"):
-        make_eic(controller_context(scenario, {"rho": 1.0}))
-    trajectory = run(scenario, make_eic, 0, controller_name="eic")
+        load_controller("eic")(controller_context(scenario, {"rho": 1.0}))
+    trajectory = run(scenario, load_controller("eic"), 0, controller_name="eic")
     alpha = np.abs((trajectory.x[:, 1] + math.pi) % (2 * math.pi) - math.pi)
     assert trajectory.status == "completed" and alpha.max() < 0.2
 
@@ -371,7 +372,7 @@ def test_the_shipped_model_is_for_the_nominal_qube():
 
 def test_gp_mpc_balances_the_qube_with_the_shipped_model():
     scenario = get_scenario("qube/sinusoid-v1").with_settings({"duration": 1.0})
-    trajectory = run(scenario, make_gp_mpc, 0, controller_name="gp_mpc")
+    trajectory = run(scenario, load_controller("gp_mpc"), 0, controller_name="gp_mpc")
     alpha = np.abs((trajectory.x[:, 1] + math.pi) % (2 * math.pi) - math.pi)
     assert trajectory.status == "completed" and alpha.max() < 0.2
     assert set(np.unique(trajectory.internals["planner_status"])) <= {0.0, 1.0, 2.0}
@@ -384,7 +385,7 @@ def test_gp_mpc_tracks_seed_004s_reference_better_than_lqr():
 
     scenario = get_scenario("qube/sinusoid-v1")
     errors = {}
-    for name, factory in (("gp_mpc", make_gp_mpc), ("lqr", load_controller("lqr"))):
+    for name, factory in (("gp_mpc", load_controller("gp_mpc")), ("lqr", load_controller("lqr"))):
         trajectory = run(scenario, factory, 0, controller_name=name)
         assert trajectory.status == "completed"
         errors[name] = float(np.sqrt(np.mean((trajectory.x[:, 0] - trajectory.reference) ** 2)))

@@ -23,6 +23,7 @@ from gymnasium.utils.env_checker import check_env
 
 import furuta_bench.gym as fgym
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.execution.registry import load_controller
 from furuta_bench.gym import FurutaBenchEnv, make_id
 from furuta_bench.sim.metrics import TIMING_KEYS, episode_metrics
 from furuta_bench.sim.runner import run
@@ -36,7 +37,6 @@ from furuta_controllers.learned import (
     policy_factory,
     save_policy,
 )
-from furuta_controllers.lqr import make_lqr
 
 SHORT = {"duration": 0.5}
 REPRESENTATIVE = ["qube/balance-v1", "qube/step-v1", "srv02/swingup-v1", "qube_disk/disk-step-v1", "nxt/balance-v1"]
@@ -75,7 +75,7 @@ def cloned_lqr(scenario_id, duration):
     """A linear policy fitted by least squares to LQR's actions (behaviour cloning) in the env's observation."""
     env = FurutaBenchEnv(scenario_id, overrides={"duration": duration})
     scenario, layout = env.scenario, env.layout
-    record = run(scenario, make_lqr, 0, controller_name="lqr")
+    record = run(scenario, load_controller("lqr"), 0, controller_name="lqr")
     reference, period = scenario.reference(), scenario.control_period
     features = np.array([layout.encode(y, reference(k * period)) for k, y in enumerate(record.y)], dtype=float)
     design = np.column_stack([features, np.ones(len(features))])
@@ -374,7 +374,7 @@ def test_learned_factory_refuses_bad_policies(tmp_path):
     scenario = get_scenario("qube/balance-v1")
     with pytest.raises(ConfigError, match="ctrl.policy"):
         make_learned(controller_context(scenario, {}))
-    with pytest.raises(ConfigError, match="cannot read"):
+    with pytest.raises(ConfigError, match="ctrl.policy: expected the path of a readable file or none"):
         make_learned(controller_context(scenario, {"policy": str(tmp_path / "missing.npz")}))
     (tmp_path / "bad.json").write_text('{"format": "other"}')
     with pytest.raises(ConfigError, match="format"):
@@ -403,19 +403,19 @@ def test_vector_env_runs_each_copy_as_the_single_env():
 def test_the_committed_ars_policy_balances_the_qube_and_passes_the_conformance_check():
     import importlib.resources
 
+    from furuta_bench.execution.registry import load_controller
     from furuta_bench.testing import check_controller, default_context
-    from furuta_controllers.learned import make_ars_balance
 
-    check_controller(make_ars_balance, default_context("qube"))
+    check_controller(load_controller("ars_balance"), default_context("qube"))
     with importlib.resources.as_file(importlib.resources.files("furuta_controllers") / "policies/ars_balance.json") as path:
         info = load_policy(path).info
     assert info["seed"] == 0 and info["command"].startswith("python benchmarks/train_linear_policy.py")
     scenario = get_scenario("qube/balance-v1").with_settings({"duration": 3.0})
-    trajectory = run(scenario, make_ars_balance, 0, controller_name="ars_balance")
+    trajectory = run(scenario, load_controller("ars_balance"), 0, controller_name="ars_balance")
     metrics = episode_metrics(trajectory, scenario)
     assert trajectory.status == "completed" and metrics["max_abs_balanced"] < np.deg2rad(10.5) and metrics["rms_balanced"] < 0.05
     with pytest.raises(ConfigError, match="ctrl"):
-        make_ars_balance(dataclasses.replace(default_context("qube"), options={"policy": "x"}))
+        load_controller("ars_balance")(dataclasses.replace(default_context("qube"), options={"policy": "x"}))
 
 
 def test_async_vector_env_gives_each_copy_the_single_envs_episodes_bit_for_bit():
@@ -503,13 +503,13 @@ def test_the_committed_ars_swingup_policy_swings_up_and_catches_as_in_the_env():
     """The ARS feature policy succeeds on the full qube/swingup-v1, and the runner reproduces the env's episode bit for bit."""
     import importlib.resources
 
+    from furuta_bench.execution.registry import load_controller
     from furuta_bench.testing import check_controller, default_context
-    from furuta_controllers.learned import make_ars_swingup
 
-    check_controller(make_ars_swingup, default_context("qube"))
-    assert make_ars_swingup.supports.tasks == ("swingup",) and make_ars_swingup.supports.devices == ("qube",)
+    check_controller(load_controller("ars_swingup"), default_context("qube"))
+    assert load_controller("ars_swingup").supports.tasks == ("swingup",) and load_controller("ars_swingup").supports.devices == ("qube",)
     with pytest.raises(ConfigError, match="ctrl"):
-        make_ars_swingup(dataclasses.replace(default_context("qube"), options={"policy": "x"}))
+        load_controller("ars_swingup")(dataclasses.replace(default_context("qube"), options={"policy": "x"}))
     with importlib.resources.as_file(importlib.resources.files("furuta_controllers") / "policies/ars_swingup.json") as path:
         policy = load_policy(path)
     assert policy.features is not None and policy.info["seed"] == 0
@@ -521,7 +521,7 @@ def test_the_committed_ars_swingup_policy_swings_up_and_catches_as_in_the_env():
         if terminated or truncated:
             break
     assert info["status"] == "completed" and info["metrics"]["success"] is True
-    trajectory = run(env.scenario, make_ars_swingup, 0, controller_name="ars_swingup")
+    trajectory = run(env.scenario, load_controller("ars_swingup"), 0, controller_name="ars_swingup")
     for name in ("x", "y", "u_cmd", "u_applied"):
         assert np.array_equal(getattr(env.trajectory, name), getattr(trajectory, name)), name
     metrics = episode_metrics(trajectory, env.scenario)

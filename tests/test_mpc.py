@@ -72,10 +72,10 @@ def test_ramp_into_the_arm_limit_the_constraint_holds_and_lqr_breaks_it():
     mpc = run(scenario, load_controller("mpc"), 0)
     metrics = episode_metrics(mpc, scenario)
     assert metrics["success"], metrics["failure_reasons"]
-    assert np.abs(mpc.x[:, 0]).max() <= scenario.theta_limit + 0.02
-    assert np.abs(mpc.x[-1, 0]) > scenario.theta_limit - 0.1  # it went to the limit and held there
+    assert np.abs(mpc.x[:, 0]).max() <= scenario.tracked_limit + 0.02
+    assert np.abs(mpc.x[-1, 0]) > scenario.tracked_limit - 0.1  # it went to the limit and held there
     lqr = run(scenario, load_controller("lqr"), 0)
-    assert np.abs(lqr.x[:, 0]).max() > scenario.theta_limit + 0.2
+    assert np.abs(lqr.x[:, 0]).max() > scenario.tracked_limit + 0.2
 
 
 def test_input_constraint_is_enforced_in_the_plan(closed_loop_states):

@@ -25,6 +25,7 @@ from furuta_bench.devices.nxt.sensors import (
     pwm_duty,
     pwm_input_model,
 )
+from furuta_bench.execution.registry import load_controller
 from furuta_bench.sim.fidelity.nxt import (
     mujoco_linearization,
     reduced_pitch_wheel,
@@ -304,13 +305,12 @@ def _run(scenario_id, factory, options=None):
 
     scenario = get_scenario(scenario_id)
     trajectory = run(scenario, factory, seed=0, controller_options=options)
-    return trajectory, success(trajectory, scenario.success, scenario.theta_limit, scenario)
+    return trajectory, success(trajectory, scenario.success, scenario.tracked_limit, scenario)
 
 
 def test_servo_lqr_balances_the_mujoco_robot_from_0_1_rad():
-    from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 
-    trajectory, (ok, reasons) = _run("nxt/balance-v1", make_nxt_servo_lqr)
+    trajectory, (ok, reasons) = _run("nxt/balance-v1", load_controller("nxt_servo_lqr"))
     assert ok, reasons
     x = np.asarray(trajectory.x)
     assert np.abs(x[len(x) // 2 :, 1]).max() < 0.02  # upright within about 1 deg in the second half
@@ -321,9 +321,8 @@ def test_servo_lqr_balances_the_mujoco_robot_from_0_1_rad():
 def test_kalman_filter_finds_the_initial_pitch_and_the_gyro_offset():
     """The absolute pitch is observable from theta - psi and dpsi + b through gravity: the filter
     recovers the 0.1 rad start it was not told, and the 2 deg/s gyro offset of gyro-offset-v1."""
-    from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 
-    trajectory, (ok, reasons) = _run("nxt/gyro-offset-v1", make_nxt_servo_lqr)
+    trajectory, (ok, reasons) = _run("nxt/gyro-offset-v1", load_controller("nxt_servo_lqr"))
     assert ok, reasons
     psi_hat = np.asarray(trajectory.internals["x_hat.psi"])  # one per tick
     t = np.asarray(trajectory.t)[: len(psi_hat)]
@@ -355,9 +354,8 @@ def test_wheels_roll_without_slip_in_every_scenario(scenario_id):
     the one that rolls farthest runs by default, all with ``-m slow``)."""
     from furuta_bench.sim.fidelity.nxt import closed_loop_slip
     from furuta_bench.sim.scenarios import get_scenario
-    from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 
-    result = closed_loop_slip(get_scenario(scenario_id), make_nxt_servo_lqr)
+    result = closed_loop_slip(get_scenario(scenario_id), load_controller("nxt_servo_lqr"))
     assert len(result.t) == round(get_scenario(scenario_id).duration / 0.004)  # it did not fall
     assert result.rolled > 0.1
     assert result.slip_ratio < 0.01
@@ -365,14 +363,12 @@ def test_wheels_roll_without_slip_in_every_scenario(scenario_id):
 
 @pytest.mark.slow
 def test_every_nxt_scenario_succeeds_with_every_nxt_controller():
+    from furuta_bench.execution.registry import load_controller
     from furuta_bench.sim.scenarios import builtin_scenarios
-    from furuta_controllers.nxt.cascade_pid import make_nxt_cascade_pid
-    from furuta_controllers.nxt.mpc import make_nxt_mpc
-    from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 
     ids = sorted(i for i, s in builtin_scenarios().items() if s.plant == "nxt")
     assert len(ids) == 6
-    for factory in (make_nxt_servo_lqr, make_nxt_mpc, make_nxt_cascade_pid):
+    for factory in (load_controller("nxt_servo_lqr"), load_controller("nxt_mpc"), load_controller("nxt_cascade_pid")):
         for scenario_id in ids:
             _, (ok, reasons) = _run(scenario_id, factory)
             assert ok, (scenario_id, factory.__name__, reasons)
@@ -406,11 +402,10 @@ def test_analytic_simulator_runs_the_nxt_scenarios():
     from furuta_bench.sim.metrics import success
     from furuta_bench.sim.runner import run
     from furuta_bench.sim.scenarios import get_scenario
-    from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 
     scenario = get_scenario("nxt/balance-v1").with_settings({"simulator": "analytic"})
-    trajectory = run(scenario, make_nxt_servo_lqr, seed=0)
-    ok, reasons = success(trajectory, scenario.success, scenario.theta_limit, scenario)
+    trajectory = run(scenario, load_controller("nxt_servo_lqr"), seed=0)
+    ok, reasons = success(trajectory, scenario.success, scenario.tracked_limit, scenario)
     assert ok, reasons
 
 
@@ -426,10 +421,9 @@ def test_mpc_unconstrained_is_the_discrete_lqr_and_respects_the_limit():
     import scipy.linalg
 
     from furuta_controllers.nxt.model import prior_model, zoh
-    from furuta_controllers.nxt.mpc import make_nxt_mpc
 
     context = _nxt_context({"horizon": 15})
-    mpc = make_nxt_mpc(context)
+    mpc = load_controller("nxt_mpc")(context)
     T, s = context.control_period, mpc.settings
     model = prior_model(context.prior)
     Ad4, bd4 = zoh(model.A1, model.b1, T)
@@ -453,9 +447,8 @@ def test_mpc_unconstrained_is_the_discrete_lqr_and_respects_the_limit():
 
 def test_mpc_balances_from_0_2_rad_on_the_mujoco_robot():
     """Seed 003's MPC run: psi0 = 0.2 rad, Kalman estimator (measured: max|psi| 0.032 rad after 2 s)."""
-    from furuta_controllers.nxt.mpc import make_nxt_mpc
 
-    trajectory, (ok, reasons) = _run("nxt/balance-0.2-v1", make_nxt_mpc)
+    trajectory, (ok, reasons) = _run("nxt/balance-0.2-v1", load_controller("nxt_mpc"))
     assert ok, reasons
     assert int(np.sum(trajectory.internals["solver_failures"])) == 0
     u = np.asarray(trajectory.u_cmd)
@@ -482,15 +475,11 @@ def test_ultimate_gain_experiment_and_ziegler_nichols():
 
 def test_single_pid_balances_but_drives_away_and_the_cascade_holds_the_wheels():
     """Seed 003: a PID on psi alone leaves theta uncontrolled; the cascade fixes it."""
-    from furuta_controllers.nxt.cascade_pid import (
-        make_nxt_cascade_pid,
-        make_nxt_single_pid,
-    )
 
-    single, (ok_single, _) = _run("nxt/balance-v1", make_nxt_single_pid)
+    single, (ok_single, _) = _run("nxt/balance-v1", load_controller("nxt_single_pid"))
     x = np.asarray(single.x)
     assert single.status == "completed" and np.abs(x[len(x) // 2 :, 1]).max() < 0.05  # balanced...
     assert not ok_single and abs(x[-1, 0]) > 5.0  # ...but 20 cm and more away (measured 10.8 rad)
-    cascade, (ok, reasons) = _run("nxt/balance-v1", make_nxt_cascade_pid)
+    cascade, (ok, reasons) = _run("nxt/balance-v1", load_controller("nxt_cascade_pid"))
     assert ok, reasons
     assert abs(np.asarray(cascade.x)[-1, 0]) < 0.5

@@ -13,6 +13,7 @@ import pytest
 
 from furuta_bench.commands.cli import main
 from furuta_bench.devices.mjcf import load_model
+from furuta_bench.execution.registry import load_controller
 from furuta_bench.outputs.gl import (
     RenderingUnavailable,
     requested_backend_problem,
@@ -20,7 +21,6 @@ from furuta_bench.outputs.gl import (
 from furuta_bench.sim.runner import run
 from furuta_bench.sim.scenarios import get_scenario
 from furuta_bench.sim.trajectory import Trajectory
-from furuta_controllers.swingup import make_swingup_lqr
 
 
 def episode_folder(out: pathlib.Path, readable: str) -> pathlib.Path:
@@ -33,7 +33,7 @@ def episode_folder(out: pathlib.Path, readable: str) -> pathlib.Path:
 @pytest.fixture(scope="module")
 def short_swingup(tmp_path_factory):
     scenario = get_scenario("qube/swingup-v1").with_settings({"duration": 1.5})
-    trajectory = run(scenario, make_swingup_lqr, 0, controller_name="swingup_lqr")
+    trajectory = run(scenario, load_controller("swingup_lqr"), 0, controller_name="swingup_lqr")
     directory = tmp_path_factory.mktemp("run")
     trajectory.save(directory)
     return scenario, trajectory, directory
@@ -132,7 +132,7 @@ def test_cli_run_writes_results_and_reports_success(tmp_path, capsys):
         (["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--set", "mp"], "expected key=value"),
         (
             ["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--set", "mp=heavy"],
-            "FurutaParams.mp: expected a real number",
+            "--set mp: expected a real number in [0.0001, 100]",
         ),
         (["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--set", "ctrl.q=1"], "unknown option(s) ctrl.q"),
         (["run", "--plant", "qube", "--controller", "lqr", "--scenario", "balance-v1", "--out", "/proc/x/y"], "output directory"),

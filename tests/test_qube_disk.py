@@ -25,15 +25,14 @@ from furuta_bench.devices.mjcf import ModelOptions, load_model
 from furuta_bench.devices.qube_disk.device import DiskSensorSpec, make_disk_sensor
 from furuta_bench.devices.qube_disk.dynamics import analytic_model
 from furuta_bench.devices.qube_disk.params import QUBE_DISK, DiskParams
+from furuta_bench.execution.registry import load_controller
 from furuta_bench.sim.fidelity.qube_disk import mujoco_open_loop, random_steps, rk4_open_loop, zoh_open_loop
 from furuta_bench.sim.metrics import level_settling
 from furuta_bench.sim.runner import controller_context, run
 from furuta_bench.sim.scenarios import get_scenario
 from furuta_bench.studies.ilc_trials import ILCSettings, ilc_trials, main, raised_cosine, trial_samples
 from furuta_controllers.disk.ilc import GradientILC, NormOptimalILC, disk_lifted_model, lifted_matrix, make_learner
-from furuta_controllers.disk.lqr import make_disk_lqr
-from furuta_controllers.disk.mpc import make_disk_mpc, make_disk_mpc_seed003
-from furuta_controllers.disk.pid import make_disk_pid, ultimate_gain, ziegler_nichols
+from furuta_controllers.disk.pid import ultimate_gain, ziegler_nichols
 
 SQUARE = "qube_disk/disk-square-v1"
 
@@ -113,7 +112,7 @@ def test_mujoco_and_analytic_models_agree_open_loop(variant):
     """3 s of random +-10 V steps: RK4 at 1 ms on both sides; measured max error 9e-15 rad, 3e-14 rad/s."""
     voltages = random_steps()
     simulated = mujoco_open_loop(voltages)
-    analytic = rk4_open_loop(analytic_model(QUBE_DISK, variant), voltages)
+    analytic = rk4_open_loop(variant, voltages)
     assert np.max(np.abs(simulated[:, 0])) > 10.0  # it really turned (36 rad)
     assert np.max(np.abs(analytic[:, 0] - simulated[:, 0])) < 1e-10
     assert np.max(np.abs(analytic[:, 1] - simulated[:, 1])) < 1e-9
@@ -176,8 +175,8 @@ def test_encoder_quantises_to_2048_counts():
 
 def test_analytic_simulator_runs_the_same_episode():
     scenario = get_scenario("qube_disk/disk-step-v1")
-    mujoco_run = run(scenario, make_disk_lqr, 0)
-    analytic_run = run(scenario.with_settings({"simulator": "analytic"}), make_disk_lqr, 0)
+    mujoco_run = run(scenario, load_controller("disk_lqr"), 0)
+    analytic_run = run(scenario.with_settings({"simulator": "analytic"}), load_controller("disk_lqr"), 0)
     assert np.max(np.abs(mujoco_run.x[:, 0] - analytic_run.x[:, 0])) < 1e-8
 
 
@@ -201,14 +200,14 @@ def test_ultimate_gain_is_the_mujoco_plants_stability_edge(factor, grows):
     base = get_scenario("qube_disk/disk-step-v1").with_settings({"sensor.counts": 0, "sensor.velocity": "ideal", "duration": 3.0})
     scenario = dataclasses.replace(base, initial_state=(0.0, 0.0))
     Ku = ultimate_gain(scenario.prior_params(), scenario.control_period).Ku
-    trajectory = run(scenario, make_disk_pid, 0, controller_options={"kp": factor * Ku, "ki": 0.0, "kd": 0.0})
+    trajectory = run(scenario, load_controller("disk_pid"), 0, controller_options={"kp": factor * Ku, "ki": 0.0, "kd": 0.0})
     error = np.abs(trajectory.x[:, 0] - trajectory.reference)
     t = trajectory.t
     early, late = error[(t > 1.1) & (t < 1.6)].max(), error[t > 2.5].max()
     assert (late > early) == grows
 
 
-@pytest.mark.parametrize("factory", [make_disk_lqr, make_disk_mpc])
+@pytest.mark.parametrize("factory", [load_controller("disk_lqr"), load_controller("disk_mpc")])
 def test_lqr_and_mpc_settle_in_every_level_of_the_square_wave(factory):
     scenario = get_scenario(SQUARE)
     trajectory = run(scenario, factory, 0)
@@ -219,7 +218,7 @@ def test_lqr_and_mpc_settle_in_every_level_of_the_square_wave(factory):
 
 
 def test_mpc_respects_the_voltage_limit_and_never_fails_on_the_square_wave():
-    trajectory = run(get_scenario(SQUARE), make_disk_mpc, 0)
+    trajectory = run(get_scenario(SQUARE), load_controller("disk_mpc"), 0)
     assert np.max(np.abs(trajectory.u_cmd)) <= 10.0
     assert np.max(np.abs(trajectory.u_cmd)) == pytest.approx(10.0)  # the limit is active on each change
     assert trajectory.internals["solver_failures"].sum() == 0.0
@@ -228,7 +227,7 @@ def test_mpc_respects_the_voltage_limit_and_never_fails_on_the_square_wave():
 def test_seed003_mpc_holds_its_command_for_a_tenth_of_a_second_and_settles():
     """Seed 003's MPC (N = 5 at 0.1 s): no 4 s delay here; every level settles in under 1 s (0.39 s measured)."""
     scenario = get_scenario(SQUARE)
-    trajectory = run(scenario, make_disk_mpc_seed003, 0)
+    trajectory = run(scenario, load_controller("disk_mpc_seed003"), 0)
     commands = trajectory.u_cmd.reshape(-1, 10)
     assert np.all(commands == commands[:, :1])  # one new command per 0.1 s sample
     assert trajectory.internals["solver_failures"].sum() == 0.0 and np.max(np.abs(trajectory.u_cmd)) <= 10.0
@@ -238,20 +237,20 @@ def test_seed003_mpc_holds_its_command_for_a_tenth_of_a_second_and_settles():
 
 def test_mpc_runs_are_bit_identical():
     scenario = get_scenario("qube_disk/disk-step-v1")
-    first, second = run(scenario, make_disk_mpc, 3), run(scenario, make_disk_mpc, 3)
+    first, second = run(scenario, load_controller("disk_mpc"), 3), run(scenario, load_controller("disk_mpc"), 3)
     assert np.array_equal(first.x, second.x) and np.array_equal(first.u_cmd, second.u_cmd)
 
 
 def test_controller_options_are_checked():
     context = controller_context(get_scenario(SQUARE), {"horizon": 0})
     with pytest.raises(ConfigError, match="ctrl.horizon"):
-        make_disk_mpc(context)
+        load_controller("disk_mpc")(context)
     with pytest.raises(ConfigError, match="sample_period"):
-        make_disk_mpc(controller_context(get_scenario(SQUARE), {"sample_period": 0.015}))
+        load_controller("disk_mpc")(controller_context(get_scenario(SQUARE), {"sample_period": 0.015}))
     with pytest.raises(ConfigError, match="unknown option"):
-        make_disk_lqr(controller_context(get_scenario(SQUARE), {"q_theta": 1.0}))
+        load_controller("disk_lqr")(controller_context(get_scenario(SQUARE), {"q_theta": 1.0}))
     with pytest.raises(ConfigError, match="measured disk rate"):
-        make_disk_pid(controller_context(get_scenario(SQUARE).with_settings({"sensor.velocity": "none"})))
+        load_controller("disk_pid")(controller_context(get_scenario(SQUARE).with_settings({"sensor.velocity": "none"})))
 
 
 # --- seed 003's pendulum LQR gain ------------------------------------------------------------------------
@@ -386,7 +385,7 @@ def test_level_settling_finds_each_change_and_its_settling_time():
 def test_mpc_falls_back_to_the_shifted_plan_then_the_lqr_law():
     from furuta_controllers.mpc.qp import QPResult
 
-    controller = make_disk_mpc(controller_context(get_scenario(SQUARE), {"horizon": 3}))
+    controller = load_controller("disk_mpc")(controller_context(get_scenario(SQUARE), {"horizon": 3}))
     controller.reset()
     y = np.array([-1.0, 0.0])
     first = controller.step(y, 0.0)
@@ -402,7 +401,7 @@ def test_mpc_falls_back_to_the_shifted_plan_then_the_lqr_law():
 
 def test_mpc_on_osqp_settles_like_daqp():
     scenario = get_scenario("qube_disk/disk-step-v1")
-    daqp, osqp = run(scenario, make_disk_mpc, 0), run(scenario, make_disk_mpc, 0, controller_options={"backend": "osqp"})
+    daqp, osqp = run(scenario, load_controller("disk_mpc"), 0), run(scenario, load_controller("disk_mpc"), 0, controller_options={"backend": "osqp"})
     assert osqp.internals["solver_failures"].sum() == 0.0
     assert np.max(np.abs(osqp.x[:, 0] - daqp.x[:, 0])) < 1e-2  # eps 1e-4 on the QP: the same motion
     levels = level_settling(osqp.t, osqp.x[:, 0], osqp.reference, 0.0)
@@ -413,12 +412,12 @@ def test_mpc_on_osqp_settles_like_daqp():
 def test_torque_impulse_coasts_to_impulse_over_damping(simulator):
     """A 1e-4 N m s flick on the disk at 0 V (motor shorted): it coasts to impulse / b = 0.476 rad
     (b = kt km / Rm, the back-EMF damping), whatever the inertia."""
+    from furuta_bench.execution.registry import load_controller
     from furuta_bench.sim.scenarios import Disturbance
-    from furuta_controllers.baseline import make_zero
 
     base = get_scenario("qube_disk/disk-step-v1").with_settings({"sensor.counts": 0, "simulator": simulator})
     flick = Disturbance(kind="disk_torque", time=0.5, duration=0.02, magnitude=5e-3)
-    trajectory = run(dataclasses.replace(base, disturbances=(flick,)), make_zero, 0)
+    trajectory = run(dataclasses.replace(base, disturbances=(flick,)), load_controller("zero"), 0)
     assert trajectory.x[-1, 0] == pytest.approx(flick.impulse() / QUBE_DISK.damping, rel=1e-3)
 
 

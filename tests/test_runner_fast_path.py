@@ -15,10 +15,10 @@ from furuta_bench.devices.mjcf import load_model
 from furuta_bench.devices.nxt import mjcf as nxt_mjcf
 from furuta_bench.devices.nxt.params import NXTWAY_GS
 from furuta_bench.devices.nxt.sensors import pwm_duty, pwm_input_model
+from furuta_bench.execution.registry import load_controller
 from furuta_bench.sim.plant import MujocoPlant
 from furuta_bench.sim.runner import command_error, disturbance_profiles, run
 from furuta_bench.sim.scenarios import get_scenario
-from furuta_controllers.lqr import make_lqr
 from furuta_controllers.nxt.estimator import KalmanSettings, NXTKalman, innovation
 from furuta_controllers.nxt.model import PWM_FULL_SCALE, prior_model, pwm_volts
 
@@ -120,7 +120,7 @@ def test_internals_kept_as_rows_land_in_their_ticks():
 def test_torque_pulses_start_and_stop_as_their_profile_says():
     """The runner hands the plant no torque row on quiet ticks; the physics is that of writing every row."""
     scenario = get_scenario("qube/disturbance-v1")
-    trajectory = run(scenario, make_lqr)
+    trajectory = run(scenario, load_controller("lqr"))
     profiles = disturbance_profiles(scenario, trajectory.n)
     torques = np.column_stack([profiles[d.kind] for d in scenario.device.disturbances])
     assert torques.any() and not torques.any(axis=1).all()  # pulses, and quiet ticks between them

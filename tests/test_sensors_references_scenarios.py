@@ -86,7 +86,7 @@ def test_every_builtin_scenario_loads_and_is_versioned():
     heavier = get_scenario("qube/balance-v1").with_settings({"mp": 0.03})
     assert heavier.true_params().mp == 0.03 and heavier.prior_params().mp == get_scenario("qube/balance-v1").prior_params().mp
     assert get_scenario("qube/balance-v1").with_settings({"prior.mp": 0.03}).prior_params().mp == 0.03
-    assert get_scenario("qube/ramp-v1").theta_limit == pytest.approx(math.pi / 2)
+    assert get_scenario("qube/ramp-v1").tracked_limit == pytest.approx(math.pi / 2)
     assert get_scenario("qube/sinusoid-v1").voltage_limit() == 5.0
 
 

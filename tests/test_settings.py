@@ -29,7 +29,7 @@ def test_every_section_is_parsed_once_into_typed_values(qube):
             "sensor.arm_counts": 4096.0,
             "sensor.velocity": "ideal",
             "actuator.delay_periods": 2.0,
-            "success.alpha_band": 0.2,
+            "success.balanced_band": 0.2,
             "duration": 2,
             "arm_trip": 1.5,
             "ctrl.horizon": 30.0,
@@ -44,7 +44,7 @@ def test_every_section_is_parsed_once_into_typed_values(qube):
     assert settings.controller == {"horizon": 30.0}
     applied = settings.apply(qube)
     assert applied.true_params().mp == 0.03 and applied.prior_params().Rm == 9.0 and applied.prior_params().mp == qube.prior_params().mp
-    assert applied.sensor.arm_counts == 4096 and applied.actuator.delay_periods == 2 and applied.success.alpha_band == 0.2
+    assert applied.sensor.arm_counts == 4096 and applied.actuator.delay_periods == 2 and applied.success.balanced_band == 0.2
     assert applied.duration == 2.0 and applied.arm_trip == 1.5
     assert applied == qube.with_settings(settings.raw)  # with_settings is this parse, nothing else
 
@@ -222,7 +222,7 @@ def test_a_deeply_nested_scenario_file_and_a_non_text_id_are_one_line(tmp_path):
         (["ilc", "--plant", "qube_disk", "--scenario", "ilc-v1", "--set", "ctrl.x=1"], "--set ctrl.x: ilc takes its learning settings as flags"),
         (["run", "--plant", "qube", "--scenario", "balance-v1", "--controller", "lqr", "--set", "mp=1e30"], "--set mp: expected a real number in"),
         (["sweep", "--plant", "qube", "--scenario", "balance-v1", "--controller", "lqr", "--grid", "mp=1e-320,1e-310"], "--set mp: expected a real"),
-        (["gp-train", "--plant", "qube", "--inducing", "1000", "--points", "30"], "--inducing: expected a whole number in [1, 30] (at most --points)"),
+        (["gp-train", "--plant", "qube", "--inducing", "1000", "--points", "30"], "--inducing: expected a whole number in [1, 30]"),
     ],
 )
 def test_a_refused_command_is_one_line_and_touches_no_disk(tmp_path, capsys, argv, message):
@@ -237,6 +237,7 @@ def test_a_refused_command_is_one_line_and_touches_no_disk(tmp_path, capsys, arg
 
 def test_gym_randomize_keys_are_checked_like_overrides():
     import gymnasium
+
     import furuta_bench.gym  # noqa: F401  (registers the ids)
 
     env = gymnasium.make("FurutaBench/QubeBalance-v1").unwrapped
@@ -280,3 +281,53 @@ def test_the_bytes_of_a_file_option_enter_the_run_key(tmp_path):
     assert plain.input_sha256 == {} and "__input_sha256__" not in plain.key_options()
     with pytest.raises(ConfigError, match="ctrl.table: expected the path of a readable file or none"):
         prepare_episode(scenario, f"{controller}:make", options={"table": str(tmp_path / "missing.json")})
+
+
+def test_role_names_replace_theta_and_alpha_and_the_old_names_are_still_read(tmp_path, qube):
+    """Scenario and success fields are named by role (tracked/balanced); files, --set and saved
+    folders with the Furuta names still work, and the rename changed no run key."""
+    from furuta_bench.sim.scenarios import current_names, load_scenario_file
+
+    ramp = get_scenario("qube/ramp-v1")
+    assert ramp.tracked_limit == pytest.approx(1.5707963267948966) and ramp.success.balanced_band == 0.35
+    old = qube.with_settings({"theta_limit": 1.0, "success.alpha_band": 0.3, "success.theta_error_band": 0.2})
+    new = qube.with_settings({"tracked_limit": 1.0, "success.balanced_band": 0.3, "success.tracked_error_band": 0.2})
+    assert old == new and old.spec_hash() == new.spec_hash()
+    path = tmp_path / "old.toml"
+    path.write_text(
+        'plant = "qube"\n[x-v1]\nduration = 1.0\ncontrol_period = 0.01\ninitial_state = {alpha_deg = 5}\ntheta_limit = 1.0\n'
+        "success = { alpha_band = 0.3, theta_limit_tolerance = 0.05 }\n"
+    )
+    loaded = load_scenario_file(path)["qube/x-v1"]
+    assert loaded.tracked_limit == 1.0 and loaded.success.balanced_band == 0.3 and loaded.success.tracked_limit_tolerance == 0.05
+    saved = current_names({"theta_limit": 2.0, "success": {"alpha_band": 0.1, "final_window": 1.0}})
+    assert saved == {"tracked_limit": 2.0, "success": {"balanced_band": 0.1, "final_window": 1.0}}
+    # the key of qube/balance-v1 as it was before the rename (commit 6e206b5): results folders still resume
+    assert qube.spec_hash() == "dfe4b6cb02638c45efcdc7a77e5517f85cf78f227028c3b33ff88086a4a92879"
+    assert "theta_limit" not in qube.to_dict() and "tracked_limit" in qube.to_dict()
+
+
+def test_reports_and_studies_refuse_bad_folders_in_one_line(tmp_path, capsys):
+    from furuta_bench.commands.cli import main
+    from furuta_bench.execution.registry import load_controller
+    from furuta_bench.sim.metrics import episode_metrics
+    from furuta_bench.sim.runner import run
+
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "sweep.json").write_text("{not json")
+    assert main(["report", str(bad)]) == 2
+    assert "cannot read" in capsys.readouterr().err
+    (bad / "sweep.json").write_text('{"schema_version": 3}')
+    assert main(["report", str(bad)]) == 2
+    assert "is not a results table" in capsys.readouterr().err
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    assert main(["reproduce", "--paper", "001", "--out", str(a_file)]) == 2
+    assert "exists and is not a folder" in capsys.readouterr().err
+    assert main(["reproduce", "--paper", "001", "--out", str(tmp_path / "o"), "--markdown", str(bad)]) == 2
+    assert "is a folder" in capsys.readouterr().err and not (tmp_path / "o").exists()
+    qube = get_scenario("qube/balance-v1").with_settings({"duration": 0.1})
+    trajectory = run(qube, load_controller("zero"), 0)
+    with pytest.raises(ConfigError, match="the trajectory is of device qube, the scenario srv02/balance-v1 of srv02"):
+        episode_metrics(trajectory, get_scenario("srv02/balance-v1"))

@@ -36,7 +36,7 @@ def test_swingup_scenarios_say_so_and_the_task_is_not_part_of_the_result_key():
 def test_a_scenario_file_with_an_unknown_task_is_one_line(tmp_path):
     path = tmp_path / "mine.toml"
     path.write_text('plant = "qube"\n[x-v1]\nduration = 1.0\ncontrol_period = 0.01\ninitial_state = {}\ntask = "juggle"\n')
-    with pytest.raises(ConfigError, match=r"task: expected one of balance, swingup, got 'juggle'"):
+    with pytest.raises(ConfigError, match=r"task: expected one of 'balance', 'swingup', got 'juggle'"):
         load_scenario_file(path)
 
 

@@ -89,13 +89,13 @@ def _length_scale_rows(scenario, path: str, spread: float, folder: pathlib.Path)
     """gp_mpc with the 200-point model whose ``ddalpha`` length scale is held at multiples of the data's spread."""
     import gp_tracking
 
-    from furuta_controllers.gp.controller import make_gp_mpc
+    from furuta_bench.execution.registry import load_controller
 
     rows = []
     for multiple in LENGTH_SCALE_MULTIPLES:
         held = _held_length_scale_model(path, multiple * spread, folder)
         for rho in LENGTH_SCALE_RHOS:
-            row = gp_tracking.episode_row(f"{multiple:g}x spread, rho = {rho:g}", scenario, make_gp_mpc, {"model": held, "rho": rho})
+            row = gp_tracking.episode_row(f"{multiple:g}x spread, rho = {rho:g}", scenario, load_controller("gp_mpc"), {"model": held, "rho": rho})
             rows.append({**row, "multiple": multiple, "rho": rho})
     return rows
 
@@ -104,10 +104,10 @@ def tracking_study() -> dict:
     """``gp_tracking.py --rhos 0,10,40,60,100,100000,1000000`` (no mismatch) and the experiments behind its explanations."""
     import gp_tracking
 
+    from furuta_bench.execution.registry import load_controller
     from furuta_bench.sim.runner import run
     from furuta_bench.studies.gp_data import ExcitationSettings, collect_gp_data
     from furuta_bench.studies.reproduce_seed004 import rho_lever
-    from furuta_controllers.gp.controller import make_gp_mpc
 
     scenario = _scenario()
     data = collect_gp_data("qube", ExcitationSettings(points=max(SIZES)), seed=0)
@@ -116,17 +116,17 @@ def tracking_study() -> dict:
         fits = gp_tracking.fit_sizes(data, SIZES, 0, folder)
         rows = gp_tracking.size_and_rho_rows(scenario, fits, TRACKING_RHOS) + gp_tracking.baseline_rows(scenario)
         small = fits[min(SIZES)]["path"]
-        bandwidth = [gp_tracking.episode_row(f"bandwidth {b:g}", scenario, make_gp_mpc, {"bandwidth": b}) for b in BANDWIDTHS]
+        bandwidth = [gp_tracking.episode_row(f"bandwidth {b:g}", scenario, load_controller("gp_mpc"), {"bandwidth": b}) for b in BANDWIDTHS]
         capped = {
-            "800 points, cap 3": gp_tracking.episode_row("800 points, cap 3", scenario, make_gp_mpc, {"max_iterations": 3}),
+            "800 points, cap 3": gp_tracking.episode_row("800 points, cap 3", scenario, load_controller("gp_mpc"), {"max_iterations": 3}),
             **{
                 f"200 points, cap {CONVERGED_CAP}, rho = {rho:g}": gp_tracking.episode_row(
-                    "converged", scenario, make_gp_mpc, {"model": small, "rho": rho, "max_iterations": CONVERGED_CAP}
+                    "converged", scenario, load_controller("gp_mpc"), {"model": small, "rho": rho, "max_iterations": CONVERGED_CAP}
                 )
                 for rho in RESTART_RHOS
             },
         }
-        lever = rho_lever(small, scenario, run(scenario, make_gp_mpc, 0, controller_options={"model": small, "rho": 0.0}))
+        lever = rho_lever(small, scenario, run(scenario, load_controller("gp_mpc"), 0, controller_options={"model": small, "rho": 0.0}))
         spread = float(np.std(data.first(min(SIZES)).ddalpha))
         held = _length_scale_rows(scenario, small, spread, folder)
     return {
@@ -208,7 +208,8 @@ def inducing_study() -> dict:
     import gp_tracking
 
     from furuta_bench.devices.furuta.dynamics import FurutaDynamics
-    from furuta_controllers.gp.controller import default_model_path, make_gp_mpc
+    from furuta_bench.execution.registry import load_controller
+    from furuta_controllers.gp.controller import default_model_path
     from furuta_controllers.gp.learned import LearnedModel
     from furuta_controllers.gp.prior import PriorModel
     from furuta_controllers.gp.regression import exact_gp, fitc_gp, kmeans_inducing
@@ -229,7 +230,7 @@ def inducing_study() -> dict:
     inducing = {name: kmeans_inducing(model.inputs, model.hyperparameters[name], few, 0) for name in ("theta", "alpha")}
     with tempfile.TemporaryDirectory(prefix="furuta-docs-gp-") as tmp:
         path = str(dataclasses.replace(model, inducing=inducing).save(pathlib.Path(tmp) / "gp_40.npz"))
-        few_run = gp_tracking.episode_row(f"gp_mpc, FITC {few}", scenario, make_gp_mpc, {"model": path})
+        few_run = gp_tracking.episode_row(f"gp_mpc, FITC {few}", scenario, load_controller("gp_mpc"), {"model": path})
     return {
         "volt_rms": _rms(volts),
         "physics_gain": float(np.mean(1.0 + physics.mean_gradients(z)[:, 4])),
@@ -249,14 +250,14 @@ def mismatch_study() -> dict:
 
     from furuta_bench.core.errors import ConfigError
     from furuta_bench.devices.furuta.params import QUBE_SERVO2
+    from furuta_bench.execution.registry import load_controller
     from furuta_bench.studies.gp_data import ExcitationSettings, collect_gp_data
-    from furuta_controllers.gp.controller import make_eic, make_gp_mpc
 
     scenario = _scenario()
     plants = {}
     for mismatch in MISMATCHES:
         wrong = scenario.with_settings(_key_value(mismatch))
-        shipped = gp_tracking.episode_row(f"shipped gp_mpc, true {mismatch}", wrong, make_gp_mpc, {})
+        shipped = gp_tracking.episode_row(f"shipped gp_mpc, true {mismatch}", wrong, load_controller("gp_mpc"), {})
         try:
             rows, errors = gp_tracking.mismatch_rows(scenario, mismatch)
             plants[mismatch] = {"rows": rows, "errors": errors, "shipped": shipped}
@@ -271,10 +272,10 @@ def mismatch_study() -> dict:
         infeasible = str(error)
     return {
         "plants": plants,
-        "light_prior_eic": gp_tracking.episode_row("eic, prior.mp light", light, make_eic, {}),
+        "light_prior_eic": gp_tracking.episode_row("eic, prior.mp light", light, load_controller("eic"), {}),
         "tripping_friction": {
-            "eic": gp_tracking.episode_row("eic", tripping, make_eic, {}),
-            "shipped": gp_tracking.episode_row("shipped gp_mpc", tripping, make_gp_mpc, {}),
+            "eic": gp_tracking.episode_row("eic", tripping, load_controller("eic"), {}),
+            "shipped": gp_tracking.episode_row("shipped gp_mpc", tripping, load_controller("gp_mpc"), {}),
         },
         "heavy_experiment": infeasible,
     }

@@ -303,13 +303,13 @@ def episode_summary(scenario_id: str, controller: str, options: dict | None = No
 
 def _slip_study() -> dict:
     """The servo LQR's closed-loop slip in every scenario (``nxt_fidelity.closed_loop_slip``)."""
+    from furuta_bench.execution.registry import load_controller
     from furuta_bench.sim.fidelity.nxt import closed_loop_slip
     from furuta_bench.sim.scenarios import get_scenario
-    from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 
     ratios = {}
     for scenario_id in SCENARIOS:
-        result = closed_loop_slip(get_scenario(f"nxt/{scenario_id}"), make_nxt_servo_lqr)
+        result = closed_loop_slip(get_scenario(f"nxt/{scenario_id}"), load_controller("nxt_servo_lqr"))
         ratios[scenario_id] = {"slip_ratio": result.slip_ratio, "rolled": result.rolled, "ticks": len(result.t)}
     return {"closed_loop": ratios}
 
@@ -332,12 +332,12 @@ KALMAN_TUNING_TRIALS = {"bias_walk": 2e-4, "initial_rate_std": 0.1}
 
 def _servo_lqr_with_kalman(**changes):
     """A servo-LQR factory whose Kalman filter has ``changes`` to its ``KalmanSettings`` (not a ``ctrl.`` option)."""
+    from furuta_bench.execution.registry import load_controller
     from furuta_controllers.nxt.estimator import KalmanSettings, NXTKalman
     from furuta_controllers.nxt.model import prior_model
-    from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
 
     def make(context):
-        controller = make_nxt_servo_lqr(context)
+        controller = load_controller("nxt_servo_lqr")(context)
         controller.estimator = NXTKalman(prior_model(context.prior), context.control_period, dataclasses.replace(KalmanSettings(), **changes))
         controller.reset()
         return controller
@@ -368,12 +368,12 @@ def _estimate_errors(make_controller, scenario_id: str) -> dict:
 
 def _servo_lqr_study() -> dict:
     """Every scenario under the three servo-LQR variants, and the Kalman filter's estimation errors."""
-    from furuta_controllers.nxt.servo_lqr import make_nxt_servo_lqr
+    from furuta_bench.execution.registry import load_controller
 
     episodes = {v: {s: episode_summary(s, "nxt_servo_lqr", options) for s in SCENARIOS} for v, options in SERVO_VARIANTS.items()}
     kalman = {
-        "default": _estimate_errors(make_nxt_servo_lqr, "gyro-offset-v1"),
-        "default_balance": _estimate_errors(make_nxt_servo_lqr, "balance-v1"),
+        "default": _estimate_errors(load_controller("nxt_servo_lqr"), "gyro-offset-v1"),
+        "default_balance": _estimate_errors(load_controller("nxt_servo_lqr"), "balance-v1"),
     }
     for field, value in KALMAN_TUNING_TRIALS.items():
         kalman[field] = _estimate_errors(_servo_lqr_with_kalman(**{field: value}), "balance-v1")
@@ -436,7 +436,7 @@ def _mpc_study() -> dict:
 
 def _mpc(check: bool) -> str:
     """The MPC's table; whether the voltage bound was reached; how much the horizon changes."""
-    from furuta_controllers.nxt.mpc import make_nxt_mpc
+    from furuta_bench.execution.registry import load_controller
 
     data = load_data("nxt-mpc")
     episodes = data["episodes"]
@@ -456,11 +456,13 @@ def _mpc(check: bool) -> str:
     bound = f"None of these scenarios reaches the {limit:.2f} V bound" if not bounded else f"{', '.join(bounded)} reach(es) the {limit:.2f} V bound"
     return "\n".join(
         [
-            _generated_by("nxt-mpc", f"`runner.run` + `episode_metrics`, seed 0, every scenario, `nxt_mpc` (N = {_default_horizon(make_nxt_mpc)})"),
+            _generated_by(
+                "nxt-mpc", f"`runner.run` + `episode_metrics`, seed 0, every scenario, `nxt_mpc` (N = {_default_horizon(load_controller('nxt_mpc'))})"
+            ),
             "",
             *rows,
             "",
-            f"{bound}. {_horizon_effect(data, make_nxt_mpc)}",
+            f"{bound}. {_horizon_effect(data, load_controller('nxt_mpc'))}",
         ]
     )
 

@@ -46,13 +46,12 @@ def _model(check: bool) -> str:
     import numpy as np
 
     from furuta_bench.devices.mjcf import ModelOptions
-    from furuta_bench.devices.qube_disk.dynamics import analytic_model
     from furuta_bench.devices.qube_disk.params import QUBE_DISK as p
     from furuta_bench.sim.fidelity.qube_disk import mujoco_open_loop, random_steps, rk4_open_loop, zoh_open_loop
 
     voltages = random_steps(seed=0)
     simulated = mujoco_open_loop(voltages)
-    analytic = {variant: _max_errors(rk4_open_loop(analytic_model(p, variant), voltages), simulated) for variant in ("exact", "first_order")}
+    analytic = {variant: _max_errors(rk4_open_loop(variant, voltages, p), simulated) for variant in ("exact", "first_order")}
     zoh_voltages = random_steps(seed=1)
     rk4_error = _max_errors(zoh_open_loop(zoh_voltages), mujoco_open_loop(zoh_voltages))
     with_current = mujoco_open_loop(voltages, ModelOptions(motor_inductance=True))
@@ -78,12 +77,10 @@ def _model(check: bool) -> str:
 
 
 def _factories() -> dict:
-    """The disk controllers by their names in the doc (``furuta_controllers.disk``)."""
-    from furuta_controllers.disk.lqr import make_disk_lqr
-    from furuta_controllers.disk.mpc import make_disk_mpc, make_disk_mpc_seed003
-    from furuta_controllers.disk.pid import make_disk_pid
+    """The disk controllers by their registered names (``furuta_controllers.disk``)."""
+    from furuta_bench.execution.registry import load_controller
 
-    return {"disk_pid": make_disk_pid, "disk_lqr": make_disk_lqr, "disk_mpc": make_disk_mpc, "disk_mpc_seed003": make_disk_mpc_seed003}
+    return {name: load_controller(name) for name in ("disk_pid", "disk_lqr", "disk_mpc", "disk_mpc_seed003")}
 
 
 def _episode(scenario_id: str, factory, options: dict | None = None) -> dict:

@@ -264,7 +264,7 @@ def _findings_study() -> dict:
             "success": bool(metrics["success"]),
             "steady_state_error": metrics.get("steady_state_error"),
             "rms_tracked_error": metrics.get("rms_tracked_error"),
-            "theta_error_band": scenario.success.theta_error_band,
+            "tracked_error_band": scenario.success.tracked_error_band,
         }
     return out
 
@@ -316,7 +316,7 @@ def _findings(check: bool) -> str:
             f"scores {balance['lifted_mpc']['overall']:.3f}.",
             f"* `gp_mpc` (the shipped 800-point model) scores {balance['gp_mpc']['overall']:.3f}: nominally on `balance-v1` it "
             f"{_passes(gp_balance['success'])} with the arm {gp_balance['steady_state_error']:.2f} rad from its reference in the final "
-            f"second (the band is {gp_balance['theta_error_band']} rad). Its seed-004 scenario is `qube/sinusoid-v1` (20 ms, 5 V), where "
+            f"second (the band is {gp_balance['tracked_error_band']} rad). Its seed-004 scenario is `qube/sinusoid-v1` (20 ms, 5 V), where "
             f"it {_passes(gp_sinusoid['success'])} (RMS arm error {gp_sinusoid['rms_tracked_error']:.2f} rad); `eic`, the same structure "
             f"on the physical model, scores {balance['eic']['overall']:.3f} on the reduced set.",
             f"* seed 000's `tvmpc_case_a` / `tvmpc_case_b` (written for the SRV02's cubic reference with every state measured) fail "

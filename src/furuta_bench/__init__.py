@@ -16,7 +16,7 @@ it never imports ``furuta_controllers``, the judge does not depend on the contes
 - :func:`get_scenario`, :func:`builtin_scenarios`, :func:`load_scenario_file`, :class:`Scenario`.
 - :func:`episode_metrics`, :func:`success` (``furuta_bench.sim.metrics``).
 - :func:`plot_run` (PNG, needs the ``viz`` extra), :class:`Trajectory` (``save``/``load``).
-- :func:`load_controller` (registered names), :func:`resolve_controller` (also ``file.py:factory``).
+- :func:`load_controller` (registered names), :func:`resolve_controller` (also ``file.py[:NAME]``, ``module:NAME``).
 - :func:`get_device`, :func:`all_devices`, :class:`Device`; :class:`Status`, :class:`Event`.
 - :func:`check_controller`: the conformance check of your own controller.
 

@@ -8,31 +8,74 @@ the command back: a real number of volts for a one-input device, a finite real
 ``numpy.ndarray`` of shape ``(n_inputs,)`` for a device with several motors (the NXT robot).
 Anything else (a string, a bool, a list, a wrong shape, NaN) is a controller fault.
 
-A factory may carry ``settings_type`` (its settings dataclass, see :mod:`furuta_bench.core.options`)
-so ``furuta-bench list --controller NAME`` can describe its options, and ``supports`` (a
-:class:`Supports`: the devices it is written for and the tasks it attempts). The judge refuses
-to run a controller on a device it does not declare (one line, exit 2) instead of scoring the
-crash, and the robustness leaderboard picks each controller's scenarios by its tasks. A factory
-without ``supports`` is taken to accept every device and the ``balance`` task.
+A contestant registers where it is written, with :func:`controller`::
 
-Controllers are found through the ``furuta_bench.controllers`` entry-point group, so a package
-of your own can register controllers without touching this one::
+    @dataclasses.dataclass(frozen=True)
+    class MySettings:
+        horizon: int = option(20, "prediction horizon N, steps", low=1, high=400)
+
+    @controller("my_mpc", settings=MySettings, supports=Supports(devices=("qube", "srv02")))
+    def my_mpc(context: ControllerContext, settings: MySettings) -> MyMPC:
+        # the docstring (its first line is what furuta-bench list shows) goes here
+        return MyMPC(context, settings)
+
+The decorator returns the decorated function or class unchanged and files a
+:class:`RegisteredController` under the name: the factory the judge calls as ``factory(context)``.
+It coerces ``--set ctrl.NAME=VALUE`` against the settings dataclass
+(:func:`furuta_bench.core.options.settings_from_options`, one-line errors) and passes the
+settings on, so ``furuta-bench list --controller NAME`` describes the options, and it carries the
+:class:`Supports` (the devices it is written for and the tasks it attempts): the judge refuses to
+run a controller on a device it does not declare (one line, exit 2) instead of scoring the crash,
+and the robustness leaderboard picks each controller's scenarios by its tasks. Stack several
+decorators to register one class or function under several names (``lqr`` and ``lqr_integral``).
+
+How the judge finds the registrations (:mod:`furuta_bench.execution.registry`):
+
+- ``--controller my_file.py:my_mpc`` (or ``my_file.py`` alone, when the file registers one
+  controller) and ``--controller my_package.module:my_mpc``: no package, no entry point;
+- a package of your own lists its controllers for ``furuta-bench list`` with one entry point
+  naming a module whose ``CONTROLLERS`` table maps each name to the module that declares it
+  (``furuta_controllers.catalog`` is the built-in one; a test checks the table against the
+  decorators)::
+
+    [project.entry-points."furuta_bench.controller_modules"]
+    my_package = "my_package.catalog"
+
+- the older per-name group still works, for a registered controller or a plain factory (any
+  callable ``factory(context)``, optionally with ``settings_type`` and ``supports`` attributes)::
 
     [project.entry-points."furuta_bench.controllers"]
-    my_lqr = "my_package.control:make_my_lqr"
+    my_lqr = "my_package.control:my_lqr"
+
+A factory without ``supports`` is taken to accept every device and the ``balance`` task.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import re
+import sys
 from collections.abc import Callable, Mapping
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import describe_settings, settings_from_options
 
-__all__ = ["Reference", "ControllerContext", "Controller", "ControllerFactory", "DIAGNOSTICS", "TASKS", "Supports", "supports_of"]
+__all__ = [
+    "Reference",
+    "ControllerContext",
+    "Controller",
+    "ControllerFactory",
+    "DIAGNOSTICS",
+    "TASKS",
+    "Supports",
+    "supports_of",
+    "controller",
+    "RegisteredController",
+    "declared_controllers",
+]
 
 DIAGNOSTICS = {
     "solver_failures": "count: solves that did not return a usable solution this tick (0 or 1, summed in the metrics)",
@@ -54,7 +97,7 @@ TASKS = {
 
 @dataclasses.dataclass(frozen=True)
 class Supports:
-    """What a controller is written for: ``factory.supports = Supports(devices=("qube", "srv02"))``.
+    """What a controller is written for: ``@controller("mine", supports=Supports(devices=("qube", "srv02")))``.
 
     Attributes:
         devices: device names (``qube``, ``srv02``, ``qube_disk``, ``nxt``); None: any device
@@ -118,8 +161,9 @@ class ControllerContext:
         measured_velocities: whether ``y[2:]`` carries velocity estimates from the sensor
             (filtered differentiation of the encoder angles). If False only ``y[:2]`` is
             meaningful and the controller must estimate velocities itself.
-        theta_limit: arm-angle constraint ``|theta| <= theta_limit`` (rad) the controller
-            should respect, or None.
+        tracked_limit: constraint ``|tracked channel| <= tracked_limit`` (the Furuta arm
+            angle theta, rad) the controller should respect, or None (the scenario's
+            ``tracked_limit``).
         options: controller-specific settings (``--set ctrl.NAME=VALUE``, over the device's
             default tuning for this controller); a factory must reject names it does not know.
         n_inputs: how many motors the device has: ``step`` returns a float when 1, else an
@@ -132,7 +176,7 @@ class ControllerContext:
     voltage_limit: float
     reference: Reference
     measured_velocities: bool = True
-    theta_limit: float | None = None
+    tracked_limit: float | None = None
     options: Mapping[str, object] = dataclasses.field(default_factory=dict)
     n_inputs: int = 1
 
@@ -140,6 +184,11 @@ class ControllerContext:
     def plant(self) -> str:
         """The device's name (the first wave's name for :attr:`device`)."""
         return self.device
+
+    @property
+    def theta_limit(self) -> float | None:
+        """:attr:`tracked_limit` under its Furuta name (the first wave's), for contestants written before."""
+        return self.tracked_limit
 
 
 class Controller(Protocol):
@@ -158,4 +207,126 @@ class Controller(Protocol):
 
 
 ControllerFactory = Callable[[ControllerContext], Controller]
-"""``factory(context) -> controller``; registered under the ``furuta_bench.controllers`` entry points."""
+"""``factory(context) -> controller``: a :class:`RegisteredController` (see :func:`controller`) or any plain callable."""
+
+
+# --- registration ---------------------------------------------------------------------------------
+
+_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+_DECLARED: dict[str, RegisteredController] = {}
+_Built = TypeVar("_Built")
+
+
+def _origin(build: object) -> str:
+    return f"{getattr(build, '__module__', '?')}.{getattr(build, '__qualname__', type(build).__name__)}"
+
+
+@dataclasses.dataclass(frozen=True)
+class RegisteredController:
+    """A contestant as the judge sees it: ``factory(context) -> controller``, with its declarations.
+
+    :func:`controller` makes one and files it under :attr:`name`; constructing one directly gives
+    the same factory without registering it (``furuta_controllers.learned:make_learned``, which
+    needs ``ctrl.policy`` and so is no built-in).
+
+    Attributes:
+        name: the name results are filed under and ``--controller`` takes (letters, digits, ``_``).
+        build: ``build(context, settings)`` (a function, or a class whose ``__init__`` takes them),
+            or ``build(context)`` when ``settings_type`` is None.
+        settings_type: the frozen settings dataclass (fields made with
+            :func:`furuta_bench.core.options.option`, each with a default), or None: ``build``
+            gets the raw ``context.options`` and must reject names it does not know.
+        supports: the devices and tasks it declares.
+        doc: its description; the first line is ``furuta-bench list``'s summary (default: the
+            docstring of ``build``). It is also the object's ``__doc__``.
+        module: the module the declaration is written in (default: ``build``'s module).
+    """
+
+    name: str
+    build: Callable[..., Controller]
+    settings_type: type | None = None
+    supports: Supports = Supports()
+    doc: str | None = None
+    module: str | None = None
+
+    def __post_init__(self) -> None:
+        _check_declaration(self.name, self.settings_type, self.supports)
+        if isinstance(self.build, RegisteredController) or not callable(self.build):
+            raise TypeError(f"controller {self.name}: decorate the build function or class, not a {type(self.build).__name__}")
+        if self.doc is None:
+            object.__setattr__(self, "doc", getattr(self.build, "__doc__", None) or "")
+        if self.module is None:
+            object.__setattr__(self, "module", getattr(self.build, "__module__", None) or "__main__")
+        object.__setattr__(self, "__doc__", self.doc)  # what furuta-bench list and the docs read
+
+    def __call__(self, context: ControllerContext) -> Controller:
+        """Build the controller: coerce ``context.options`` against :attr:`settings_type` (one-line ConfigError), then call :attr:`build`."""
+        if self.settings_type is None:
+            return self.build(context)
+        return self.build(context, settings_from_options(self.settings_type(), context.options, self.name))
+
+    @property
+    def summary(self) -> str:
+        """The first line of :attr:`doc` (empty if it has none)."""
+        lines = self.doc.strip().splitlines()
+        return lines[0].strip() if lines else ""
+
+
+def controller(name: str, *, settings: type | None = None, supports: Supports = Supports(), doc: str | None = None) -> Callable[[_Built], _Built]:
+    """Register the decorated function or class as the controller ``name``, where it is written.
+
+    ``@controller("mpc", settings=MPCSettings, supports=Supports(devices=("qube",)))`` over
+    ``def build(context, settings)`` (or ``def build(context)`` without ``settings``), or over a
+    class whose ``__init__(self, context, settings)`` builds the controller. The decorator
+    returns the object itself, unchanged (a class stays a class); the process-wide registry holds
+    the :class:`RegisteredController` (:func:`declared_controllers`). Stacked decorators register
+    several names; ``doc`` gives each its own description (default: the object's docstring).
+
+    Importing the same module again (a reload, a file loaded twice) replaces its registrations;
+    two different objects under one name is a ConfigError naming both.
+
+    Raises:
+        ValueError: ``name`` is not letters, digits and ``_`` starting with a letter.
+        TypeError: ``settings`` is not a settings dataclass with a default for every option,
+            ``supports`` not a :class:`Supports`, or the decorated object is not callable.
+        ConfigError: another object is already registered under ``name``.
+    """
+    module = sys._getframe(1).f_globals.get("__name__") or "__main__"  # where the declaration is written
+    _check_declaration(name, settings, supports)  # a bad argument fails on the decorator's own line
+
+    def register(build: _Built) -> _Built:
+        entry = RegisteredController(name, build, settings, supports, doc, module)
+        _register(entry)
+        return build
+
+    return register
+
+
+def _check_declaration(name: object, settings: object, supports: object) -> None:
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise ValueError(f"controller name {name!r}: expected letters, digits and _, starting with a letter (e.g. 'my_mpc')")
+    if settings is not None:
+        if not (isinstance(settings, type) and dataclasses.is_dataclass(settings)):
+            raise TypeError(f"controller {name}: settings must be a settings dataclass (the class itself), got {settings!r}")
+        required = [info.name for info in describe_settings(settings) if info.default is dataclasses.MISSING]
+        if required:
+            raise TypeError(f"controller {name}: settings {settings.__name__}: every option needs a default; {', '.join(required)} has none")
+    if not isinstance(supports, Supports):
+        raise TypeError(f"controller {name}: supports must be a furuta_bench.interfaces.Supports, got {type(supports).__name__}")
+
+
+def _register(entry: RegisteredController) -> None:
+    existing = _DECLARED.get(entry.name)
+    if existing is not None and (existing.module, _origin(existing.build)) != (entry.module, _origin(entry.build)):
+        first, second = f"{_origin(existing.build)} (in {existing.module})", f"{_origin(entry.build)} (in {entry.module})"
+        raise ConfigError(f"controller {entry.name!r} is declared twice: by {first} and by {second}")
+    _DECLARED[entry.name] = entry
+
+
+def declared_controllers() -> dict[str, RegisteredController]:
+    """Every controller :func:`controller` has registered in this process so far, by name (sorted).
+
+    Only imported modules have registered theirs: the judge's registry
+    (:mod:`furuta_bench.execution.registry`) imports the module it needs first.
+    """
+    return dict(sorted(_DECLARED.items()))

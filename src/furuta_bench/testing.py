@@ -38,7 +38,7 @@ def default_context(plant: str = "qube", control_period: float = 0.01) -> Contro
         control_period=control_period,
         voltage_limit=device.voltage_limit(params),
         reference=Step(value=0.2, time=0.05),
-        theta_limit=math.pi / 2,
+        tracked_limit=math.pi / 2,
         n_inputs=device.n_inputs,
     )
 

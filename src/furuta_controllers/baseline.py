@@ -6,10 +6,9 @@ import dataclasses
 
 import numpy as np
 
-from furuta_bench.interfaces import ControllerContext, Supports
-from furuta_controllers._settings import settings_from_options
+from furuta_bench.interfaces import ControllerContext, Supports, controller
 
-__all__ = ["ZeroSettings", "ZeroVoltage", "make_zero"]
+__all__ = ["ZeroSettings", "ZeroVoltage", "zero"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,11 +29,7 @@ class ZeroVoltage:
         return 0.0 if self._n_inputs == 1 else np.zeros(self._n_inputs)
 
 
-def make_zero(context: ControllerContext) -> ZeroVoltage:
+@controller("zero", settings=ZeroSettings, supports=Supports(devices=None, tasks=("balance", "swingup")))
+def zero(context: ControllerContext, settings: ZeroSettings) -> ZeroVoltage:
     """Always 0 V: the baseline every controller should beat (any device)."""
-    settings_from_options(ZeroSettings(), context.options, "zero")
     return ZeroVoltage(context.n_inputs)
-
-
-make_zero.settings_type = ZeroSettings
-make_zero.supports = Supports(devices=None, tasks=("balance", "swingup"))

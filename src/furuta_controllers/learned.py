@@ -38,8 +38,8 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 
 from furuta_bench.core.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext, Supports
-from furuta_controllers._settings import option, settings_from_options
+from furuta_bench.core.options import InputFile, option
+from furuta_bench.interfaces import ControllerContext, RegisteredController, Supports, controller
 
 __all__ = [
     "POLICY_FORMAT",
@@ -50,8 +50,9 @@ __all__ = [
     "PolicyController",
     "ProductFeatures",
     "load_policy",
-    "make_ars_balance",
-    "make_ars_swingup",
+    "ars_balance",
+    "ars_swingup",
+    "learned",
     "make_learned",
     "policy_factory",
     "save_policy",
@@ -405,18 +406,19 @@ def load_policy(path: str | pathlib.Path) -> Policy:
 class LearnedSettings:
     """The policy file to run."""
 
-    policy: str = option("", "path of the policy file (.npz or .json, see furuta_controllers.learned)")
+    policy: InputFile | None = option(None, "path of the policy file (.npz or .json, see furuta_controllers.learned; its bytes enter the run key)")
 
 
-def make_learned(context: ControllerContext) -> PolicyController:
+def learned(context: ControllerContext, settings: LearnedSettings) -> PolicyController:
     """A saved policy (``ctrl.policy=FILE``) as a controller."""
-    settings = settings_from_options(LearnedSettings(), context.options, "learned")
-    if not settings.policy:
+    if settings.policy is None:
         raise ConfigError("controller learned: ctrl.policy: expected the path of a policy file (.npz or .json)")
     return policy_factory(load_policy(settings.policy))(context)
 
 
-make_learned.settings_type = LearnedSettings
+make_learned = RegisteredController("learned", learned, LearnedSettings)
+"""The factory of :func:`learned`, not registered (it needs ``ctrl.policy``, so it is no built-in):
+``--controller furuta_controllers.learned:make_learned --set ctrl.policy=FILE``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -425,25 +427,21 @@ class CommittedPolicySettings:
 
 
 def _committed(name: str, context: ControllerContext) -> PolicyController:
-    settings_from_options(CommittedPolicySettings(), context.options, name)
     resource = importlib.resources.files("furuta_controllers").joinpath(f"policies/{name}.json")
     with importlib.resources.as_file(resource) as path:
         policy = load_policy(path)
     return policy_factory(policy)(context)
 
 
-def make_ars_balance(context: ControllerContext) -> PolicyController:
+@controller("ars_balance", settings=CommittedPolicySettings, supports=Supports(devices=("qube",), tasks=("balance",)))
+def ars_balance(context: ControllerContext, settings: CommittedPolicySettings) -> PolicyController:
     """The committed ARS linear policy for QUBE balance (``policies/ars_balance.json``; its
     ``info`` record holds the training command, seed and scores)."""
     return _committed("ars_balance", context)
 
 
-def make_ars_swingup(context: ControllerContext) -> PolicyController:
+@controller("ars_swingup", settings=CommittedPolicySettings, supports=Supports(devices=("qube",), tasks=("swingup",)))
+def ars_swingup(context: ControllerContext, settings: CommittedPolicySettings) -> PolicyController:
     """The committed ARS feature policy for QUBE swing-up and catch (``policies/ars_swingup.json``:
     ARS-learned weights on fixed energy/gate features; its ``info`` holds command, seed, scores)."""
     return _committed("ars_swingup", context)
-
-
-make_ars_balance.settings_type = make_ars_swingup.settings_type = CommittedPolicySettings
-make_ars_balance.supports = Supports(devices=("qube",), tasks=("balance",))
-make_ars_swingup.supports = Supports(devices=("qube",), tasks=("swingup",))

@@ -17,11 +17,11 @@ import numpy as np
 import scipy.linalg
 
 from furuta_bench.core.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.core.options import option
+from furuta_bench.interfaces import ControllerContext, controller
 from furuta_controllers._model import FURUTA, measured_state, upright_model
-from furuta_controllers._settings import option, settings_from_options
 
-__all__ = ["LQRSettings", "LQRIntegralSettings", "LQRDesign", "design_lqr", "LQR", "make_lqr", "make_lqr_integral"]
+__all__ = ["LQRSettings", "LQRIntegralSettings", "LQRDesign", "design_lqr", "LQR"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,8 +83,13 @@ def design_lqr(A: np.ndarray, B: np.ndarray, settings: LQRSettings, period: floa
     return LQRDesign(K=K, G=1.0 / dc, P=P, A=A, B=B, Q=Q, R=R)
 
 
+@controller("lqr", settings=LQRSettings, supports=FURUTA, doc="LQR with the reference feed-forward gain (no integral state).")
+@controller("lqr_integral", settings=LQRIntegralSettings, supports=FURUTA, doc="LQR with an integral state on the arm-angle error.")
 class LQR:
-    """State-feedback LQR; ``y`` must carry velocities (measured or estimated)."""
+    """State-feedback LQR; ``y`` must carry velocities (measured or estimated).
+
+    Registered twice: ``lqr`` (:class:`LQRSettings`) and ``lqr_integral`` (:class:`LQRIntegralSettings`).
+    """
 
     def __init__(self, context: ControllerContext, settings: LQRSettings = LQRSettings()) -> None:
         self.context = context
@@ -113,18 +118,3 @@ class LQR:
 
     def internals(self) -> dict[str, float]:
         return {"integral": self._z} if self._integral else {}
-
-
-def make_lqr(context: ControllerContext) -> LQR:
-    """LQR with the reference feed-forward gain (no integral state)."""
-    return LQR(context, settings_from_options(LQRSettings(), context.options, "lqr"))
-
-
-def make_lqr_integral(context: ControllerContext) -> LQR:
-    """LQR with an integral state on the arm-angle error."""
-    return LQR(context, settings_from_options(LQRIntegralSettings(), context.options, "lqr_integral"))
-
-
-make_lqr.settings_type = LQRSettings
-make_lqr.supports = make_lqr_integral.supports = FURUTA
-make_lqr_integral.settings_type = LQRIntegralSettings

@@ -19,13 +19,13 @@ import numpy as np
 import scipy.linalg
 
 from furuta_bench.core.errors import ConfigError
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.core.options import option
+from furuta_bench.interfaces import ControllerContext, controller
 from furuta_controllers._model import FURUTA, upright_model, wrap
-from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.compose import WithObserver
 from furuta_controllers.lqr import LQR, LQRSettings
 
-__all__ = ["KalmanSettings", "LQRKalmanSettings", "SteadyStateKalman", "make_lqr_kalman"]
+__all__ = ["KalmanSettings", "LQRKalmanSettings", "SteadyStateKalman", "lqr_kalman"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,13 +99,9 @@ class SteadyStateKalman:
         return {"x_hat.theta": x[0], "x_hat.alpha": x[1], "x_hat.dtheta": x[2], "x_hat.dalpha": x[3]}
 
 
-def make_lqr_kalman(context: ControllerContext) -> WithObserver:
+@controller("lqr_kalman", settings=LQRKalmanSettings, supports=FURUTA)
+def lqr_kalman(context: ControllerContext, settings: LQRKalmanSettings) -> WithObserver:
     """LQR on the Kalman estimate (velocities estimated from the angles alone)."""
-    settings = settings_from_options(LQRKalmanSettings(), context.options, "lqr_kalman")
     observer = SteadyStateKalman(context, settings.kalman_settings())
     controller = LQR(context, settings.lqr_settings())
     return WithObserver(observer, controller)
-
-
-make_lqr_kalman.settings_type = LQRKalmanSettings
-make_lqr_kalman.supports = FURUTA

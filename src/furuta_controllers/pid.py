@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import dataclasses
 
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.core.options import option
+from furuta_bench.interfaces import ControllerContext, controller
 from furuta_controllers._model import FURUTA, measured_state, upright_model
-from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.lqr import LQRSettings, design_lqr
 
-__all__ = ["CascadePIDSettings", "CascadePID", "make_cascade_pid"]
+__all__ = ["CascadePIDSettings", "CascadePID", "pid"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,10 +77,7 @@ class CascadePID:
         return {"alpha_ref": self._alpha_ref, "integral": self._integral}
 
 
-def make_cascade_pid(context: ControllerContext) -> CascadePID:
+@controller("pid", settings=CascadePIDSettings, supports=FURUTA)
+def pid(context: ControllerContext, settings: CascadePIDSettings) -> CascadePID:
     """Cascade PID: outer PID on the arm angle, inner PD on the pendulum (gains from LQR by default)."""
-    return CascadePID(context, settings_from_options(CascadePIDSettings(), context.options, "pid"))
-
-
-make_cascade_pid.settings_type = CascadePIDSettings
-make_cascade_pid.supports = FURUTA
+    return CascadePID(context, settings)

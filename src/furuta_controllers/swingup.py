@@ -24,14 +24,14 @@ import dataclasses
 import math
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import option
 from furuta_bench.devices.furuta.dynamics import FurutaDynamics
-from furuta_bench.interfaces import ControllerContext, Supports
+from furuta_bench.interfaces import ControllerContext, Supports, controller
 from furuta_controllers._model import FURUTA_DEVICES
-from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.compose import Switch
 from furuta_controllers.lqr import LQR, LQRSettings
 
-__all__ = ["SwingUpSettings", "EnergySwingUp", "make_energy_swingup", "make_swingup_lqr"]
+__all__ = ["SwingUpSettings", "EnergySwingUp", "energy_swingup", "swingup_lqr"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,18 +100,15 @@ class EnergySwingUp:
         return {"energy": self._energy}
 
 
-def _settings(context: ControllerContext, name: str) -> SwingUpSettings:
-    return settings_from_options(SwingUpSettings(), context.options, name)
-
-
-def make_energy_swingup(context: ControllerContext) -> EnergySwingUp:
+@controller("energy_swingup", settings=SwingUpSettings, supports=Supports(devices=FURUTA_DEVICES, tasks=("swingup",)))
+def energy_swingup(context: ControllerContext, settings: SwingUpSettings) -> EnergySwingUp:
     """Energy-based swing-up alone (seed 002 sec. VII), with arm centring; it does not balance."""
-    return EnergySwingUp(context, _settings(context, "energy_swingup"))
+    return EnergySwingUp(context, settings)
 
 
-def make_swingup_lqr(context: ControllerContext) -> Switch:
+@controller("swingup_lqr", settings=SwingUpSettings, supports=Supports(devices=FURUTA_DEVICES, tasks=("swingup", "balance")))
+def swingup_lqr(context: ControllerContext, settings: SwingUpSettings) -> Switch:
     """Energy swing-up, then LQR inside ``catch_deg`` of upright (options: the swing-up's)."""
-    settings = _settings(context, "swingup_lqr")
     if settings.catch_deg > settings.release_deg:
         raise ConfigError(
             f"controller swingup_lqr: ctrl.catch_deg ({settings.catch_deg:g}) must not exceed ctrl.release_deg ({settings.release_deg:g})"
@@ -123,9 +120,3 @@ def make_swingup_lqr(context: ControllerContext) -> Switch:
         catch_angle=math.radians(settings.catch_deg),
         release_angle=math.radians(settings.release_deg),
     )
-
-
-make_energy_swingup.settings_type = SwingUpSettings
-make_swingup_lqr.settings_type = SwingUpSettings
-make_energy_swingup.supports = Supports(devices=FURUTA_DEVICES, tasks=("swingup",))
-make_swingup_lqr.supports = Supports(devices=FURUTA_DEVICES, tasks=("swingup", "balance"))

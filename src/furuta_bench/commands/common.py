@@ -9,7 +9,7 @@ __all__ = ["SET_HELP", "add_set"]
 SET_HELP = (
     "change a setting (repeatable): KEY changes the true plant only (mp=0.0264); prior.KEY the "
     "controller's model; ctrl.NAME a controller option; sensor.X, actuator.X, success.X, duration, "
-    "control_period, theta_limit, arm_trip the scenario"
+    "control_period, tracked_limit, arm_trip the scenario"
 )
 """The help of ``--set`` on ``run`` and ``suite`` (``suite`` adds how ``ctrl.X`` is routed)."""
 

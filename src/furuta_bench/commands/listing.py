@@ -16,8 +16,13 @@ ADD_PARSER = dict(help="list plants, controllers and scenarios")
 
 
 def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """``--controller NAME`` describes one controller instead of listing everything."""
-    parser.add_argument("--controller", default=None, metavar="NAME", help="describe one controller's options (types, defaults, docs)")
+    """``--controller NAME`` (or ``FILE.py[:NAME]``, ``MODULE:NAME``) describes controllers instead of listing everything."""
+    parser.add_argument(
+        "--controller",
+        default=None,
+        metavar="NAME",
+        help="describe a controller's options (types, defaults, docs): a registered NAME, FILE.py (all it declares), FILE.py:NAME or MODULE:NAME",
+    )
     parser.add_argument(
         "--settings",
         default=None,
@@ -79,18 +84,17 @@ def describe_scenario_settings(scenario_name: str) -> int:
 
 
 def describe_controller(name: str) -> int:
-    from furuta_bench.core.options import describe_settings, format_options
-    from furuta_bench.execution.controller_specs import resolve_controller
-    from furuta_bench.interfaces import supports_of
+    """Print each controller ``name`` names; a file's or module's declarations come from a child process (its code never runs here)."""
+    from furuta_bench.core.options import format_options
+    from furuta_bench.execution.declarations import controller_declarations
 
-    spec = resolve_controller(name)
-    doc = (spec.factory.__doc__ or "").strip()
-    print(f"{spec.name}: {doc.splitlines()[0] if doc else '(no description)'}")
-    print(f"  supports: {supports_of(spec.factory).describe()}")
-    settings_type = getattr(spec.factory, "settings_type", None)
-    if settings_type is None:
-        print("  options: not declared (the factory checks --set ctrl.X itself)")
-        return 0
-    infos = describe_settings(settings_type)
-    print(format_options(infos) if infos else "  no options")
+    declarations = controller_declarations(name)
+    for declaration in declarations:
+        label = name if len(declarations) == 1 and ":" in name else declaration.name
+        print(f"{label}: {declaration.summary or '(no description)'}")
+        print(f"  supports: {declaration.supports.describe()}")
+        if declaration.options is None:
+            print("  options: not declared (the factory checks --set ctrl.X itself)")
+        else:
+            print(format_options(list(declaration.options)) if declaration.options else "  no options")
     return 0

@@ -25,7 +25,7 @@ def _verdict(trajectory, scenario) -> str:
         return str(trajectory.status)
     from furuta_bench.sim.metrics import success
 
-    ok, reasons = success(trajectory, scenario.success, scenario.theta_limit, scenario)
+    ok, reasons = success(trajectory, scenario.success, scenario.tracked_limit, scenario)
     return "criteria met" if ok else "criteria NOT met: " + "; ".join(reasons)[:110]
 
 

@@ -42,6 +42,7 @@ from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.io import json_safe, write_atomic
 from furuta_bench.reporting.html import definition_table, escape, page
 from furuta_bench.sim.metrics import TIMING_KEYS, with_current_names
+from furuta_bench.sim.scenarios import current_names
 from furuta_bench.sim.settings import controller_settings, recorded_settings
 
 __all__ = [
@@ -64,7 +65,7 @@ EPISODE_PAGES = "episodes"
 _BOOKKEEPING = frozenset(
     {"schema_version", "settings", "controller_options", "key", "output_dir", "outputs", "files", "output_errors", "worker", "perturbation"}
 )
-_TOP_LEVEL = ("duration", "control_period", "theta_limit", "physics_timestep", "deadline", "simulator")
+_TOP_LEVEL = ("duration", "control_period", "tracked_limit", "physics_timestep", "deadline", "simulator")
 _SECTIONS = ("sensor", "actuator", "success")
 _EXPRESSIBLE = frozenset({*_TOP_LEVEL, *_SECTIONS, "true_overrides", "prior_overrides", "watchdog_limits"})
 
@@ -251,7 +252,7 @@ def reproduction(episode: SavedEpisode) -> Reproduction:
     try:
         base = get_scenario(scenario_id)
         if isinstance(stored, Mapping):
-            extra, missing = _scenario_differences(_plain(stored), _plain(base.with_settings(settings).to_dict()))
+            extra, missing = _scenario_differences(_plain(current_names(stored)), _plain(base.with_settings(settings).to_dict()))
             settings.update(extra)
             notes += [f"no furuta-bench run option sets {what}: the command runs the episode without it" for what in missing]
     except ConfigError as error:

@@ -133,6 +133,8 @@ def leaderboard_data(directory: pathlib.Path) -> dict:
     try:
         name, data = results_table(directory)
     except ConfigError:
+        if any((directory / name).is_file() for name in ("sweep.json", "suite.json")):
+            raise  # there, but not readable or not a table: its own message says which file and why
         raise ConfigError(
             f"report {directory}: no robustness.json, sweep.json or suite.json there (run furuta-bench robustness, sweep or suite first)"
         ) from None

@@ -26,6 +26,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from furuta_bench.core.errors import ConfigError
 from furuta_bench.devices.furuta.conventions import wrap_to_pi
 from furuta_bench.sim.scenarios import Scenario, SuccessSpec
 from furuta_bench.sim.trajectory import Trajectory
@@ -217,7 +218,7 @@ def _channels(trajectory: Trajectory, scenario: Scenario) -> tuple[np.ndarray | 
     return tracked, balanced
 
 
-def success(trajectory: Trajectory, spec: SuccessSpec, theta_limit: float | None, scenario: Scenario | None = None) -> tuple[bool, list[str]]:
+def success(trajectory: Trajectory, spec: SuccessSpec, tracked_limit: float | None, scenario: Scenario | None = None) -> tuple[bool, list[str]]:
     """Whether the episode meets its scenario's criteria, and the reasons when it does not.
 
     A criterion that cannot be evaluated counts as not met: an upright deadline after the
@@ -239,15 +240,15 @@ def success(trajectory: Trajectory, spec: SuccessSpec, theta_limit: float | None
         if spec.upright_by > duration + 1e-12:
             reasons.append(f"upright_by = {spec.upright_by} s is after the episode's end ({duration} s): cannot be met")
         late = t >= spec.upright_by - 1e-12
-        if late.any() and np.abs(alpha[late]).max() > spec.alpha_band:
-            reasons.append(f"|{balanced}| reached {np.abs(alpha[late]).max():.3f} rad > {spec.alpha_band} rad after t = {spec.upright_by} s")
-    if spec.theta_error_band is not None and theta is not None:
+        if late.any() and np.abs(alpha[late]).max() > spec.balanced_band:
+            reasons.append(f"|{balanced}| reached {np.abs(alpha[late]).max():.3f} rad > {spec.balanced_band} rad after t = {spec.upright_by} s")
+    if spec.tracked_error_band is not None and theta is not None:
         if spec.final_window > duration + 1e-12:
             reasons.append(f"final_window = {spec.final_window} s is longer than the episode ({duration} s): cannot be evaluated")
         final = t >= t[-1] - spec.final_window - 1e-12
         error = np.abs(theta[final] - trajectory.reference[final]).max()
-        if error > spec.theta_error_band:
-            reasons.append(f"|{tracked} - {tracked}_ref| = {error:.3f} > {spec.theta_error_band} in the last {spec.final_window} s")
+        if error > spec.tracked_error_band:
+            reasons.append(f"|{tracked} - {tracked}_ref| = {error:.3f} > {spec.tracked_error_band} in the last {spec.final_window} s")
     if spec.level_band_fraction is not None and theta is not None:
         initial = float(theta[0])
         levels = level_settling(t, theta, trajectory.reference, initial, spec.level_band_fraction)
@@ -258,10 +259,10 @@ def success(trajectory: Trajectory, spec: SuccessSpec, theta_limit: float | None
             reasons.append(
                 f"not within {spec.level_band_fraction:.0%} of the level change before the next one at the change(s) at {', '.join(unsettled)}"
             )
-    if theta_limit is not None and theta is not None:
-        excess = np.abs(theta).max() - theta_limit
-        if excess > spec.theta_limit_tolerance:
-            reasons.append(f"|{tracked}| exceeded the limit {theta_limit:.3f} by {excess:.3f}")
+    if tracked_limit is not None and theta is not None:
+        excess = np.abs(theta).max() - tracked_limit
+        if excess > spec.tracked_limit_tolerance:
+            reasons.append(f"|{tracked}| exceeded the limit {tracked_limit:.3f} by {excess:.3f}")
     return not reasons, reasons
 
 
@@ -312,6 +313,13 @@ def episode_metrics(trajectory: Trajectory, scenario: Scenario) -> dict[str, obj
     (the episode is not a success anyway); an episode that ended before its first tick gives
     None where there is nothing to measure.
     """
+    recorded = trajectory.metadata.get("device")
+    if recorded is not None and recorded != scenario.plant:
+        raise ConfigError(f"episode_metrics: the trajectory is of device {recorded}, the scenario {scenario.id} of {scenario.plant}")
+    if trajectory.x.ndim != 2 or trajectory.x.shape[1] != scenario.device.n_state:
+        raise ConfigError(
+            f"episode_metrics: the trajectory's states have shape {trajectory.x.shape}; {scenario.plant} has {scenario.device.n_state} states"
+        )
     finite = np.all(np.isfinite(trajectory.x), axis=1)
     finite[1:] &= np.cumprod(finite[:-1]).astype(bool)  # stop at the first non-finite sample
     trajectory = _finite_prefix(trajectory, int(finite.sum()))
@@ -319,7 +327,7 @@ def episode_metrics(trajectory: Trajectory, scenario: Scenario) -> dict[str, obj
     T = scenario.control_period
     theta, alpha = _channels(trajectory, scenario)
     v_limit = scenario.voltage_limit()
-    ok, reasons = success(trajectory, scenario.success, scenario.theta_limit, scenario)
+    ok, reasons = success(trajectory, scenario.success, scenario.tracked_limit, scenario)
     metrics: dict[str, object] = {
         "scenario": scenario.id,
         "device": scenario.plant,
@@ -374,12 +382,12 @@ def episode_metrics(trajectory: Trajectory, scenario: Scenario) -> dict[str, obj
         metrics["levels_settled"] = sum(lv.settled for lv in levels)
         metrics["levels"] = len(levels)
         metrics["level_settling_max"] = None if not levels or None in times else float(max(times))
-    if scenario.theta_limit is not None and theta is not None:
-        over = np.abs(theta) - scenario.theta_limit
+    if scenario.tracked_limit is not None and theta is not None:
+        over = np.abs(theta) - scenario.tracked_limit
         metrics["constraint_violation_max"] = float(max(over.max(), 0.0))
         metrics["constraint_violation_steps"] = int(np.sum(over > 1e-9))
-    if alpha is not None and not np.abs(alpha[0]) < scenario.success.alpha_band:  # a swing-up: when did it come up for good?
-        metrics["swingup_time"] = settling_time(t, alpha, 0.0, scenario.success.alpha_band)
+    if alpha is not None and not np.abs(alpha[0]) < scenario.success.balanced_band:  # a swing-up: when did it come up for good?
+        metrics["swingup_time"] = settling_time(t, alpha, 0.0, scenario.success.balanced_band)
     metrics.update(compute_time_stats(trajectory.compute_time, T))
     for key in ("solver_failures", "fallback_steps"):
         if key in trajectory.internals:

@@ -73,7 +73,7 @@ def controller_context(scenario: Scenario, options=None, controller: str | None 
         voltage_limit=scenario.voltage_limit(),
         reference=scenario.reference(),
         measured_velocities=getattr(scenario.sensor, "velocity", "filtered") != "none",
-        theta_limit=scenario.theta_limit,
+        tracked_limit=scenario.tracked_limit,
         options=controller_options(scenario, options, controller),
         n_inputs=scenario.device.n_inputs,
     )

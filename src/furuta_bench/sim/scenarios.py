@@ -28,7 +28,7 @@ from furuta_bench.core.frozen import FrozenMap
 from furuta_bench.core.options import check_declared_fields, coerce_declared, option, quantity
 from furuta_bench.devices import Device, device_names, get_device
 from furuta_bench.sim.references import make_reference
-from furuta_bench.sim.settings import SCENARIO_KEYS, parse_settings
+from furuta_bench.sim.settings import LEGACY_NAMES, SCENARIO_KEYS, parse_settings
 
 __all__ = [
     "Disturbance",
@@ -57,6 +57,35 @@ LIMITS = {
     "delay_periods": (0, 1000),
 }
 """Sane ranges of the scenario's numeric settings (inclusive); outside them a ConfigError says so."""
+
+
+def current_names(data: Mapping[str, object]) -> dict[str, object]:
+    """Scenario data (``Scenario.to_dict`` form, or a TOML scenario table) with the legacy key names of
+    :data:`LEGACY_NAMES` replaced by the current ones."""
+    data = dict(data)
+    for old, new in LEGACY_NAMES.items():
+        section, _, old_field = old.rpartition(".")
+        new_field = new.rpartition(".")[2]
+        table = data if not section else data.get(section)
+        if isinstance(table, Mapping) and old_field in table:
+            table = dict(table)
+            value = table.pop(old_field)
+            table.setdefault(new_field, value)
+            if section:
+                data[section] = table
+            else:
+                data = table
+    return data
+
+
+def _legacy_names(data: dict[str, object]) -> dict[str, object]:
+    """The inverse of :func:`current_names`, for the spec hash."""
+    for old, new in LEGACY_NAMES.items():
+        section, _, old_field = old.rpartition(".")
+        new_field = new.rpartition(".")[2]
+        table = data if not section else data[section]
+        table[old_field] = table.pop(new_field)
+    return data
 
 
 def _range(name: str, **extra):
@@ -104,15 +133,17 @@ class SuccessSpec:
     as not met.
     """
 
-    alpha_band: float = option(
+    balanced_band: float = option(
         0.35, "|balanced channel| (wrapped, from upright) must stay below this from upright_by to the end, rad", low=0.0, high=10.0
     )
-    upright_by: float = option(0.0, "see alpha_band, s", low=0.0, high=LIMITS["duration"][1])
-    theta_error_band: float | None = option(
+    upright_by: float = option(0.0, "see balanced_band, s", low=0.0, high=LIMITS["duration"][1])
+    tracked_error_band: float | None = option(
         None, "|tracked - reference| must be below this over the last final_window, rad (none: not checked)", low=0.0, high=100.0
     )
-    final_window: float = option(1.0, "see theta_error_band, s", low=0.0, high=LIMITS["duration"][1])
-    theta_limit_tolerance: float = option(0.02, "the tracked channel may exceed the scenario's theta_limit by at most this, rad", low=0.0, high=100.0)
+    final_window: float = option(1.0, "see tracked_error_band, s", low=0.0, high=LIMITS["duration"][1])
+    tracked_limit_tolerance: float = option(
+        0.02, "the tracked channel may exceed the scenario tracked_limit by at most this, rad", low=0.0, high=100.0
+    )
     level_band_fraction: float | None = option(
         None,
         "after each level change of a piecewise-constant reference, come within this fraction of the change and stay (none: not checked)",
@@ -144,10 +175,10 @@ class Scenario:
     actuator: ActuatorSpec = ActuatorSpec()
     disturbances: tuple[Disturbance, ...] = ()
     success: SuccessSpec = SuccessSpec()
-    theta_limit: float | None = quantity(
+    tracked_limit: float | None = quantity(
         default=None, low=0.0, high=100.0, low_exclusive=True, doc="|tracked channel| the controller should respect, rad"
     )
-    """Constraint |tracked channel| <= theta_limit that the controller should respect (rad)."""
+    """Constraint |tracked channel| <= tracked_limit that the controller should respect (rad)."""
     watchdog_limits: Mapping[str, float] = dataclasses.field(default_factory=FrozenMap)
     """Device watchdog name -> limit; a watchdog not named here keeps the device's limit."""
     physics_timestep: float | None = quantity(default=None, **_range("physics_timestep"), doc="physics step, s (none: the model's)")
@@ -257,7 +288,7 @@ class Scenario:
 
     def spec_hash(self) -> str:
         """sha256 of the scenario's data (with the resolved parameters), for result keys."""
-        data = self.to_dict()
+        data = _legacy_names(self.to_dict())  # under the names keys were first made with: a rename changes no key
         del data["task"]  # metadata for choosing controllers: it changes no result, so no result key
         data["true_params"] = self.true_params().as_dict()
         data["prior_params"] = self.prior_params().as_dict()
@@ -293,7 +324,7 @@ _TOP_KEYS = {
     "actuator",
     "disturbances",
     "success",
-    "theta_limit",
+    "tracked_limit",
     "physics_timestep",
     "simulator",
     "deadline",
@@ -333,6 +364,7 @@ def _spec(defaults, table, where: str):
 
 
 def _parse_scenario(scenario_id: str, plant: str, table: Mapping[str, object], where: str) -> Scenario:
+    table = current_names(table)
     device = get_device(plant)
     watchdog_names = {w.name for w in device.watchdogs}
     known = _TOP_KEYS | watchdog_names
@@ -380,7 +412,7 @@ def _parse_scenario(scenario_id: str, plant: str, table: Mapping[str, object], w
             actuator=_spec(ActuatorSpec(), table.get("actuator", {}), f"{where}.actuator"),
             disturbances=tuple(parsed_disturbances),
             success=_spec(SuccessSpec(), table.get("success", {}), f"{where}.success"),
-            theta_limit=_number(table["theta_limit"], f"{where}.theta_limit") if "theta_limit" in table else None,
+            tracked_limit=_number(table["tracked_limit"], f"{where}.tracked_limit") if "tracked_limit" in table else None,
             watchdog_limits={name: _number(table[name], f"{where}.{name}") for name in sorted(watchdog_names) if name in table},
             physics_timestep=_number(table["physics_timestep"], f"{where}.physics_timestep") if "physics_timestep" in table else None,
             simulator=simulator,

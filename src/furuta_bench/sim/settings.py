@@ -37,7 +37,19 @@ from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.frozen import FrozenMap
 from furuta_bench.core.options import OptionInfo, coerce_declared, coerce_value, describe_settings
 
+LEGACY_NAMES = {
+    "theta_limit": "tracked_limit",
+    "success.alpha_band": "success.balanced_band",
+    "success.theta_error_band": "success.tracked_error_band",
+    "success.theta_limit_tolerance": "success.tracked_limit_tolerance",
+}
+"""The names these keys had before they were named by role (theta and alpha are the Furuta plants' channel
+names; every device has a tracked and a balanced channel). Still read, in ``--set``, scenario files
+(:func:`furuta_bench.sim.scenarios.current_names`) and saved folders; never written. The spec hash is
+computed under them (:meth:`furuta_bench.sim.scenarios.Scenario.spec_hash`), so the rename changed no run key."""
+
 __all__ = [
+    "LEGACY_NAMES",
     "SECTIONS",
     "SCENARIO_KEYS",
     "CONTROLLER_PREFIX",
@@ -51,7 +63,7 @@ __all__ = [
 CONTROLLER_PREFIX = "ctrl."
 SECTIONS = ("prior", "sensor", "actuator", "success", "ctrl")
 """The dotted sections a key may start with."""
-SCENARIO_KEYS = ("duration", "control_period", "theta_limit", "physics_timestep", "simulator", "deadline")
+SCENARIO_KEYS = ("duration", "control_period", "tracked_limit", "physics_timestep", "simulator", "deadline")
 """Top-level keys that set the scenario itself: reserved, never taken for plant parameters."""
 MAX_KEYS = 1000
 """More keys than this in one settings mapping is refused (no run has that many knobs)."""
@@ -132,11 +144,12 @@ def parse_settings(values: Mapping[str, object], scenario, *, where: str = "--se
     """
     raw = _check_raw(values, where)
     device = scenario.device
+    renamed = {LEGACY_NAMES.get(key, key): value for key, value in raw.items()}
     watchdog_names = {w.name for w in device.watchdogs}
     sections: dict[str, dict[str, object]] = {
         name: {} for name in ("true", "prior", "sensor", "actuator", "success", "scenario", "watchdogs", "ctrl")
     }
-    for key, value in raw.items():
+    for key, value in renamed.items():
         head, dot, rest = key.partition(".")
         if dot and head in SECTIONS and rest:
             sections[head][rest] = value

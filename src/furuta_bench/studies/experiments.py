@@ -77,7 +77,7 @@ def record_open_loop(plant: str, voltages: np.ndarray, *, period: float = 0.01, 
         duration=len(voltages) * period,
         control_period=period,
         initial_state=(0.0, math.pi, 0.0, 0.0),
-        success=dataclasses.replace(base.success, alpha_band=10.0, theta_error_band=None),
+        success=dataclasses.replace(base.success, balanced_band=10.0, tracked_error_band=None),
     ).with_settings(dict(settings or {}))
     trajectory = run(scenario, lambda context: Playback(context, voltages), seed, controller_name="playback")
     if trajectory.status is not Status.COMPLETED:

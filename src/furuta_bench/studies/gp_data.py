@@ -248,7 +248,7 @@ def excitation_scenario(plant: str, settings: ExcitationSettings, overrides=None
         control_period=settings.sample_period,
         initial_state=(0.0, math.pi, 0.0, 0.0),
         disturbances=base.disturbances + pushes,
-        success=dataclasses.replace(base.success, alpha_band=10.0, theta_error_band=None),
+        success=dataclasses.replace(base.success, balanced_band=10.0, tracked_error_band=None),
     )
 
 

@@ -801,7 +801,7 @@ def rows_seed002(seed: int = 0, figures: dict | None = None) -> list[Row]:
     ramp = get_scenario("qube/ramp-v1")
     ramp_lqr = run(ramp, resolve_controller("lqr").factory, seed)
     ramp_mpc = run(ramp, resolve_controller("mpc").factory, seed)
-    holds = bool(np.abs(ramp_mpc.x[:, 0]).max() <= ramp.theta_limit * 1.02 and np.abs(ramp_lqr.x[:, 0]).max() > ramp.theta_limit)
+    holds = bool(np.abs(ramp_mpc.x[:, 0]).max() <= ramp.tracked_limit * 1.02 and np.abs(ramp_lqr.x[:, 0]).max() > ramp.tracked_limit)
     rows.append(
         Row(
             paper_id="002",
@@ -878,8 +878,8 @@ def _lag(t: np.ndarray, angle: np.ndarray, reference: np.ndarray, longest: float
 
 def rows_seed003_part_b(seed: int = 0, figures: dict | None = None) -> list[Row]:
     """Seed 003 part B and III rows (part A, the NXT, comes from the hook)."""
+    from furuta_bench.execution.registry import load_controller
     from furuta_bench.studies.ilc_trials import ILCSettings, ilc_trials
-    from furuta_controllers.disk.mpc import make_disk_mpc_seed003
 
     rows = []
     stated = {"K_cable": 0.0, "J_hub": 0.0, "Dr": 0.0, "Dp": 0.0}
@@ -907,6 +907,7 @@ def rows_seed003_part_b(seed: int = 0, figures: dict | None = None) -> list[Row]
         )
     )
     square = get_scenario("qube_disk/disk-square-v1")
+    make_disk_mpc_seed003 = load_controller("disk_mpc_seed003")
     trajectory = run(square, make_disk_mpc_seed003, seed)
     lag = _lag(trajectory.t, trajectory.x[:, 0], trajectory.reference)
     weak = run(square, make_disk_mpc_seed003, seed, controller_options={"q_angle": 1e-3})
@@ -1206,6 +1207,10 @@ def command(args: argparse.Namespace) -> int:
             raise ConfigError(f"--paper: expected one of {', '.join(PAPERS)}, got {paper!r}")
     if isinstance(args.seed, bool) or args.seed < 0:
         raise ConfigError(f"--seed: expected a whole number >= 0, got {args.seed!r}")
+    if pathlib.Path(args.out).exists() and not pathlib.Path(args.out).is_dir():  # checked before the study, not after it
+        raise ConfigError(f"--out {args.out}: exists and is not a folder")
+    if args.markdown is not None and pathlib.Path(args.markdown).is_dir():
+        raise ConfigError(f"--markdown {args.markdown}: is a folder; expected the path of a Markdown file (e.g. docs/reproduction.md)")
     started = time.perf_counter()
     figures: dict | None = None if args.no_plot else {}
     rows = reproduce(papers, args.seed, figures)

@@ -190,8 +190,8 @@ def _summary(trajectory, scenario: Scenario) -> dict:
     return {
         "completed": completed,
         "status": str(trajectory.status.value),
-        "balanced": completed and float(np.abs(psi[late]).max()) <= scenario.success.alpha_band,
-        "theta_held": completed and float(np.abs(theta_error[late]).max()) <= scenario.success.theta_error_band,
+        "balanced": completed and float(np.abs(psi[late]).max()) <= scenario.success.balanced_band,
+        "theta_held": completed and float(np.abs(theta_error[late]).max()) <= scenario.success.tracked_error_band,
         "psi_std": float(np.std(psi[late])),
         "psi_max": float(np.abs(psi[late]).max()),
         "theta_max": float(np.abs(theta_error[late]).max()),
@@ -224,9 +224,9 @@ def _claim_columns(runs: dict[str, dict], claim) -> dict[str, Column]:
 
 
 def _closed_loop_rows(seed: int) -> list[Row]:
-    from furuta_controllers.nxt.cascade_pid import make_nxt_cascade_pid, make_nxt_single_pid
-    from furuta_controllers.nxt.mpc import make_nxt_mpc
+    from furuta_bench.execution.registry import load_controller
 
+    make_nxt_cascade_pid, make_nxt_single_pid, make_nxt_mpc = (load_controller(n) for n in ("nxt_cascade_pid", "nxt_single_pid", "nxt_mpc"))
     balance, balance_02, noisy = get_scenario("nxt/balance-v1"), get_scenario("nxt/balance-0.2-v1"), get_scenario("nxt/noise-v1")
     single = _runs(balance, make_nxt_single_pid, seed)
     cascade = _runs(balance, make_nxt_cascade_pid, seed)

@@ -126,9 +126,9 @@ def rho_lever(model_path: str, scenario: Scenario, trajectory, stride: int = 10)
       planned one (7x its spread): what the penalty's only lever could give at most;
     - ``cost`` (mean cost without the penalty), ``sigma_d`` (mean).
     """
-    from furuta_controllers.gp.controller import make_gp_mpc
+    from furuta_bench.execution.registry import load_controller
 
-    controller = make_gp_mpc(controller_context(scenario, {"model": model_path, "rho": 0.0}))
+    controller = load_controller("gp_mpc")(controller_context(scenario, {"model": model_path, "rho": 0.0}))
     gp_alpha, planner = controller.gp_alpha, controller.planner
     period = scenario.control_period
     offsets = np.linspace(-100.0, 100.0, 201)
@@ -228,7 +228,9 @@ def _error_text(errors: dict[str, tuple[float, float]]) -> str:
 
 def mismatch_study(overrides: dict, scenario: Scenario, seed: int, folder: pathlib.Path) -> dict:
     """A true plant the prior gets wrong: data + 800-point fit on it, gp_mpc (that model) vs eic (nominal prior), prediction errors."""
-    from furuta_controllers.gp.controller import make_eic, make_gp_mpc
+    from furuta_bench.execution.registry import load_controller
+
+    make_eic, make_gp_mpc = load_controller("eic"), load_controller("gp_mpc")
 
     settings = ExcitationSettings(points=800 + HELD_OUT, max_duration=220.0)
     data = collect_gp_data("qube", settings, seed=0, overrides=overrides)
@@ -276,8 +278,8 @@ def _prediction_experiment(m: dict) -> Experiment:
 def rows_seed004(seed: int = 0) -> list[Row]:
     """Seed 004's rows: Fig. 4a (data size), Fig. 4b (rho), the comparison with EIC."""
     from furuta_bench.execution.registry import load_controller
-    from furuta_controllers.gp.controller import make_eic, make_gp_mpc
 
+    make_eic, make_gp_mpc = load_controller("eic"), load_controller("gp_mpc")
     scenario = get_scenario("qube/sinusoid-v1")
     data = collect_gp_data("qube", ExcitationSettings(points=800), seed=0)
     by_size: dict[int, dict] = {}

@@ -19,11 +19,11 @@ import numpy as np
 import scipy.linalg
 
 from furuta_bench.core.errors import ConfigError
-from furuta_bench.core.options import option, settings_from_options
-from furuta_bench.interfaces import ControllerContext, Supports
+from furuta_bench.core.options import option
+from furuta_bench.interfaces import ControllerContext, Supports, controller
 from furuta_controllers.disk._model import discrete_model
 
-__all__ = ["DiskLQRSettings", "design_disk_lqr", "DiskLQR", "make_disk_lqr"]
+__all__ = ["DiskLQRSettings", "design_disk_lqr", "DiskLQR", "disk_lqr"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,10 +84,7 @@ class DiskLQR:
         return {"integral": self._z} if self._integral_on else {}
 
 
-def make_disk_lqr(context: ControllerContext) -> DiskLQR:
+@controller("disk_lqr", settings=DiskLQRSettings, supports=Supports(devices=("qube_disk",)))
+def disk_lqr(context: ControllerContext, settings: DiskLQRSettings) -> DiskLQR:
     """Discrete LQR with an integral state on the disk angle, at the control period."""
-    return DiskLQR(context, settings_from_options(DiskLQRSettings(), context.options, "disk_lqr"))
-
-
-make_disk_lqr.settings_type = DiskLQRSettings
-make_disk_lqr.supports = Supports(devices=("qube_disk",))
+    return DiskLQR(context, settings)

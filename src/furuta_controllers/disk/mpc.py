@@ -31,14 +31,14 @@ import numpy as np
 import scipy.linalg
 
 from furuta_bench.core.errors import ConfigError
-from furuta_bench.core.options import option, settings_from_options
-from furuta_bench.interfaces import ControllerContext, Supports
+from furuta_bench.core.options import option
+from furuta_bench.interfaces import ControllerContext, Supports, controller
 from furuta_controllers.disk._model import discrete_model, whole_periods
 from furuta_controllers.disk.kalman import DisturbanceKalman
 from furuta_controllers.mpc.prediction import state_prediction
 from furuta_controllers.mpc.qp import make_qp
 
-__all__ = ["DiskMPCSettings", "DiskMPCSeed003Settings", "DiskMPC", "make_disk_mpc", "make_disk_mpc_seed003"]
+__all__ = ["DiskMPCSettings", "DiskMPCSeed003Settings", "DiskMPC", "disk_mpc", "disk_mpc_seed003"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -169,16 +169,13 @@ class DiskMPC:
         }
 
 
-def make_disk_mpc(context: ControllerContext) -> DiskMPC:
+@controller("disk_mpc", settings=DiskMPCSettings, supports=Supports(devices=("qube_disk",)))
+def disk_mpc(context: ControllerContext, settings: DiskMPCSettings) -> DiskMPC:
     """Constrained MPC at the control period, N = 20, terminal cost, Kalman filter (DAQP)."""
-    return DiskMPC(context, settings_from_options(DiskMPCSettings(), context.options, "disk_mpc"))
+    return DiskMPC(context, settings)
 
 
-def make_disk_mpc_seed003(context: ControllerContext) -> DiskMPC:
+@controller("disk_mpc_seed003", settings=DiskMPCSeed003Settings, supports=Supports(devices=("qube_disk",)))
+def disk_mpc_seed003(context: ControllerContext, settings: DiskMPCSeed003Settings) -> DiskMPC:
     """Seed 003's MPC: N = 5 sampled at 0.1 s, |V| <= 10 V, Q = I, R = 1, Kalman filter, no preview."""
-    return DiskMPC(context, settings_from_options(DiskMPCSeed003Settings(), context.options, "disk_mpc_seed003"))
-
-
-make_disk_mpc.settings_type = DiskMPCSettings
-make_disk_mpc_seed003.settings_type = DiskMPCSeed003Settings
-make_disk_mpc.supports = make_disk_mpc_seed003.supports = Supports(devices=("qube_disk",))
+    return DiskMPC(context, settings)

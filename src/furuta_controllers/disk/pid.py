@@ -28,11 +28,11 @@ import numpy as np
 import scipy.optimize
 
 from furuta_bench.core.errors import ConfigError
-from furuta_bench.core.options import option, settings_from_options
-from furuta_bench.interfaces import ControllerContext, Supports
+from furuta_bench.core.options import option
+from furuta_bench.interfaces import ControllerContext, Supports, controller
 from furuta_controllers.disk._model import discrete_model
 
-__all__ = ["UltimateGain", "ultimate_gain", "ziegler_nichols", "DiskPIDSettings", "DiskPID", "make_disk_pid"]
+__all__ = ["UltimateGain", "ultimate_gain", "ziegler_nichols", "DiskPIDSettings", "DiskPID", "disk_pid"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,10 +108,7 @@ class DiskPID:
         return {"integral": self._integral}
 
 
-def make_disk_pid(context: ControllerContext) -> DiskPID:
+@controller("disk_pid", settings=DiskPIDSettings, supports=Supports(devices=("qube_disk",)))
+def disk_pid(context: ControllerContext, settings: DiskPIDSettings) -> DiskPID:
     """Ziegler-Nichols PID from the ultimate gain at the control period (seed 003's rule)."""
-    return DiskPID(context, settings_from_options(DiskPIDSettings(), context.options, "disk_pid"))
-
-
-make_disk_pid.settings_type = DiskPIDSettings
-make_disk_pid.supports = Supports(devices=("qube_disk",))
+    return DiskPID(context, settings)

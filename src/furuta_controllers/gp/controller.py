@@ -33,15 +33,15 @@ from typing import Literal
 import numpy as np
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import InputFile, option
 from furuta_bench.devices.furuta.dynamics import FurutaDynamics
-from furuta_bench.interfaces import ControllerContext, Supports
+from furuta_bench.interfaces import ControllerContext, Supports, controller
 from furuta_controllers._model import FURUTA
-from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.gp.learned import LearnedModel
 from furuta_controllers.gp.planner import GPPlanner, PlannerSettings
 from furuta_controllers.gp.prior import PriorModel
 
-__all__ = ["GPMPC", "EICSettings", "GPMPCSettings", "default_model_path", "make_eic", "make_gp_mpc"]
+__all__ = ["GPMPC", "EICSettings", "GPMPCSettings", "default_model_path", "eic", "gp_mpc"]
 
 _TWO_PI = 2.0 * math.pi
 
@@ -81,7 +81,7 @@ class EICSettings:
 class GPMPCSettings(EICSettings):
     """``ctrl.*`` options of ``gp_mpc``: those of ``eic`` plus the model, the posterior and rho."""
 
-    model: str | None = option(None, "learned model file (.npz from furuta_bench.studies.gp_data); none: the shipped one")
+    model: InputFile | None = option(None, "learned model file (.npz from furuta-bench gp-train; its bytes enter the run key); none: the shipped one")
     gp: Literal["exact", "fitc"] = option("fitc", "posterior: exact (eq. 26) or fitc (sparse, the model's k-means inducing points)")
     rho: float = option(1.0, "weight of the inverse-dynamics variance Sigma_d (eq. 23; seed 004 table: 1)", low=0.0)
 
@@ -151,22 +151,17 @@ class GPMPC:
         return dict(self._log)
 
 
-def make_gp_mpc(context: ControllerContext) -> GPMPC:
+# the QUBE only: its data experiment and shipped model are the QUBE's (seed 004)
+@controller("gp_mpc", settings=GPMPCSettings, supports=Supports(devices=("qube",)))
+def gp_mpc(context: ControllerContext, settings: GPMPCSettings) -> GPMPC:
     """Seed 004's GP inverse dynamics + MPC planner on a learned model (ctrl.model=PATH, ctrl.gp, ctrl.rho, ...)."""
-    settings = settings_from_options(GPMPCSettings(), context.options, "gp_mpc")
     path = settings.model if settings.model is not None else default_model_path(context.plant)
     gp_theta, gp_alpha = LearnedModel.load(path, plant=context.plant).posterior(settings.gp)
     return GPMPC(context, gp_theta, gp_alpha, settings)
 
 
-def make_eic(context: ControllerContext) -> GPMPC:
+@controller("eic", settings=EICSettings, supports=FURUTA)
+def eic(context: ControllerContext, settings: EICSettings) -> GPMPC:
     """Seed 004's baseline: the same EIC inner loop + planner on the scenario's prior (physical) model."""
-    settings = settings_from_options(EICSettings(), context.options, "eic")
     dynamics = FurutaDynamics(context.prior)
     return GPMPC(context, PriorModel(dynamics, "theta"), PriorModel(dynamics, "alpha"), settings)
-
-
-make_gp_mpc.settings_type = GPMPCSettings
-make_eic.settings_type = EICSettings
-make_gp_mpc.supports = Supports(devices=("qube",))  # its data experiment and shipped model are the QUBE's (seed 004)
-make_eic.supports = FURUTA

@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 
+from furuta_bench.core.options import option
 from furuta_bench.interfaces import ControllerContext
-from furuta_controllers._settings import option
 from furuta_controllers.lqr import LQRSettings
 
 __all__ = ["MAX_HORIZON", "TrackingMPCSettings", "arm_limit", "reference_bound", "clipped_references", "lqr_fallback"]
@@ -39,7 +39,7 @@ class TrackingMPCSettings:
 
 def arm_limit(setting: float | None, context: ControllerContext) -> float:
     """The |theta| limit: the controller setting, else the scenario's, else pi/2 (seed 002)."""
-    return float(setting if setting is not None else (context.theta_limit or math.pi / 2))
+    return float(setting if setting is not None else (context.tracked_limit or math.pi / 2))
 
 
 def reference_bound(theta_limit: float) -> float:

@@ -35,10 +35,10 @@ import scipy.linalg
 import scipy.sparse
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import option
 from furuta_bench.devices.furuta.dynamics import discretize_zoh
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.interfaces import ControllerContext, controller
 from furuta_controllers._model import FURUTA, measured_state, upright_model, wrap
-from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.lqr import design_lqr
 from furuta_controllers.mpc._common import TrackingMPCSettings, arm_limit, clipped_references, lqr_fallback, reference_bound
 from furuta_controllers.mpc.prediction import state_prediction
@@ -49,10 +49,10 @@ __all__ = [
     "ConstrainedMPCSettings",
     "DisturbanceMPCSettings",
     "ConstrainedMPC",
-    "make_mpc",
-    "make_mpc_osqp",
-    "make_mpc_osqp_sparse",
-    "make_mpc_disturbance",
+    "mpc",
+    "mpc_osqp",
+    "mpc_osqp_sparse",
+    "mpc_disturbance",
 ]
 
 # A one-sided row's open side. Finite on purpose: with np.inf OSQP (1.x) failed 41 of 2000
@@ -322,33 +322,25 @@ class _DisturbanceKalman:
         self._prior = self.A @ self._x + self.B[:, 0] * u
 
 
-def _make(context: ControllerContext, name: str, backend: str, defaults: ConstrainedMPCSettings = ConstrainedMPCSettings()) -> ConstrainedMPC:
-    return ConstrainedMPC(context, settings_from_options(defaults, context.options, name), backend)
-
-
-def make_mpc(context: ControllerContext) -> ConstrainedMPC:
+@controller("mpc", settings=ConstrainedMPCSettings, supports=FURUTA)
+def mpc(context: ControllerContext, settings: ConstrainedMPCSettings) -> ConstrainedMPC:
     """Constrained MPC, terminal cost and set, condensed QP on DAQP (seed 002 sec. VIII)."""
-    return _make(context, "mpc", "daqp")
+    return ConstrainedMPC(context, settings, "daqp")
 
 
-def make_mpc_osqp(context: ControllerContext) -> ConstrainedMPC:
+@controller("mpc_osqp", settings=ConstrainedMPCSettings, supports=FURUTA)
+def mpc_osqp(context: ControllerContext, settings: ConstrainedMPCSettings) -> ConstrainedMPC:
     """The same constrained MPC with OSQP on the condensed QP."""
-    return _make(context, "mpc_osqp", "osqp")
+    return ConstrainedMPC(context, settings, "osqp")
 
 
-def make_mpc_osqp_sparse(context: ControllerContext) -> ConstrainedMPC:
+@controller("mpc_osqp_sparse", settings=ConstrainedMPCSettings, supports=FURUTA)
+def mpc_osqp_sparse(context: ControllerContext, settings: ConstrainedMPCSettings) -> ConstrainedMPC:
     """The same constrained MPC with OSQP on the sparse (stage-wise) QP."""
-    return _make(context, "mpc_osqp_sparse", "osqp_sparse")
+    return ConstrainedMPC(context, settings, "osqp_sparse")
 
 
-def make_mpc_disturbance(context: ControllerContext) -> ConstrainedMPC:
+@controller("mpc_disturbance", settings=DisturbanceMPCSettings, supports=FURUTA)
+def mpc_disturbance(context: ControllerContext, settings: DisturbanceMPCSettings) -> ConstrainedMPC:
     """Constrained MPC with seed 002's disturbance estimator and K_w = 1 outer loop (DAQP)."""
-    return _make(context, "mpc_disturbance", "daqp", DisturbanceMPCSettings())
-
-
-for _factory in (make_mpc, make_mpc_osqp, make_mpc_osqp_sparse):
-    _factory.settings_type = ConstrainedMPCSettings
-    _factory.supports = FURUTA
-make_mpc_disturbance.settings_type = DisturbanceMPCSettings
-make_mpc_disturbance.supports = FURUTA
-del _factory
+    return ConstrainedMPC(context, settings, "daqp")

@@ -39,14 +39,14 @@ import dataclasses
 import numpy as np
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import option
 from furuta_bench.devices.furuta.dynamics import UPRIGHT, FurutaDynamics
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.interfaces import ControllerContext, controller
 from furuta_controllers._model import FURUTA, measured_state, upright_model
-from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.mpc._common import MAX_HORIZON
 from furuta_controllers.mpc.prediction import output_prediction
 
-__all__ = ["LiftedMPCSettings", "LiftedMPC", "make_lifted_mpc", "make_lifted_mpc_integral", "make_lifted_mpc_compensated"]
+__all__ = ["LiftedMPCSettings", "LiftedMPC", "lifted_mpc", "lifted_mpc_integral", "lifted_mpc_compensated"]
 
 VARIANTS = ("plain", "integral", "compensated")
 
@@ -137,26 +137,19 @@ class LiftedMPC:
         return values
 
 
-def _make(context: ControllerContext, name: str, variant: str) -> LiftedMPC:
-    return LiftedMPC(context, settings_from_options(LiftedMPCSettings(), context.options, name), variant)
-
-
-def make_lifted_mpc(context: ControllerContext) -> LiftedMPC:
+@controller("lifted_mpc", settings=LiftedMPCSettings, supports=FURUTA)
+def lifted_mpc(context: ControllerContext, settings: LiftedMPCSettings) -> LiftedMPC:
     """Seed 001 lifted MPC, eq. (6)-(11) (T = 0.02, N = 50, q1 = 1000, q2 = 5, R = I)."""
-    return _make(context, "lifted_mpc", "plain")
+    return LiftedMPC(context, settings, "plain")
 
 
-def make_lifted_mpc_integral(context: ControllerContext) -> LiftedMPC:
+@controller("lifted_mpc_integral", settings=LiftedMPCSettings, supports=FURUTA)
+def lifted_mpc_integral(context: ControllerContext, settings: LiftedMPCSettings) -> LiftedMPC:
     """Seed 001 MPC with an integral component, eq. (18) (increment form)."""
-    return _make(context, "lifted_mpc_integral", "integral")
+    return LiftedMPC(context, settings, "integral")
 
 
-def make_lifted_mpc_compensated(context: ControllerContext) -> LiftedMPC:
+@controller("lifted_mpc_compensated", settings=LiftedMPCSettings, supports=FURUTA)
+def lifted_mpc_compensated(context: ControllerContext, settings: LiftedMPCSettings) -> LiftedMPC:
     """Seed 001 MPC with uncertainty compensation, eq. (12)-(17)."""
-    return _make(context, "lifted_mpc_compensated", "compensated")
-
-
-for _factory in (make_lifted_mpc, make_lifted_mpc_integral, make_lifted_mpc_compensated):
-    _factory.settings_type = LiftedMPCSettings
-    _factory.supports = FURUTA
-del _factory
+    return LiftedMPC(context, settings, "compensated")

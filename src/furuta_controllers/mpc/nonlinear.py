@@ -27,14 +27,14 @@ import math
 import numpy as np
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import option
 from furuta_bench.devices.furuta.dynamics import FurutaDynamics
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.interfaces import ControllerContext, controller
 from furuta_controllers._model import FURUTA, measured_state, upright_model
-from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.lqr import design_lqr
 from furuta_controllers.mpc._common import MAX_HORIZON, TrackingMPCSettings, arm_limit, clipped_references, lqr_fallback
 
-__all__ = ["NonlinearMPCSettings", "NonlinearMPC", "discrete_model", "make_nmpc", "make_nmpc_ipopt"]
+__all__ = ["NonlinearMPCSettings", "NonlinearMPC", "discrete_model", "nmpc", "nmpc_ipopt"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -260,16 +260,13 @@ def _shift(values: np.ndarray, block: int) -> np.ndarray:
     return np.concatenate([values[block:], values[-block:]])
 
 
-def make_nmpc(context: ControllerContext) -> NonlinearMPC:
+@controller("nmpc", settings=NonlinearMPCSettings, supports=FURUTA)
+def nmpc(context: ControllerContext, settings: NonlinearMPCSettings) -> NonlinearMPC:
     """Nonlinear MPC, Gauss-Newton real-time iteration with DAQP (N = 20)."""
-    return NonlinearMPC(context, settings_from_options(NonlinearMPCSettings(), context.options, "nmpc"), "rti")
+    return NonlinearMPC(context, settings, "rti")
 
 
-def make_nmpc_ipopt(context: ControllerContext) -> NonlinearMPC:
+@controller("nmpc_ipopt", settings=NonlinearMPCSettings, supports=FURUTA)
+def nmpc_ipopt(context: ControllerContext, settings: NonlinearMPCSettings) -> NonlinearMPC:
     """Nonlinear MPC solved to convergence by IPOPT, iteration budget 30 (N = 20)."""
-    return NonlinearMPC(context, settings_from_options(NonlinearMPCSettings(), context.options, "nmpc_ipopt"), "ipopt")
-
-
-make_nmpc.settings_type = NonlinearMPCSettings
-make_nmpc_ipopt.settings_type = NonlinearMPCSettings
-make_nmpc.supports = make_nmpc_ipopt.supports = FURUTA
+    return NonlinearMPC(context, settings, "ipopt")

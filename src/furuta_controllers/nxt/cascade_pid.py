@@ -35,8 +35,8 @@ from typing import Literal
 import numpy as np
 
 from furuta_bench.core.errors import ConfigError
-from furuta_bench.core.options import option, settings_from_options
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.core.options import option
+from furuta_bench.interfaces import ControllerContext, controller
 from furuta_controllers.nxt.model import NXT, NXTPriorModel, prior_model, zoh
 from furuta_controllers.nxt.servo_lqr import NXTServoLQR, ServoLQRSettings
 
@@ -46,8 +46,8 @@ __all__ = [
     "steady_lean_gain",
     "CascadePIDSettings",
     "NXTPitchPID",
-    "make_nxt_cascade_pid",
-    "make_nxt_single_pid",
+    "nxt_cascade_pid",
+    "nxt_single_pid",
 ]
 
 
@@ -154,16 +154,13 @@ class NXTPitchPID(NXTServoLQR):
         return out
 
 
-def make_nxt_cascade_pid(context: ControllerContext) -> NXTPitchPID:
+@controller("nxt_cascade_pid", settings=CascadePIDSettings, supports=NXT)
+def nxt_cascade_pid(context: ControllerContext, settings: CascadePIDSettings) -> NXTPitchPID:
     """Seed 003's cascade: ZN pitch PID inside, wheel-angle PD outside, Kalman filter."""
-    return NXTPitchPID(context, settings_from_options(CascadePIDSettings(), context.options, "nxt_cascade_pid"), outer=True)
+    return NXTPitchPID(context, settings, outer=True)
 
 
-def make_nxt_single_pid(context: ControllerContext) -> NXTPitchPID:
+@controller("nxt_single_pid", settings=CascadePIDSettings, supports=NXT)
+def nxt_single_pid(context: ControllerContext, settings: CascadePIDSettings) -> NXTPitchPID:
     """Seed 003's single loop: the ZN pitch PID alone (balances, drives away)."""
-    return NXTPitchPID(context, settings_from_options(CascadePIDSettings(), context.options, "nxt_single_pid"), outer=False)
-
-
-make_nxt_cascade_pid.settings_type = CascadePIDSettings
-make_nxt_single_pid.settings_type = CascadePIDSettings
-make_nxt_cascade_pid.supports = make_nxt_single_pid.supports = NXT
+    return NXTPitchPID(context, settings, outer=False)

@@ -25,14 +25,14 @@ import numpy as np
 import scipy.linalg
 
 from furuta_bench.core.errors import ConfigError
-from furuta_bench.core.options import option, settings_from_options
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.core.options import option
+from furuta_bench.interfaces import ControllerContext, controller
 from furuta_controllers.mpc.prediction import state_prediction
 from furuta_controllers.mpc.qp import make_qp
 from furuta_controllers.nxt.model import NXT, prior_model, zoh
 from furuta_controllers.nxt.servo_lqr import NXTServoLQR, ServoLQRSettings
 
-__all__ = ["NXTMPCSettings", "NXTMPC", "make_nxt_mpc"]
+__all__ = ["NXTMPCSettings", "NXTMPC", "nxt_mpc"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,10 +114,7 @@ class NXTMPC(NXTServoLQR):
         return out
 
 
-def make_nxt_mpc(context: ControllerContext) -> NXTMPC:
+@controller("nxt_mpc", settings=NXTMPCSettings, supports=NXT)
+def nxt_mpc(context: ControllerContext, settings: NXTMPCSettings) -> NXTMPC:
     """Constrained MPC (DAQP) on the document's model with the Kalman filter (seed 003 sec. D)."""
-    return NXTMPC(context, settings_from_options(NXTMPCSettings(), context.options, "nxt_mpc"))
-
-
-make_nxt_mpc.settings_type = NXTMPCSettings
-make_nxt_mpc.supports = NXT
+    return NXTMPC(context, settings)

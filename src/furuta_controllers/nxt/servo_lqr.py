@@ -26,8 +26,8 @@ import numpy as np
 import scipy.linalg
 
 from furuta_bench.core.errors import ConfigError
-from furuta_bench.core.options import option, settings_from_options
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.core.options import option
+from furuta_bench.interfaces import ControllerContext, controller
 from furuta_bench.sim.references import Constant
 from furuta_controllers.nxt.estimator import (
     GyroIntegrator,
@@ -46,7 +46,7 @@ __all__ = [
     "yaw_gain",
     "ServoLQRSettings",
     "NXTServoLQR",
-    "make_nxt_servo_lqr",
+    "nxt_servo_lqr",
 ]
 
 DOCUMENT_Q = (1.0, 6e5, 1.0, 1.0, 4e2)
@@ -185,10 +185,7 @@ class NXTServoLQR:
         return {"x_hat.theta": theta, "x_hat.psi": psi, "x_hat.dtheta": dtheta, "x_hat.dpsi": dpsi, "gyro_bias": bias, "integral": self._z}
 
 
-def make_nxt_servo_lqr(context: ControllerContext) -> NXTServoLQR:
+@controller("nxt_servo_lqr", settings=ServoLQRSettings, supports=NXT)
+def nxt_servo_lqr(context: ControllerContext, settings: ServoLQRSettings) -> NXTServoLQR:
     """The NXTway-GS servo LQR (Yamamoto 2009 sec. 4.2) with a Kalman filter."""
-    return NXTServoLQR(context, settings_from_options(ServoLQRSettings(), context.options, "nxt_servo_lqr"))
-
-
-make_nxt_servo_lqr.settings_type = ServoLQRSettings
-make_nxt_servo_lqr.supports = NXT
+    return NXTServoLQR(context, settings)

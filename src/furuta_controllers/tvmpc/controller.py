@@ -40,15 +40,15 @@ import numpy as np
 import scipy.linalg
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.options import option
 from furuta_bench.devices.furuta.dynamics import FurutaDynamics
-from furuta_bench.interfaces import ControllerContext
+from furuta_bench.interfaces import ControllerContext, controller
 from furuta_controllers._model import FURUTA, measured_state
-from furuta_controllers._settings import option, settings_from_options
 from furuta_controllers.tvmpc.laguerre import laguerre_generator
 from furuta_controllers.tvmpc.prediction import LaguerreCost
 from furuta_controllers.tvmpc.sdc import decompose, input_matrix
 
-__all__ = ["TVMPCSettings", "TVMPCCaseASettings", "TVMPCCaseBSettings", "CASE_A", "CASE_B", "TVMPC", "make_tvmpc_case_a", "make_tvmpc_case_b"]
+__all__ = ["TVMPCSettings", "TVMPCCaseASettings", "TVMPCCaseBSettings", "CASE_A", "CASE_B", "TVMPC", "tvmpc_case_a", "tvmpc_case_b"]
 
 _C_M = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])  # outputs theta, dtheta
 
@@ -349,16 +349,13 @@ def _care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, r: float, guess: np.ndarr
     return scipy.linalg.solve_continuous_are(A, B, Q, np.array([[r]]))
 
 
-def make_tvmpc_case_a(context: ControllerContext) -> TVMPC:
+@controller("tvmpc_case_a", settings=TVMPCCaseASettings, supports=FURUTA)
+def tvmpc_case_a(context: ControllerContext, settings: TVMPCCaseASettings) -> TVMPC:
     """Seed 000 TV-MPC, Case A (Table 3: no exponential data weighting)."""
-    return TVMPC(context, settings_from_options(CASE_A, context.options, "tvmpc_case_a"))
+    return TVMPC(context, settings)
 
 
-def make_tvmpc_case_b(context: ControllerContext) -> TVMPC:
+@controller("tvmpc_case_b", settings=TVMPCCaseBSettings, supports=FURUTA)
+def tvmpc_case_b(context: ControllerContext, settings: TVMPCCaseBSettings) -> TVMPC:
     """Seed 000 TV-MPC, Case B (Table 4: exponential data weighting, gamma = 15, beta = -0.1)."""
-    return TVMPC(context, settings_from_options(CASE_B, context.options, "tvmpc_case_b"))
-
-
-make_tvmpc_case_a.settings_type = TVMPCCaseASettings
-make_tvmpc_case_b.settings_type = TVMPCCaseBSettings
-make_tvmpc_case_a.supports = make_tvmpc_case_b.supports = FURUTA
+    return TVMPC(context, settings)

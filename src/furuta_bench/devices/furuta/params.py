@@ -39,7 +39,7 @@ class FurutaParams(ParamsRecord):
     """Armature resistance, ohm."""
     kt: float = quantity(low=1e-4, high=10.0)
     """Motor torque constant, N m / A."""
-    km: float = quantity(low=1e-4, high=10.0)
+    km: float = quantity(low=0.0, high=10.0, low_exclusive=True)
     """Motor back-EMF constant, V s / rad."""
     Lm: float = quantity(low=0.0, high=1.0)
     """Armature inductance, H (only used when the motor's electrical dynamics are enabled)."""
