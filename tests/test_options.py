@@ -206,7 +206,7 @@ def test_every_registered_factory_declares_typed_settings_and_a_description(name
     validate_settings(settings_type(), name)  # the defaults pass their own declaration
     for info in describe_settings(settings_type):
         assert info.doc, f"{name}: ctrl.{info.name} has no doc"
-        assert info.type_text.split()[0] in ("bool", "int", "float", "str") or "|" in info.type_text
+        assert info.type_text.split()[0] in ("bool", "int", "float", "str", "file") or "|" in info.type_text
         assert not (info.type_text.startswith("float") and isinstance(info.default, bool)), f"{name}: ctrl.{info.name}"
 
 
