@@ -57,3 +57,15 @@ def test_a_bad_job_count_writes_nothing(tmp_path, jobs):
     with pytest.raises(ConfigError, match="--jobs"):
         run_suite(PAIRS, tmp_path / "out", settings=SHORT, rerun=False, videos="none", progress=io.StringIO(), jobs=jobs)
     assert not (tmp_path / "out").exists()
+
+
+def test_the_suite_command_reports_a_crashed_worker_and_exits_normally(tmp_path, crasher_file, capsys):
+    """A worker_crash row has no folder and no outputs: the command prints its reason, not a KeyError."""
+    from furuta_bench.commands.cli import main
+
+    path = crasher_file(0.025)
+    argv = ["suite", "--scenario", "qube/balance-v1", "--controller", f"{path}:make", "--controller", "lqr", "--jobs", "2"]
+    code = main([*argv, "--set", "duration=0.3", "--set", "prior.mp=0.026", "--no-rerun", "--videos", "none", "--out", str(tmp_path / "out")])
+    captured = capsys.readouterr()
+    assert code in (0, 1) and "KeyError" not in captured.err
+    assert "worker_crash" in captured.err and "lqr" in captured.out

@@ -106,13 +106,16 @@ def command(args: argparse.Namespace) -> int:
         print(f"The tables cover all {len(everything)} complete episodes in {args.out}/ (earlier runs included).")
     print(f"Table: {args.out / 'suite.md'}; all metrics: {args.out / 'suite.csv'} and {args.out / 'suite.json'}")
     print(f"Each episode's folder in {args.out}/ has metrics.json, trajectory.npz, plot.png" + ("" if args.no_rerun else " and run.rrd"))
-    recordings = [r["outputs"]["rerun"] for r in results if "rerun" in r["outputs"]]
+    for r in results:  # a worker_crash / worker_error row has no folder and no outputs: say why
+        if r.get("status") in ("worker_crash", "worker_error"):
+            print(f"{r['scenario']} x {r['controller']}: {r['status']}: {'; '.join(r.get('failure_reasons') or [])}", file=sys.stderr)
+    recordings = [r["outputs"]["rerun"] for r in results if "rerun" in r.get("outputs", {})]
     if recordings:
         print(f"Open a recording with: {rerun_command()} {recordings[0]}  (headless: {rerun_command()} --web-viewer FILE)")
-    videos = [r["outputs"]["video"] for r in results if "video" in r["outputs"]]
+    videos = [r["outputs"]["video"] for r in results if "video" in r.get("outputs", {})]
     for path in videos:
         print(f"Video: {path}")
-    skipped = {e for r in results for e in r["output_errors"].values()}
+    skipped = {e for r in results for e in r.get("output_errors", {}).values()}
     for error in sorted(skipped):
         print(f"not written: {error}", file=sys.stderr)
     return 0
