@@ -176,8 +176,9 @@ class _Returns:
         lambda c: _Returns(c, "7.5"),
         lambda c: _Returns(c, True),
         lambda c: _Returns(c, [1.0]),
+        lambda c: _Returns(c, 10**400),
     ],
-    ids=["SystemExit", "KeyboardInterrupt", "reset", "factory", "string", "bool", "list"],
+    ids=["SystemExit", "KeyboardInterrupt", "reset", "factory", "string", "bool", "list", "int beyond float"],
 )
 def test_every_controller_failure_is_a_recorded_fault(factory):
     scenario = get_scenario("qube/balance-v1").with_settings({"duration": 0.2})

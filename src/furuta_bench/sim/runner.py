@@ -123,7 +123,11 @@ def command_error(u, n_inputs: int) -> str | None:
             return None
         if isinstance(u, (bool, np.bool_)) or not isinstance(u, numbers.Real):
             return f"step() must return a real number of volts, got {type(u).__name__}: {u!r}"
-        if not math.isfinite(u):
+        try:
+            finite = math.isfinite(u)
+        except OverflowError:  # an int beyond any float (10**400): no voltage either
+            return f"step() returned a number too large for a float ({len(str(abs(int(u))))} digits)"
+        if not finite:
             return f"step() returned a non-finite voltage {u!r}"
         return None
     if not isinstance(u, np.ndarray) or u.shape != (n_inputs,) or u.dtype.kind not in "fiu":
