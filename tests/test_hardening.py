@@ -3,6 +3,7 @@
 Each test reproduces one finding of the fault battery and asserts the fixed behaviour.
 """
 
+import io
 import json
 import os
 import pathlib
@@ -313,3 +314,40 @@ def test_import_furuta_bench_stays_light():
     code = "import sys, furuta_bench; print('mujoco' in sys.modules, 'furuta_controllers' in sys.modules, 'rerun' in sys.modules)"
     out = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, check=True, env={**os.environ}).stdout
     assert out.split() == ["False", "False", "False"]
+
+
+def test_a_controller_exception_is_shown_with_the_episode_and_its_traceback_kept(tmp_path, capsys):
+    """The console names the exception (its last line) with the episode; trajectory.json keeps the traceback."""
+    from furuta_bench.commands.cli import main
+
+    path = tmp_path / "boom.py"
+    path.write_text(
+        "from furuta_bench.interfaces import controller\n"
+        "@controller('boom')\n"
+        "class Boom:\n"
+        "    '''Raises on its 5th step.'''\n"
+        "    def __init__(self, context):\n"
+        "        self.k = 0\n"
+        "    def reset(self):\n"
+        "        self.k = 0\n"
+        "    def step(self, y, t):\n"
+        "        self.k += 1\n"
+        "        if self.k == 5:\n"
+        "            raise ZeroDivisionError('the gain table ran out')\n"
+        "        return 0.0\n"
+    )
+    out = tmp_path / "out"
+    assert (
+        main(["run", "--plant", "qube", "--scenario", "balance-v1", "--controller", f"{path}:boom", "--set", "duration=0.2", "--out", str(out)]) == 1
+    )
+    printed = capsys.readouterr().out
+    assert "controller_fault at t = 0.04 s: step() raised ZeroDivisionError: the gain table ran out" in printed
+    (folder,) = out.iterdir()
+    kept = json.loads((folder / "trajectory.json").read_text())["metadata"]["controller_traceback"]
+    assert kept.startswith("Traceback") and "boom.py" in kept and kept.rstrip().endswith("ZeroDivisionError: the gain table ran out")
+    from furuta_bench.execution.suite import run_suite
+
+    progress = io.StringIO()
+    pairs = (("qube/balance-v1", f"{path}:boom"),)
+    run_suite(pairs, tmp_path / "s", settings={"duration": 0.2}, rerun=False, videos="none", progress=progress)
+    assert "failed (controller_fault at t = 0.04 s: step() raised ZeroDivisionError: the gain table ran out)" in progress.getvalue()

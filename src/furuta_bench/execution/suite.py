@@ -381,7 +381,11 @@ def _already_done(out_dir: pathlib.Path, episode: Episode, rerun: bool, video: b
 
 
 def _verdict(metrics: Mapping) -> str:
-    return "success" if metrics["success"] else f"failed ({metrics['status']})"
+    """``success``, ``failed (status)``, or for an episode that ended early the reason (a controller's exception's last line)."""
+    if metrics["success"]:
+        return "success"
+    early = next((r for r in metrics.get("failure_reasons") or [] if r.startswith("episode ended early: ") and " at t = " in r), None)
+    return f"failed ({early.removeprefix('episode ended early: ')})" if early else f"failed ({metrics['status']})"
 
 
 def _run_episodes(episodes, out_dir: pathlib.Path, rerun: bool, videos: str, jobs: int, progress, results: list) -> None:

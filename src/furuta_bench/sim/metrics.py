@@ -226,7 +226,8 @@ def success(trajectory: Trajectory, spec: SuccessSpec, tracked_limit: float | No
     """
     reasons = []
     if trajectory.status != "completed":
-        reasons.append(f"episode ended early: {trajectory.status}")
+        event = next((e for e in trajectory.events if e.kind == trajectory.status and e.detail), None)
+        reasons.append(f"episode ended early: {trajectory.status}" + (f" at t = {event.time:g} s: {event.detail}" if event else ""))
     t = trajectory.t
     if scenario is not None:
         theta, alpha = _channels(trajectory, scenario)

@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 import numbers
 import time
+import traceback
 from collections.abc import Callable
 
 import numpy as np
@@ -175,6 +176,8 @@ class EpisodeLoop:
         self.sensor = device.make_sensor(scenario.sensor, T, np.random.default_rng(sensor_stream), self.plant.params)
         self.context = controller_context(scenario, self.user_options, controller_name)
         self.events: list[Event] = []
+        self.fault_traceback: str | None = None
+        """The traceback of the exception that ended the episode as a controller fault (kept in ``trajectory.json``)."""
         self.status = Status.COMPLETED
         self.ticks = n
         self.ended = False
@@ -235,6 +238,7 @@ class EpisodeLoop:
         except BaseException as error:
             if isinstance(error, KeyboardInterrupt) and is_real_interrupt():
                 raise
+            self.fault_traceback = "".join(traceback.format_exception(error))
             self._stop(Event(0.0, Status.CONTROLLER_FAULT, f"{stage} raised {type(error).__name__}: {error}"), 0)
             return None
 
@@ -366,6 +370,7 @@ class EpisodeLoop:
                 raise
             elapsed = self.C[k] = (clock() - start) * 1e-9
             u, fault = None, f"step() raised {type(error).__name__}: {error}"
+            self.fault_traceback = "".join(traceback.format_exception(error))
         else:
             elapsed = self.C[k] = (clock() - start) * 1e-9
             fault = command_error(u, self.n_inputs)
@@ -442,6 +447,8 @@ class EpisodeLoop:
             "environment": environment_metadata(),
             "numeric_environment": _numeric_environment(),
         }
+        if self.fault_traceback is not None:
+            metadata["controller_traceback"] = self.fault_traceback
         single = self.n_inputs == 1
         u_cmd, u = self.U_cmd[:ticks], self.U[:ticks]
         return Trajectory(
