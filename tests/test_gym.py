@@ -526,3 +526,36 @@ def test_the_committed_ars_swingup_policy_swings_up_and_catches_as_in_the_env():
         assert np.array_equal(getattr(env.trajectory, name), getattr(trajectory, name)), name
     metrics = episode_metrics(trajectory, env.scenario)
     assert metrics["success"] is True and metrics["max_abs_tracked"] < 2.0
+
+
+@pytest.mark.parametrize("scenario", ["qube/balance-v1", "nxt/balance-v1"])
+def test_an_env_copies_and_pickles_to_the_same_next_step(scenario):
+    """copy.deepcopy and pickle give an environment whose next steps are the original's, bit for bit
+    (the MuJoCo plant rebinds its views to the copy's data; devices and rewards pickle)."""
+    import copy
+    import pickle
+
+    env = FurutaBenchEnv(scenario, overrides={"duration": 0.2}, reward="quadratic_exp")
+    env.reset(seed=3)
+    action = np.full(env.action_space.shape, 0.1, dtype=np.float32)
+    env.step(action)
+    copies = [copy.deepcopy(env), pickle.loads(pickle.dumps(env))]
+    for _ in range(3):
+        expected = env.step(action)
+        for other in copies:
+            got = other.step(action)
+            assert np.array_equal(got[0], expected[0]) and got[1] == expected[1]
+
+
+def test_hostile_actions_sizes_and_a_failed_reset():
+    env = FurutaBenchEnv("qube/balance-v1", overrides={"duration": 0.1})
+    env.reset(seed=0)
+    _, _, terminated, _, info = env.step(np.array([1e308]))  # clipped to the box, then scaled: 10 V, no fault
+    assert not terminated and info["voltage"][0] == pytest.approx(10.0)
+    with pytest.raises(ConfigError, match="reset options: randomize mp"):
+        env.reset(seed=0, options={"randomize": {"mp": (1e29, 1e30)}})
+    with pytest.raises(gymnasium.error.ResetNeeded):  # the failed reset left no episode to continue
+        env.step(np.array([0.0]))
+    for size in (0, -5, 100_000, 640.0, True):
+        with pytest.raises(ConfigError, match=r"width: expected a whole number of pixels in \[1, 4096\]"):
+            FurutaBenchEnv("qube/balance-v1", width=size)

@@ -284,6 +284,19 @@ class Device(Generic[P, S]):
     def disturbance_kinds(self) -> tuple[str, ...]:
         return ("voltage", *(d.kind for d in self.disturbances))
 
+    def __reduce__(self):
+        """A registered device pickles (and deep-copies) as its name: the record holds functions
+        (sensor factories, codecs) that are the module's, not data; an unregistered one pickles whole."""
+        from furuta_bench.devices import get_device
+
+        try:
+            registered = get_device(self.name)
+        except ConfigError:
+            registered = None
+        if registered is self:
+            return (get_device, (self.name,))
+        return super().__reduce__()
+
     def describe(self) -> str:
         """One line for ``furuta-bench list``."""
         inputs = ", ".join(self.inputs)

@@ -62,6 +62,9 @@ RANDOMIZE_STREAM = 0x67796D
 """Spawn key of the domain-randomisation stream (``SeedSequence(seed, spawn_key=(this,))``):
 apart from the runner's own streams, so randomising never changes the sensor noise."""
 
+MAX_RENDER_SIZE = 4096
+"""Largest rendered frame side, pixels (MuJoCo's offscreen buffer is allocated at that size)."""
+
 CONTROLLER_NAME = "gymnasium"
 """The name the episode's Trajectory records as its controller."""
 
@@ -127,12 +130,15 @@ class FurutaBenchEnv(gymnasium.Env):
         self.layout = observation_layout(self.scenario)
         self.voltage_limit = self.scenario.voltage_limit()
         self.volts_per_unit = self.voltage_limit if action_units == "normalized" else 1.0
-        bound = 1.0 if action_units == "normalized" else self.voltage_limit
+        bound = self._action_bound = 1.0 if action_units == "normalized" else self.voltage_limit
         self.action_space = spaces.Box(-bound, bound, (device.n_inputs,), dtype=np.float32)
         low, high = self.layout.bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.scenario.control_period)}
-        self.render_mode, self.width, self.height = render_mode, int(width), int(height)
+        for name, size in (("width", width), ("height", height)):
+            if isinstance(size, bool) or not isinstance(size, int) or not 1 <= size <= MAX_RENDER_SIZE:
+                raise ConfigError(f"{name}: expected a whole number of pixels in [1, {MAX_RENDER_SIZE}], got {size!r}")
+        self.render_mode, self.width, self.height = render_mode, width, height
         self.reward_name = reward
         self._reward = make_reward(reward, device, self.voltage_limit)
         self._reference = self.scenario.reference()
@@ -152,6 +158,7 @@ class FurutaBenchEnv(gymnasium.Env):
     # --- Gymnasium API -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
         super().reset(seed=seed)
+        self._loop, self._done = None, True  # a reset that fails leaves no episode to step on
         episode_seed = int(seed) if seed is not None else int(self.np_random.integers(0, 2**31 - 1))
         options = dict(options or {})
         unknown = sorted(set(options) - {"randomize"})
@@ -231,7 +238,7 @@ class FurutaBenchEnv(gymnasium.Env):
         if not np.isfinite(a).all():
             raise ConfigError(f"action: expected finite values, got {a.tolist()!r}")
         out = self._volts_buffer
-        out[:] = a.reshape(n) * self.volts_per_unit
+        out[:] = np.clip(a.reshape(n), -self._action_bound, self._action_bound) * self.volts_per_unit  # clip first: 1e308 * V is inf
         return out
 
     def _info(self, k: int, command=None, voltage=None) -> dict[str, Any]:

@@ -25,6 +25,7 @@ weigh positions 1 and velocities 1e-2 (a velocity channel's unit ends in ``/s``)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 
@@ -50,20 +51,46 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _default(device: Device) -> RewardFunction:
-    balanced, tracked = device.balanced_index, device.tracked_index
-    w_balanced = 0.8 if tracked is not None else 1.0
-    w_tracked = 0.2 if balanced is not None else 1.0
+@dataclasses.dataclass(frozen=True)
+class _DefaultReward:
+    """``1 - (w_b |balanced| + w_t |tracked - ref|) / pi``, floored at 0 (a picklable callable: envs are copied and sent to workers)."""
 
-    def reward(x: np.ndarray, ref: float, volts: np.ndarray) -> float:
+    balanced: int | None
+    tracked: int | None
+    w_balanced: float
+    w_tracked: float
+
+    def __call__(self, x: np.ndarray, ref: float, volts: np.ndarray) -> float:
         cost = 0.0
-        if balanced is not None:
-            cost += w_balanced * abs(_wrap(float(x[balanced])))
-        if tracked is not None:
-            cost += w_tracked * abs(float(x[tracked]) - ref)
+        if self.balanced is not None:
+            cost += self.w_balanced * abs(_wrap(float(x[self.balanced])))
+        if self.tracked is not None:
+            cost += self.w_tracked * abs(float(x[self.tracked]) - ref)
         return max(0.0, 1.0 - cost / math.pi)
 
-    return reward
+
+def _default(device: Device) -> RewardFunction:
+    balanced, tracked = device.balanced_index, device.tracked_index
+    return _DefaultReward(balanced, tracked, 0.8 if tracked is not None else 1.0, 0.2 if balanced is not None else 1.0)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _QuadraticExpReward:
+    """``exp(-(e' Q e + R u^2))`` on the wrapped, reference-relative state (picklable)."""
+
+    q: np.ndarray
+    balanced: int | None
+    tracked: int | None
+    voltage_limit: float
+
+    def __call__(self, x: np.ndarray, ref: float, volts: np.ndarray) -> float:
+        error = np.array(x, dtype=float)
+        if self.balanced is not None:
+            error[self.balanced] = _wrap(float(error[self.balanced]))
+        if self.tracked is not None:
+            error[self.tracked] -= ref
+        u = np.clip(volts, -self.voltage_limit, self.voltage_limit)
+        return math.exp(-(float(error @ (self.q * error)) + R_PER_VOLT2 * float(u @ u)))
 
 
 def _quadratic_exp(device: Device, voltage_limit: float) -> RewardFunction:
@@ -71,18 +98,7 @@ def _quadratic_exp(device: Device, voltage_limit: float) -> RewardFunction:
         q = np.array(FURUTA_Q)
     else:
         q = np.array([1e-2 if channel.unit.endswith("/s") else 1.0 for channel in device.state])
-    balanced, tracked = device.balanced_index, device.tracked_index
-
-    def reward(x: np.ndarray, ref: float, volts: np.ndarray) -> float:
-        error = np.array(x, dtype=float)
-        if balanced is not None:
-            error[balanced] = _wrap(float(error[balanced]))
-        if tracked is not None:
-            error[tracked] -= ref
-        u = np.clip(volts, -voltage_limit, voltage_limit)
-        return math.exp(-(float(error @ (q * error)) + R_PER_VOLT2 * float(u @ u)))
-
-    return reward
+    return _QuadraticExpReward(q, device.balanced_index, device.tracked_index, voltage_limit)
 
 
 def make_reward(name: str, device: Device, voltage_limit: float) -> RewardFunction:

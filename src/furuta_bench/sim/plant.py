@@ -144,11 +144,25 @@ class MujocoPlant:
         self._torque_dofs = np.array(
             [self.model.jnt_dofadr[self._id(mujoco.mjtObj.mjOBJ_JOINT, d.joint)] for d in self.device.disturbances], dtype=int
         )
-        # Live views into MjData (its buffers never move), resolved once instead of on every step.
+        self._torques_held = False
+        self._bind_views()
+
+    _VIEWS = ("_ctrl", "_qfrc_applied", "_warning_counts")
+
+    def _bind_views(self) -> None:
+        """Live views into MjData (its buffers never move), resolved once instead of on every step."""
         self._ctrl = self.data.ctrl
         self._qfrc_applied = self.data.qfrc_applied
         self._warning_counts = self.data.warning.number[_WARNING_SLICE]
-        self._torques_held = False
+
+    def __getstate__(self) -> dict:
+        """Pickling and ``copy.deepcopy`` copy the model and data, and bind the views anew to the copy's
+        data (a copied view would be a detached array: the copy's steps would never see its commands)."""
+        return {key: value for key, value in self.__dict__.items() if key not in self._VIEWS}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._bind_views()
 
     def _id(self, kind: mujoco.mjtObj, name: str) -> int:
         index = mujoco.mj_name2id(self.model, kind, name)
