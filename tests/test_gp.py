@@ -430,3 +430,16 @@ def test_infeasible_or_short_data_experiments_are_one_clear_error():
         collect_gp_data("qube", ExcitationSettings(points=500, max_duration=3.0))
     with pytest.raises(ConfigError, match="savgol_window"):
         ExcitationSettings(savgol_window=4)
+
+
+def test_the_data_experiment_runs_longer_when_the_band_holds_too_few_samples():
+    """A band that holds too few samples (a heavier pendulum, a short max_duration) doubles the
+    experiment up to its stated cap and records it, instead of advice no option could follow."""
+    from furuta_bench.studies.gp_data import ExcitationSettings, collect_gp_data
+
+    short = ExcitationSettings(points=300, max_duration=4.0)
+    data = collect_gp_data("qube", short)
+    assert data.points == 300 and data.metadata["extended_from"] == 4.0 and data.metadata["settings"]["max_duration"] == 64.0
+    enough = collect_gp_data("qube", ExcitationSettings(points=300, max_duration=64.0))
+    assert "extended_from" not in enough.metadata
+    assert np.array_equal(data.inputs(), enough.inputs())  # the same experiment: the same samples

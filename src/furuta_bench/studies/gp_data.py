@@ -268,15 +268,38 @@ def _versions() -> dict[str, str]:
     return {"numpy": np.__version__, "scipy": scipy.__version__, "mujoco": mujoco.__version__}
 
 
-def collect_gp_data(plant: str = "qube", settings: ExcitationSettings = ExcitationSettings(), *, seed: int = 0, overrides=None) -> GPData:
-    """Run the experiment once and return the first ``settings.points`` in-band samples.
+MAX_EXPERIMENT_DURATION = 1200.0
+"""Longest data experiment, s (20 minutes of simulated excitation): :func:`collect_gp_data` doubles
+``max_duration`` up to this when the band holds too few samples."""
 
-    ConfigError (one line) if the arm trips or the plant diverges during the experiment (an
-    infeasible excitation), or if ``max_duration`` gives fewer in-band samples than asked.
+
+class TooFewInBandSamples(ConfigError):
+    """The experiment ended with fewer in-band samples than asked (:func:`collect_gp_data` runs it longer)."""
+
+
+def collect_gp_data(plant: str = "qube", settings: ExcitationSettings = ExcitationSettings(), *, seed: int = 0, overrides=None) -> GPData:
+    """Run the experiment and return the first ``settings.points`` in-band samples.
+
+    When ``max_duration`` gives fewer in-band samples than asked (a heavier pendulum spends less
+    time in the band), the experiment is run again twice as long, up to
+    :data:`MAX_EXPERIMENT_DURATION`; the data's metadata then says ``extended_from``. ConfigError
+    (one line) if the arm trips or the plant diverges during the experiment (an infeasible
+    excitation), or if even the longest experiment gives too few samples.
     """
-    scenario = excitation_scenario(plant, settings, overrides)
-    trajectory = excitation_trajectory(scenario, settings, seed)
-    return gp_data_from_trajectory(trajectory, scenario, settings, plant=plant, seed=seed, overrides=overrides)
+    attempt = settings
+    while True:
+        scenario = excitation_scenario(plant, attempt, overrides)
+        trajectory = excitation_trajectory(scenario, attempt, seed)
+        try:
+            data = gp_data_from_trajectory(trajectory, scenario, attempt, plant=plant, seed=seed, overrides=overrides)
+        except TooFewInBandSamples as error:
+            if attempt.max_duration >= MAX_EXPERIMENT_DURATION:
+                raise ConfigError(f"{error}; that is the longest experiment ({MAX_EXPERIMENT_DURATION:g} s): ask for fewer --points") from None
+            attempt = dataclasses.replace(attempt, max_duration=min(2.0 * attempt.max_duration, MAX_EXPERIMENT_DURATION))
+            continue
+        if attempt.max_duration != settings.max_duration:
+            data.metadata["extended_from"] = settings.max_duration  # what it did, recorded with the data
+        return data
 
 
 def excitation_trajectory(scenario: Scenario, settings: ExcitationSettings, seed: int = 0):
@@ -307,9 +330,7 @@ def gp_data_from_trajectory(trajectory, scenario: Scenario, settings: Excitation
     alpha_wrapped = wrap_to_pi(angles[:, 1])
     k = _in_band_intervals(trajectory, settings)
     if len(k) < settings.points:
-        raise ConfigError(
-            f"gp data: {len(k)} in-band samples in {settings.max_duration:g} s, fewer than the {settings.points} asked; raise max_duration"
-        )
+        raise TooFewInBandSamples(f"gp data: {len(k)} in-band samples in {settings.max_duration:g} s, fewer than the {settings.points} asked")
     k = k[: settings.points]
 
     def mid(a):
@@ -389,6 +410,9 @@ def command(args: argparse.Namespace) -> int:
     if pathlib.Path(args.out).exists() and not pathlib.Path(args.out).is_dir():
         raise ConfigError(f"--out {args.out}: exists and is not a folder")
     data = collect_gp_data(args.plant, excitation, seed=args.seed, overrides=overrides)
+    if "extended_from" in data.metadata:
+        used = data.metadata["settings"]["max_duration"]
+        print(f"the band held too few samples in {data.metadata['extended_from']:g} s: the experiment ran up to {used:g} s", file=sys.stderr)
     started = time.perf_counter()
     model = train_gp_model(data, inducing=args.inducing, seed=args.seed, restarts=restarts)
     fit_seconds = time.perf_counter() - started
