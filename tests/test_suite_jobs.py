@@ -2,6 +2,7 @@
 
 import csv
 import io
+import json
 import os
 import pathlib
 
@@ -69,3 +70,26 @@ def test_the_suite_command_reports_a_crashed_worker_and_exits_normally(tmp_path,
     captured = capsys.readouterr()
     assert code in (0, 1) and "KeyError" not in captured.err
     assert "worker_crash" in captured.err and "lqr" in captured.out
+
+
+def test_the_command_prints_what_was_asked_and_the_tables_mark_superseded_rows(tmp_path, capsys):
+    """Issue 25 item 15: the printed table holds this run's episodes only; after the controller file
+    changed, the folder's tables mark the old row 'superseded' and the new one 'this run'."""
+    from furuta_bench.commands.cli import main
+
+    path = tmp_path / "mine.py"
+    path.write_text(
+        "class C:\n    def reset(self):\n        pass\n    def step(self, y, t):\n        return 0.0\ndef make(context):\n    return C()\n"
+    )
+    out = tmp_path / "out"
+    argv = ["suite", "--scenario", "qube/balance-v1", "--controller", f"{path}:make", "--set", "duration=0.2", "--no-rerun", "--videos", "none"]
+    assert main([*argv, "--out", str(out)]) in (0, 1)
+    capsys.readouterr()
+    path.write_text(path.read_text().replace("return 0.0", "return 0.5"))
+    assert main([*argv, "--out", str(out)]) in (0, 1)
+    printed = capsys.readouterr().out
+    rows = [line for line in printed.splitlines() if line.startswith("| qube/balance-v1")]
+    assert len(rows) == 1 and "1 superseded by this run" in printed
+    table = json.loads((out / "suite.json").read_text())["episodes"]
+    assert sorted(r["current"] for r in table) == ["superseded", "this run"]
+    assert "| current |" in (out / "suite.md").read_text() and "superseded" in (out / "suite.md").read_text()

@@ -99,11 +99,14 @@ def command(args: argparse.Namespace) -> int:
         everything = [dict(r, knife_edge=verdicts[r["key"]]) for r in everything]
         table = markdown_table(everything)
         write_atomic(args.out / "suite.md", lambda temp: temp.write_text(table + "\n", encoding="utf-8"))
-    print(markdown_table(everything))
+    by_key = {r.get("key"): r for r in everything}
+    print(markdown_table([{k: v for k, v in by_key.get(r["key"], r).items() if k != "current"} for r in results]))  # what was asked
     successes = sum(1 for r in results if r["success"])
     print(f"\n{successes}/{len(results)} episodes of this run met their success criteria.")
     if len(everything) > len(results):
-        print(f"The tables cover all {len(everything)} complete episodes in {args.out}/ (earlier runs included).")
+        superseded = sum(1 for r in everything if r.get("current") == "superseded")
+        note = f"; {superseded} superseded by this run (column current)" if superseded else ""
+        print(f"The folder's tables cover all {len(everything)} complete episodes in {args.out}/ (earlier runs included{note}).")
     print(f"Table: {args.out / 'suite.md'}; all metrics: {args.out / 'suite.csv'} and {args.out / 'suite.json'}")
     print(f"Each episode's folder in {args.out}/ has metrics.json, trajectory.npz, plot.png" + ("" if args.no_rerun else " and run.rrd"))
     for r in results:  # a worker_crash / worker_error row has no folder and no outputs: say why

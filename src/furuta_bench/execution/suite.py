@@ -435,8 +435,26 @@ def folder_results(out_dir: pathlib.Path, first: Sequence[Mapping] = ()) -> list
     return [dict(r) for r in first] + others
 
 
+def _identity(row: Mapping) -> str:
+    """What a person asked for: scenario, controller, seed and settings (not the key, which also holds code and files)."""
+    return json.dumps([row.get("scenario"), row.get("controller"), row.get("seed"), row.get("settings") or {}], sort_keys=True, default=str)
+
+
+def mark_currency(everything: Sequence[Mapping], current: Sequence[Mapping]) -> list[dict]:
+    """Every row with ``current``: ``this run`` (one of ``current``), ``superseded`` (an earlier run of an
+    episode this run asked for again, whose key no longer matches: the controller file, a default or
+    the scenario changed) or ``earlier run`` (an episode this run did not ask for)."""
+    keys = {row.get("key") for row in current}
+    asked = {_identity(row) for row in current}
+    marked = []
+    for row in everything:
+        state = "this run" if row.get("key") in keys else "superseded" if _identity(row) in asked else "earlier run"
+        marked.append({**row, "current": state})
+    return marked
+
+
 def _write_tables(out_dir: pathlib.Path, results: Sequence[Mapping]) -> None:
-    everything = folder_results(out_dir, results)
+    everything = mark_currency(folder_results(out_dir, results), results)
     write_json_atomic(out_dir / "suite.json", {"schema_version": SCHEMA_VERSION, "environment": environment_metadata(), "episodes": everything})
     write_atomic(out_dir / "suite.csv", lambda temp: temp.write_text(csv_text(everything), encoding="utf-8"))
     write_atomic(out_dir / "suite.md", lambda temp: temp.write_text(markdown_table(everything) + "\n", encoding="utf-8"))
@@ -479,6 +497,8 @@ def markdown_table(results: Sequence[Mapping]) -> str:
         columns.insert(2, ("settings", "settings", "{}"))
     if any("knife_edge" in r for r in results):
         columns.insert(columns.index(("success", "success", "{}")) + 1, KNIFE_EDGE_COLUMN)
+    if any(r.get("current") not in (None, "this run") for r in results):  # the folder holds other runs' episodes: say which row is which
+        columns.insert(2, ("current", "current", "{}"))
     columns += TIMING_COLUMNS
     header = "| " + " | ".join(title for _, title, _ in columns) + " |"
     rule = "|" + "---|" * len(columns)
