@@ -37,15 +37,18 @@ def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/runs"), help="output directory")
     parser.add_argument("--video", action="store_true", help="also render an MP4 (needs EGL or OSMesa)")
     parser.add_argument("--rerun", action="store_true", help="also write a rerun recording (.rrd)")
+    from furuta_bench.execution.arguments import add_break_lock_argument
     from furuta_bench.execution.perturb_option import PERTURB_HELP
 
     parser.add_argument("--perturb", action="append", default=[], metavar="KEY=VALUE", help=PERTURB_HELP)
+    add_break_lock_argument(parser)
     return parser
 
 
 def command(args: argparse.Namespace) -> int:
     """Run one episode and write its folder; exit 0 if it met its success criteria, 1 if not."""
     from furuta_bench.core.io import ensure_output_dir
+    from furuta_bench.execution.folder_lock import folder_lock
     from furuta_bench.execution.suite import markdown_table, prepare_episode, run_episode
     from furuta_bench.sim.scenarios import get_scenario
 
@@ -69,8 +72,9 @@ def command(args: argparse.Namespace) -> int:
 
     episode, factory = with_perturbation(episode, spec.factory, args.perturb)
     out = ensure_output_dir(args.out)  # everything is validated: only now is the disk touched
-    print(f"running {scenario.id} x {spec.name} ({scenario.duration:g} s simulated) ...", file=sys.stderr, flush=True)
-    metrics = run_episode(episode, out, rerun=args.rerun, video=args.video, factory=factory, log=lambda m: print(m, file=sys.stderr, flush=True))
+    with folder_lock(out, command=f"run {scenario.id} x {spec.name}", break_lock=args.break_lock):
+        print(f"running {scenario.id} x {spec.name} ({scenario.duration:g} s simulated) ...", file=sys.stderr, flush=True)
+        metrics = run_episode(episode, out, rerun=args.rerun, video=args.video, factory=factory, log=lambda m: print(m, file=sys.stderr, flush=True))
     print(markdown_table([metrics]))
     if metrics["failure_reasons"]:
         print("not a success: " + "; ".join(metrics["failure_reasons"]))

@@ -54,9 +54,10 @@ def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         action="store_true",
         help="also run every row from starts shifted by +-1/2 encoder count and flag the rows whose success flips (3x the episodes)",
     )
-    from furuta_bench.execution.arguments import add_mixed_environment_argument
+    from furuta_bench.execution.arguments import add_break_lock_argument, add_mixed_environment_argument
 
     add_mixed_environment_argument(parser)
+    add_break_lock_argument(parser)
     return parser
 
 
@@ -81,6 +82,7 @@ def command(args: argparse.Namespace) -> int:
             videos=args.videos,
             jobs=args.jobs,
             allow_mixed_env=args.allow_mixed_env,
+            break_lock=args.break_lock,
         )
     except SuiteInterrupted as stop:
         print(

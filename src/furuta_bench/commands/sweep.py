@@ -85,6 +85,7 @@ def command(args: argparse.Namespace) -> int:
             video=args.video,
             extra={"command": getattr(args, "command_line", None)},
             allow_mixed_env=args.allow_mixed_env,
+            break_lock=args.break_lock,
         )
     except KeyboardInterrupt:
         print(f"sweep interrupted; the tables in {args.out} cover the finished episodes; run the same command again to resume", file=sys.stderr)

@@ -19,6 +19,16 @@ def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", "--jobs", type=int, default=None, dest="workers", help="worker processes (default: all cores)")
     parser.add_argument("--address", default=None, help="a running dask scheduler (tcp://HOST:PORT) or ray cluster (HOST:PORT)")
     add_mixed_environment_argument(parser)
+    add_break_lock_argument(parser)
+
+
+def add_break_lock_argument(parser: argparse.ArgumentParser) -> None:
+    """``--break-lock`` (run, suite, sweep, robustness; :mod:`furuta_bench.execution.folder_lock`)."""
+    parser.add_argument(
+        "--break-lock",
+        action="store_true",
+        help="take over --out's lock although its holder cannot be seen to be gone (held on another host, or unreadable)",
+    )
 
 
 def add_mixed_environment_argument(parser: argparse.ArgumentParser) -> None:

@@ -29,6 +29,7 @@ from furuta_bench.core.interrupts import watch_sigint
 from furuta_bench.core.io import ensure_output_dir, write_atomic, write_json_atomic
 from furuta_bench.core.options import has_input_files, input_file_digests, settings_from_options
 from furuta_bench.execution.controller_specs import ControllerSpec, check_supports, resolve_controller
+from furuta_bench.execution.folder_lock import folder_lock
 from furuta_bench.execution.results import (
     SCHEMA_VERSION,
     check_numeric_environment,
@@ -319,6 +320,7 @@ def run_suite(
     progress=sys.stderr,
     jobs: int = 1,
     allow_mixed_env: bool = False,
+    break_lock: bool = False,
 ) -> list[dict]:
     """Run every (scenario, controller) pair; resume from ``out_dir``; write the folder's tables.
 
@@ -328,6 +330,8 @@ def run_suite(
     executor for one, a process pool of ``jobs`` workers otherwise (crash retry, ``worker_crash``);
     the results and tables are the same for any number.
     A folder holding episodes of another numeric environment is refused unless ``allow_mixed_env``.
+    The folder is locked while the suite writes (:mod:`furuta_bench.execution.folder_lock`; ``break_lock``
+    takes over a lock whose holder is gone).
     """
     if videos not in ("all", "highlights", "none"):
         raise ConfigError(f"videos: expected all, highlights or none, got {videos!r}")
@@ -353,17 +357,18 @@ def run_suite(
     expected = numeric_env.tag(numeric_env.current()) if jobs == 1 else numeric_env.expected_for_workers()
     check_numeric_environment(pathlib.Path(out_dir), expected, allow_mixed_env)
     out_dir = ensure_output_dir(out_dir)
-    clean_output_dir(out_dir)
-    results: list[dict | None] = [None] * len(episodes)
-    try:
-        with watch_sigint():
-            _run_episodes(episodes, out_dir, rerun, videos, jobs, progress, results)
-    except KeyboardInterrupt:
-        finished = [r for r in results if r is not None]
+    with folder_lock(out_dir, command=f"suite of {len(episodes)} episodes", break_lock=break_lock):
+        clean_output_dir(out_dir)
+        results: list[dict | None] = [None] * len(episodes)
+        try:
+            with watch_sigint():
+                _run_episodes(episodes, out_dir, rerun, videos, jobs, progress, results)
+        except KeyboardInterrupt:
+            finished = [r for r in results if r is not None]
+            _write_tables(out_dir, finished)
+            raise SuiteInterrupted(finished, out_dir) from None
+        finished = [r for r in results if r is not None]  # definition order, whatever order they finished in
         _write_tables(out_dir, finished)
-        raise SuiteInterrupted(finished, out_dir) from None
-    finished = [r for r in results if r is not None]  # definition order, whatever order they finished in
-    _write_tables(out_dir, finished)
     return finished
 
 

@@ -405,6 +405,7 @@ def run_robustness(
     progress=sys.stderr,
     command_line: str | None = None,
     allow_mixed_env: bool = False,
+    break_lock: bool = False,
 ) -> dict:
     """Run (or resume) the study and write ``robustness.json/.csv/.md`` (+ plots); returns the JSON data."""
     from furuta_bench.core.io import SCHEMA_VERSION, write_atomic, write_json_atomic
@@ -430,6 +431,7 @@ def run_robustness(
         address=address,
         progress=progress,
         allow_mixed_env=allow_mixed_env,
+        break_lock=break_lock,
     )
     results = {e["key"]: e for e in sweep.episodes}
     board = scores(rows, results)
@@ -507,6 +509,7 @@ def command(args: argparse.Namespace) -> int:
             plot=not args.no_plot,
             command_line=line,
             allow_mixed_env=args.allow_mixed_env,
+            break_lock=args.break_lock,
         )
     except KeyboardInterrupt:
         print(f"robustness interrupted; run the same command again to resume from {args.out}", file=sys.stderr)

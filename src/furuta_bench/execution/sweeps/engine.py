@@ -31,6 +31,7 @@ from collections.abc import Mapping, Sequence
 from furuta_bench.core import numeric_env
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.io import ensure_output_dir, write_atomic, write_json_atomic
+from furuta_bench.execution.folder_lock import folder_lock
 from furuta_bench.execution.results import (
     SCHEMA_VERSION,
     check_numeric_environment,
@@ -163,6 +164,7 @@ def run_sweep(
     progress=sys.stderr,
     extra: Mapping[str, object] | None = None,
     allow_mixed_env: bool = False,
+    break_lock: bool = False,
 ) -> SweepResult:
     """Run every episode not already complete in ``out_dir``; write ``sweep.json/.csv/.md``.
 
@@ -171,7 +173,9 @@ def run_sweep(
     that could not be made, e.g. no GL for the video, is in its ``output_errors`` and counts as
     done). ``extra`` is recorded in ``sweep.json`` (e.g. the command line that made the sweep).
     A folder holding episodes of another numeric environment than the workers' is refused unless
-    ``allow_mixed_env`` (:func:`furuta_bench.execution.results.check_numeric_environment`).
+    ``allow_mixed_env`` (:func:`furuta_bench.execution.results.check_numeric_environment`). The folder is
+    locked while the sweep writes (:mod:`furuta_bench.execution.folder_lock`; ``break_lock`` takes over
+    a lock whose holder is gone).
     """
     import multiprocessing
 
@@ -201,6 +205,12 @@ def run_sweep(
     started = time.perf_counter()
     digest = definition_hash(name, episodes)
     out_dir = ensure_output_dir(out_dir)
+    with folder_lock(out_dir, command=f"{name} of {len(episodes)} episodes", break_lock=break_lock):
+        return _run_locked(episodes, out_dir, name, digest, executor, workers, address, plot, rerun, video, progress, extra, expected, started)
+
+
+def _run_locked(episodes, out_dir, name, digest, executor, workers, address, plot, rerun, video, progress, extra, expected, started) -> SweepResult:
+    """:func:`run_sweep` once the folder is locked: check the definition, clean, resume, run, write the tables."""
     _check_definition(out_dir, name, digest, len(episodes))
     clean_output_dir(out_dir)
     wanted = [name for name, on in (("plot", plot), ("rerun", rerun), ("video", video)) if on]
