@@ -55,8 +55,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         from furuta_bench.core import numeric_env
 
         numeric_env.notice_once(numeric_env.current())
+    from furuta_bench.core.interrupts import watch_sigint
+
     try:
-        return args.handler(args)
+        with watch_sigint():  # Ctrl-C and SIGTERM stop any command cleanly (exit 130); a controller's own KeyboardInterrupt is its fault
+            return args.handler(args)
     except ConfigError as error:
         print(f"furuta-bench: error: {error}", file=sys.stderr)
         return 2

@@ -4,6 +4,8 @@ A suite contains every controller failure in its episode, including a controller
 ``KeyboardInterrupt`` or ``SystemExit``; but a person's Ctrl-C must still stop the suite
 (cleanly, resumable). Inside :func:`watch_sigint` a SIGINT handler records that the signal
 really arrived before raising ``KeyboardInterrupt``; the runner asks :func:`is_real_interrupt`.
+SIGTERM (what ``kill``, a batch scheduler or a container stop sends) is taken the same way: the
+command stops cleanly, as on Ctrl-C, instead of dying with its workers left running.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ def is_real_interrupt() -> bool:
 
 @contextlib.contextmanager
 def watch_sigint():
-    """Record SIGINTs (then raise KeyboardInterrupt as Python does) while the block runs.
+    """Record SIGINTs and SIGTERMs (then raise KeyboardInterrupt, as Python does for SIGINT) while the block runs.
 
     Outside the main thread signal handlers cannot be installed: there the block runs unwatched.
     """
@@ -38,12 +40,16 @@ def watch_sigint():
         _received.set()
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGINT, handler)
-    _received.clear()
+    previous = {signum: signal.signal(signum, handler) for signum in (signal.SIGINT, signal.SIGTERM)}
+    nested = _watching.is_set()
+    if not nested:
+        _received.clear()
     _watching.set()
     try:
         yield
     finally:
-        _watching.clear()
-        _received.clear()
-        signal.signal(signal.SIGINT, previous)
+        if not nested:
+            _watching.clear()
+            _received.clear()
+        for signum, old in previous.items():
+            signal.signal(signum, old)

@@ -39,6 +39,7 @@ import contextlib
 import dataclasses
 import os
 import socket
+import sys
 import time
 from collections import deque
 from collections.abc import Iterator, Sequence
@@ -150,8 +151,25 @@ def _serial(tasks: Sequence[Task]) -> Iterator[tuple[Task, Outcome | WorkerCrash
         yield task, execute(task)
 
 
+def _die_with_parent() -> None:
+    """Linux: the kernel kills this worker when its client dies, even by SIGKILL (``PR_SET_PDEATHSIG``),
+    so no worker is left running, or blocked on a pipe, after its client is gone."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == 1:  # the client died before the call: the signal would never come
+        os._exit(1)
+
+
 def _count_started(started) -> None:
     """Pool initializer: count a worker that got through its start-up (spawn's re-import of the main module)."""
+    _die_with_parent()
     with started.get_lock():
         started.value += 1
 
