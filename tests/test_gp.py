@@ -421,12 +421,14 @@ def test_data_experiment_records_in_band_excitation_with_filtered_derivatives():
     assert data.first(20).points == 20 and data.first(20).metadata["points"] == 20
 
 
-def test_infeasible_or_short_data_experiments_are_one_clear_error():
+def test_infeasible_or_short_data_experiments_are_one_clear_error(monkeypatch):
+    from furuta_bench.studies import gp_data
     from furuta_bench.studies.gp_data import ExcitationSettings, collect_gp_data
 
     with pytest.raises(ConfigError, match="infeasible: arm_trip"):
         collect_gp_data("qube", ExcitationSettings(points=50, max_duration=6.0), overrides={"arm_trip": 0.3})
-    with pytest.raises(ConfigError, match="fewer than the 500"):
+    monkeypatch.setattr(gp_data, "MAX_EXPERIMENT_DURATION", 6.0)  # the cap, lowered so that the test is short
+    with pytest.raises(ConfigError, match=r"fewer than the 500 asked; that is the longest experiment \(6 s\): ask for fewer --points"):
         collect_gp_data("qube", ExcitationSettings(points=500, max_duration=3.0))
     with pytest.raises(ConfigError, match="savgol_window"):
         ExcitationSettings(savgol_window=4)
