@@ -47,6 +47,9 @@ __all__ = [
     "folder_name",
     "file_record",
     "verified_metrics",
+    "MANIFEST",
+    "write_manifest",
+    "manifest_problem",
     "staging_dir",
     "write_staged_json",
     "commit_staging",
@@ -92,9 +95,46 @@ def file_record(path: pathlib.Path) -> dict[str, object]:
     return {"size": path.stat().st_size, "sha256": digest.hexdigest()}
 
 
+MANIFEST = "manifest.json"
+"""Written last into every episode folder: the sha256 and size of each of its files, ``metrics.json``
+included. It catches accidents and hand edits (a flipped ``success``, a swapped ``trajectory.npz``),
+not deliberate forgery: whoever edits a file can rewrite the manifest too."""
+
+
+def write_manifest(folder: pathlib.Path) -> pathlib.Path:
+    """Record every regular file of ``folder`` (but the manifest) in its manifest; call it last."""
+    files = {path.name: file_record(path) for path in sorted(folder.iterdir()) if path.is_file() and path.name != MANIFEST}
+    write_staged_json(folder / MANIFEST, {"schema_version": SCHEMA_VERSION, "files": files})
+    return folder / MANIFEST
+
+
+def manifest_problem(directory: pathlib.Path) -> str | None:
+    """Why ``directory``'s files do not verify against its manifest (a missing manifest included), or None."""
+    try:
+        manifest = json.loads((directory / MANIFEST).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return f"no {MANIFEST} (written by an older version, or the run was cut short)"
+    except (OSError, ValueError) as error:
+        return f"{MANIFEST} is not readable ({error})"
+    files = manifest.get("files") if isinstance(manifest, dict) else None
+    if not isinstance(files, dict) or "metrics.json" not in files:
+        return f"{MANIFEST} lists no metrics.json"
+    for name, record in sorted(files.items()):
+        path = directory / name
+        try:
+            if not isinstance(record, dict) or path.stat().st_size != record.get("size") or file_record(path)["sha256"] != record.get("sha256"):
+                return f"{name} does not match its record in {MANIFEST} (edited or replaced after the run)"
+        except OSError:
+            return f"{name} is missing"
+    return None
+
+
 def verified_metrics(directory: pathlib.Path, key: str) -> dict | None:
-    """The saved metrics if ``directory`` holds the complete run ``key``: schema, key and every
-    recorded file's size and hash must match (a truncated trajectory or a deleted plot does not)."""
+    """The saved metrics if ``directory`` holds the complete run ``key``: the manifest verifies
+    (every file, ``metrics.json`` included), and the schema, key and every recorded file's size and
+    hash match (a truncated trajectory, a deleted plot or a hand-edited metric does not)."""
+    if manifest_problem(directory) is not None:
+        return None
     try:
         metrics = json.loads((directory / "metrics.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -131,7 +171,8 @@ def write_staged_json(path: pathlib.Path, obj: object) -> pathlib.Path:
 
 
 def commit_staging(staging: pathlib.Path, target: pathlib.Path) -> pathlib.Path:
-    """Swap a complete staging folder in for ``target`` (the same run's older outputs go)."""
+    """Write the staging folder's manifest, then swap it in whole for ``target`` (the same run's older outputs go)."""
+    write_manifest(staging)
     replaced = None
     if target.exists():
         replaced = target.parent / f"{_REPLACED}{target.name}.{os.getpid()}"

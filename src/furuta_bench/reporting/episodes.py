@@ -31,6 +31,7 @@ disk with no server and make no network request.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -40,6 +41,7 @@ from collections.abc import Mapping, Sequence
 
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.io import json_safe, write_atomic
+from furuta_bench.execution.results import READABLE_SCHEMAS, manifest_problem
 from furuta_bench.reporting.html import definition_table, escape, page
 from furuta_bench.sim.metrics import TIMING_KEYS, with_current_names
 from furuta_bench.sim.scenarios import current_names
@@ -82,6 +84,17 @@ class SavedEpisode:
     @property
     def name(self) -> str:
         return self.folder.name if self.folder is not None else f"no-folder-{str(self.metrics.get('key'))[:10]}"
+
+    @functools.cached_property
+    def integrity_problem(self) -> str | None:
+        """Why the folder does not verify (its manifest, an unknown ``schema_version``), or None;
+        the page says it (catches accidents and hand edits, not forgery: :data:`~furuta_bench.execution.results.MANIFEST`)."""
+        if self.folder is None:
+            return None
+        version = self.metrics.get("schema_version")
+        if version not in READABLE_SCHEMAS:
+            return f"metrics.json has schema_version {version!r}; this version reads {', '.join(map(str, READABLE_SCHEMAS))}"
+        return manifest_problem(self.folder)
 
     def file(self, name: str) -> pathlib.Path | None:
         if self.folder is None:
@@ -342,6 +355,7 @@ def render_episode_page(episode: SavedEpisode, reproduce: Reproduction, pages: p
         f"<h1>{escape(episode_title(m))}</h1>",
         f'<p id="verdict">status <b>{escape(m.get("status"))}</b>, <b>{verdict}</b></p>',
         f"<ul>{reasons}</ul>" if reasons else "",
+        f'<p id="integrity" class="note">These results do not verify: {escape(episode.integrity_problem)}.</p>' if episode.integrity_problem else "",
         "<h2>Reproduce</h2>",
         f'<pre id="command">{escape(reproduce.text)}</pre>',
     ]
