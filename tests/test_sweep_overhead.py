@@ -9,7 +9,7 @@ import pickle
 import numpy as np
 
 from furuta_bench.core.io import write_json_atomic
-from furuta_bench.execution.results import flush_to_disk, verified_metrics
+from furuta_bench.execution.results import flush_to_disk, verified_metrics, write_manifest
 from furuta_bench.execution.sweeps import SignalPerturbation, SweepDefinition, build_episodes, parse_grid, run_sweep, work
 from furuta_bench.execution.sweeps.executors import MAX_CHUNK, chunk_size
 from furuta_bench.execution.sweeps.work import Task, execute, execute_chunk
@@ -54,7 +54,7 @@ def test_a_chunk_runs_its_episodes_in_order_with_the_results_of_one_by_one():
     alone = [execute(t) for t in tasks]
     assert [o.index for o in together] == [0, 1]
     for a, b in zip(together, alone):
-        assert a.error is None and set(a.files) == set(b.files) == {"metrics.json", "trajectory.json", "trajectory.npz"}
+        assert a.error is None and set(a.files) == set(b.files) == {"manifest.json", "metrics.json", "trajectory.json", "trajectory.npz"}
         assert json.loads(a.files["trajectory.json"]) == json.loads(b.files["trajectory.json"])
 
 
@@ -123,7 +123,10 @@ def test_a_schema_2_folder_is_read_with_the_current_metric_names(tmp_path):
     old_names = {old: new for old, new in METRIC_RENAMES.items() if new in current}
     old = {next((o for o, n in old_names.items() if n == k), k): v for k, v in current.items()}
     write_json_atomic(folder / "metrics.json", dict(old, schema_version=2))
+    assert verified_metrics(folder, episode.key) is None  # hand-written: it no longer matches the folder's manifest
+    write_manifest(folder)  # a consistent schema-2 folder
     assert "max_abs_alpha" in json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
     assert verified_metrics(folder, episode.key) == dict(current, schema_version=2)  # every value, under today's names
     write_json_atomic(folder / "metrics.json", dict(old, schema_version=1))
+    write_manifest(folder)
     assert verified_metrics(folder, episode.key) is None
