@@ -16,7 +16,19 @@ from collections.abc import Mapping
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.options import check_declared_fields
 
-__all__ = ["ParamsRecord"]
+__all__ = ["ParamsRecord", "DC_MOTOR_RANGES"]
+
+DC_MOTOR_RANGES = {
+    "Rm": {"low": 0.01, "high": 1000.0},
+    "kt": {"low": 1e-4, "high": 10.0},
+    "km": {"low": 0.0, "high": 10.0, "low_exclusive": True},
+    "Lm": {"low": 0.0, "high": 1.0},
+    "Jm": {"low": 0.0, "high": 1e-2},
+    "V_max": {"low": 0.1, "high": 100.0},
+}
+"""Stated ranges of a DC motor and its amplifier, shared by every device driven by one (the Furuta
+plants, the inertia disk): ohm, N m / A, V s / rad (km may be tiny: seed 003 drops the back-EMF), H,
+kg m^2, V."""
 
 
 class ParamsRecord:

@@ -17,7 +17,7 @@ import dataclasses
 
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.options import quantity
-from furuta_bench.core.param_record import ParamsRecord
+from furuta_bench.core.param_record import DC_MOTOR_RANGES, ParamsRecord
 
 __all__ = ["FurutaParams", "QUBE_SERVO2", "SRV02_ROTPEN", "params_for"]
 
@@ -35,15 +35,15 @@ class FurutaParams(ParamsRecord):
     """Human-readable name of the device these numbers describe."""
 
     # --- motor and gearbox ------------------------------------------------------------------
-    Rm: float = quantity(low=0.01, high=1000.0)
+    Rm: float = quantity(**DC_MOTOR_RANGES["Rm"])
     """Armature resistance, ohm."""
-    kt: float = quantity(low=1e-4, high=10.0)
+    kt: float = quantity(**DC_MOTOR_RANGES["kt"])
     """Motor torque constant, N m / A."""
-    km: float = quantity(low=0.0, high=10.0, low_exclusive=True)
+    km: float = quantity(**DC_MOTOR_RANGES["km"])
     """Motor back-EMF constant, V s / rad."""
-    Lm: float = quantity(low=0.0, high=1.0)
+    Lm: float = quantity(**DC_MOTOR_RANGES["Lm"])
     """Armature inductance, H (only used when the motor's electrical dynamics are enabled)."""
-    Jm: float = quantity(low=0.0, high=1e-2)
+    Jm: float = quantity(**DC_MOTOR_RANGES["Jm"])
     """Rotor inertia on the motor side of the gearbox, kg m^2 (reflected as Kg^2 * Jm)."""
     Kg: float = quantity(default=1.0, low=0.01, high=1000.0)
     """Total gear ratio, motor turns per arm turn (1 for the direct-drive QUBE)."""
@@ -51,7 +51,7 @@ class FurutaParams(ParamsRecord):
     """Gearbox efficiency (dimensionless, 0 < eta_g <= 1)."""
     eta_m: float = quantity(default=1.0, low=0.0, high=1.0, low_exclusive=True)
     """Motor efficiency (dimensionless, 0 < eta_m <= 1)."""
-    V_max: float = quantity(default=10.0, low=0.1, high=100.0)
+    V_max: float = quantity(default=10.0, **DC_MOTOR_RANGES["V_max"])
     """Amplifier voltage limit, V: commands are clipped to [-V_max, V_max]."""
 
     # --- rotary arm ---------------------------------------------------------------------------

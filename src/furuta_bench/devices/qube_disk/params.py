@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 
 from furuta_bench.core.options import quantity
-from furuta_bench.core.param_record import ParamsRecord
+from furuta_bench.core.param_record import DC_MOTOR_RANGES, ParamsRecord
 from furuta_bench.devices.furuta.params import QUBE_SERVO2
 
 __all__ = ["DiskParams", "QUBE_DISK"]
@@ -34,17 +34,17 @@ class DiskParams(ParamsRecord):
     """Human-readable name of the device these numbers describe."""
 
     # --- motor (direct drive: no gearbox) --------------------------------------------------------
-    Rm: float = quantity(low=0.01, high=1000.0)
+    Rm: float = quantity(**DC_MOTOR_RANGES["Rm"])
     """Armature resistance, ohm."""
-    kt: float = quantity(low=1e-4, high=10.0)
+    kt: float = quantity(**DC_MOTOR_RANGES["kt"])
     """Motor torque constant, N m / A."""
-    km: float = quantity(low=0.0, high=10.0, low_exclusive=True)
+    km: float = quantity(**DC_MOTOR_RANGES["km"])
     """Motor back-EMF constant, V s / rad."""
-    Lm: float = quantity(low=0.0, high=1.0)
+    Lm: float = quantity(**DC_MOTOR_RANGES["Lm"])
     """Armature inductance, H (used only when the motor's electrical dynamics are enabled)."""
-    Jm: float = quantity(low=0.0, high=1e-2)
+    Jm: float = quantity(**DC_MOTOR_RANGES["Jm"])
     """Rotor inertia, kg m^2."""
-    V_max: float = quantity(default=10.0, low=0.1, high=100.0)
+    V_max: float = quantity(default=10.0, **DC_MOTOR_RANGES["V_max"])
     """Amplifier voltage limit, V: commands are clipped to [-V_max, V_max]."""
 
     # --- load ------------------------------------------------------------------------------------
