@@ -19,6 +19,14 @@ ones are never compared) differs by more than ``atol + rtol * max(|a|, |b|)``, o
 one side and missing on the other. Differing pairs are highlighted (the row, and each changed
 cell), listed first in the overlays, and kept by the page's "only rows that differ" box.
 
+**Integrity.** Each side's episode folder is checked against its ``manifest.json`` and its
+``metrics.json``'s ``schema_version`` (:attr:`furuta_bench.reporting.episodes.SavedEpisode.integrity_mark`):
+the table's ``Integrity A`` / ``Integrity B`` cells mark a side that does not verify (the reason
+as tooltip), the row is highlighted, the episodes only in one folder are marked the same way, and
+the summary counts them ("N of M episodes do not verify"). A side of an unknown ``schema_version``
+is not compared: its values are left out and the pair differs by its ``schema_version``. The
+manifest catches accidents and hand edits, not deliberate forgery.
+
 **Outputs** (never inside DIR_A or DIR_B's results: the default folder is ``compare-A-vs-B``
 beside DIR_A; ``--out`` may not be DIR_A, DIR_B, an episode folder or a folder holding results):
 ``index.html`` (the summary, the side-by-side table, the episodes only in A and only in B, the
@@ -47,7 +55,7 @@ from furuta_bench.reporting.episodes import (
     results_table,
     saved_episodes,
 )
-from furuta_bench.reporting.html import escape, page, table_section
+from furuta_bench.reporting.html import escape, integrity_summary, page, table_section
 from furuta_bench.sim.settings import recorded_settings
 
 __all__ = [
@@ -58,6 +66,7 @@ __all__ = [
     "Pair",
     "Comparison",
     "compare_folders",
+    "integrity_counts",
     "metric_differences",
     "default_out",
     "plot_overlay",
@@ -137,6 +146,14 @@ def metric_differences(a: Mapping, b: Mapping, rtol: float, atol: float) -> dict
     return out
 
 
+def _pair_differences(a: SavedEpisode, b: SavedEpisode, rtol: float, atol: float) -> dict[str, tuple[object, object]]:
+    """:func:`metric_differences` of the pair; a side of an unknown ``schema_version`` is not compared
+    (its values are not data this version can read): the pair differs by that version only."""
+    if a.schema_problem or b.schema_problem:
+        return {"schema_version": (a.metrics.get("schema_version"), b.metrics.get("schema_version"))}
+    return metric_differences(a.metrics, b.metrics, rtol, atol)
+
+
 @dataclasses.dataclass(frozen=True)
 class Pair:
     """The same episode in both folders, and how its results differ."""
@@ -203,7 +220,7 @@ def compare_folders(dir_a: pathlib.Path, dir_b: pathlib.Path, *, rtol: float = D
             left_b.remove(b)
     order = {id(a): i for i, a in enumerate([*complete_a, *folderless_a])}
     matched.sort(key=lambda pair: order[id(pair[0])])
-    pairs = tuple(Pair(a, b, metric_differences(a.metrics, b.metrics, rtol, atol), a.metrics.get("key") == b.metrics.get("key")) for a, b in matched)
+    pairs = tuple(Pair(a, b, _pair_differences(a, b, rtol, atol), a.metrics.get("key") == b.metrics.get("key")) for a, b in matched)
     return Comparison(dir_a, dir_b, pairs, tuple(left_a), tuple(left_b), rtol, atol)
 
 
@@ -246,6 +263,8 @@ def _link_to(episode: SavedEpisode, out: pathlib.Path) -> str | None:
 
 
 def _delta_text(key: str, a: object, b: object) -> str:
+    if key == "schema_version":
+        return f"schema_version {a} -> {b} (a schema this version cannot read: not compared)"
     if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (a, b)):
         relative = f" ({(b - a) / abs(a):+.1%})" if a and math.isfinite(a) and math.isfinite(b) else ""
         return f"{key} {a:.6g} -> {b:.6g}{relative}"
@@ -268,7 +287,7 @@ def comparison_table(comparison: Comparison, out: pathlib.Path, overlays: Mappin
     ]
     for key, title in _SIDE_METRICS:
         columns += [(f"{key}_a", f"{title} A", "number"), (f"{key}_b", f"{title} B", "number")]
-    columns.append(("differences", "Differences", "text"))
+    columns += [("integrity_a", "Integrity A", "text"), ("integrity_b", "Integrity B", "text"), ("differences", "Differences", "text")]
     rows = []
     for index, pair in enumerate(comparison.pairs):
         a, b = pair.a.metrics, pair.b.metrics
@@ -289,6 +308,13 @@ def comparison_table(comparison: Comparison, out: pathlib.Path, overlays: Mappin
             row["differences"] += "; scenario data or options differ (another key)"
         for key, _ in _SIDE_METRICS:
             row[f"{key}_a"], row[f"{key}_b"] = a.get(key), b.get(key)
+        for side, episode in (("a", pair.a), ("b", pair.b)):
+            row[f"integrity_{side}"] = _integrity_cell(episode)
+            if episode.integrity_mark:
+                row["unverified"] = True
+                row.setdefault("titles", {})[f"integrity_{side}"] = episode.integrity_problem
+            if episode.schema_problem:  # not data this version can read
+                row.update({f"{key}_{side}": None for key in ("status", "success", *(k for k, _ in _SIDE_METRICS))})
         changed = [f"{k}_{side}" for k in pair.differences for side in ("a", "b")]
         changed += [c for c in ("status_a", "status_b") if "status" in pair.differences]
         changed += [c for c in ("success_a", "success_b") if "success" in pair.differences]
@@ -301,6 +327,20 @@ def comparison_table(comparison: Comparison, out: pathlib.Path, overlays: Mappin
         "rows": rows,
         "sort": {"key": "scenario", "descending": False},
     }
+
+
+def _integrity_cell(episode: SavedEpisode) -> str | None:
+    """``verifies``, the episode's integrity mark, or None for a table entry without a folder."""
+    if episode.folder is None:
+        return None
+    return episode.integrity_mark or "verifies"
+
+
+def integrity_counts(comparison: Comparison) -> dict[str, int]:
+    """How many episode folders of both sides (pairs and the episodes only in one folder) were checked
+    against their manifests, and how many of them do not verify."""
+    folders = [e for e in _all_episodes(comparison) if e.folder is not None]
+    return {"checked": len(folders), "unverified": sum(e.integrity_mark is not None for e in folders)}
 
 
 def plot_overlay(pair: Pair, path: pathlib.Path, labels: tuple[str, str]) -> pathlib.Path:
@@ -355,7 +395,9 @@ def plot_overlay(pair: Pair, path: pathlib.Path, labels: tuple[str, str]) -> pat
 
 
 def _overlay_order(pairs: Sequence[Pair], limit: int) -> list[int]:
-    drawable = [i for i, p in enumerate(pairs) if p.a.folder is not None and p.b.folder is not None]
+    drawable = [
+        i for i, p in enumerate(pairs) if p.a.folder is not None and p.b.folder is not None and not (p.a.schema_problem or p.b.schema_problem)
+    ]
     differing = [i for i in drawable if pairs[i].differs]
     same = [i for i in drawable if not pairs[i].differs]
     return (differing + same)[: max(limit, 0)]
@@ -369,8 +411,22 @@ def _only_list(episodes: Sequence[SavedEpisode], out: pathlib.Path, ident: str) 
         label = f"{escape(e.metrics.get('scenario'))} x {escape(e.metrics.get('controller'))}, seed {escape(e.metrics.get('seed'))}"
         link = _link_to(e, out)
         label = f'<a href="{escape(link)}">{label}</a>' if link else f"{label} (no folder)"
-        items.append(f"<li>{label} ({escape(_settings_text(e))}): {escape(e.metrics.get('status'))}</li>")
+        mark = f' <span class="flagged" title="{escape(e.integrity_problem)}">{escape(e.integrity_mark)}</span>' if e.integrity_mark else ""
+        status = "" if e.schema_problem else f": {escape(e.metrics.get('status'))}"
+        items.append(f"<li>{label} ({escape(_settings_text(e))}){status}{mark}</li>")
     return f'<ul id="{ident}">{"".join(items)}</ul>'
+
+
+def _all_episodes(comparison: Comparison) -> list[SavedEpisode]:
+    """Every episode of the comparison: both sides of each pair, then the ones only in A and only in B."""
+    return [e for p in comparison.pairs for e in (p.a, p.b)] + [*comparison.only_a, *comparison.only_b]
+
+
+def _folder_link(folder: pathlib.Path, out: pathlib.Path) -> str:
+    """A link to a compared folder (its index.html where its report was made), relative to the page's folder ``out``."""
+    target = folder / "index.html" if (folder / "index.html").is_file() else folder
+    text = pathlib.Path(os.path.relpath(folder, out.resolve())).as_posix()
+    return f'<a href="{escape(pathlib.Path(os.path.relpath(target, out.resolve())).as_posix())}"><code>{escape(text)}</code></a>'
 
 
 def write_comparison(
@@ -396,6 +452,7 @@ def write_comparison(
     table = comparison_table(comparison, out, drawn)
     differing = sum(p.differs for p in comparison.pairs)
     name_a, name_b = comparison.dir_a.resolve(), comparison.dir_b.resolve()
+    counts = integrity_counts(comparison)
     title = f"Comparison: {name_a.name} (A) vs {name_b.name} (B)"
     summary = (
         f'<p id="summary">{len(comparison.pairs)} episodes in both, <b>{differing} differ</b>; {len(comparison.only_a)} only in A, '
@@ -413,8 +470,9 @@ def write_comparison(
     body = "\n".join(
         [
             f"<h1>{escape(title)}</h1>",
-            f"<p>A: <code>{escape(name_a)}</code><br>B: <code>{escape(name_b)}</code></p>",
+            f"<p>A: {_folder_link(name_a, out)}<br>B: {_folder_link(name_b, out)} (relative to this page's folder)</p>",
             summary,
+            integrity_summary(counts["unverified"], counts["checked"]),
             "<p>Same episode: scenario, controller, seed, --set values (ctrl.X from the controller's options), robustness "
             "perturbation, duration and disturbances. Status links open each side's episode page.</p>",
             "<h2>Side by side</h2>",
@@ -441,11 +499,14 @@ def write_comparison(
                 "same_key": p.same_key,
                 "differences": {k: list(v) for k, v in p.differences.items()},
                 "overlay": drawn.get(i),
+                "integrity_a": p.a.integrity_problem,
+                "integrity_b": p.b.integrity_problem,
             }
             for i, p in enumerate(comparison.pairs)
         ],
         "only_a": [e.name for e in comparison.only_a],
         "only_b": [e.name for e in comparison.only_b],
+        "integrity": {**counts, "unverified_episodes": sorted({e.name for e in _all_episodes(comparison) if e.integrity_mark})},
     }
     write_json_atomic(out / "compare.json", data)
     text = page(title, body)

@@ -25,7 +25,18 @@ machine-dependent ones apart), the settings, the plot (the episode's ``plot.png`
 plot is drawn from ``trajectory.npz`` by :func:`furuta_bench.outputs.plots.plot_run` into
 ``DIR/episodes/<episode-folder>.png``), the video (``video.mp4``), the reproducing command, and the
 ``rerun`` command and a file link for ``run.rrd``. All links are relative: the pages open from the
-disk with no server and make no network request.
+disk with no server and make no network request; the commands a page shows name paths inside the
+results folder relative to it (run them there: :func:`furuta_bench.reporting.html.shown_command`).
+
+**Integrity.** Each episode folder is checked against its ``manifest.json``
+(:func:`furuta_bench.execution.results.manifest_problem`) and its ``metrics.json``'s
+``schema_version`` against the versions this code reads (:data:`~furuta_bench.execution.results.READABLE_SCHEMAS`):
+:attr:`SavedEpisode.integrity_problem` says why a folder does not verify, :attr:`SavedEpisode.integrity_mark`
+is the short mark every table shows for it. A page of a folder that does not verify says so at its top;
+a folder of an unknown ``schema_version`` is not shown as data at all (its page lists its files only).
+A results table (``sweep.json``, ``suite.json``) of an unknown ``schema_version`` is refused
+(:func:`check_table_schema`: one ConfigError line, exit 2 from the CLI). The manifest catches
+accidents and hand edits, not deliberate forgery: whoever edits a file can rewrite the manifest too.
 """
 
 from __future__ import annotations
@@ -42,7 +53,7 @@ from collections.abc import Mapping, Sequence
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.io import json_safe, write_atomic
 from furuta_bench.execution.results import READABLE_SCHEMAS, manifest_problem
-from furuta_bench.reporting.html import definition_table, escape, page
+from furuta_bench.reporting.html import definition_table, escape, page, shown_command, shown_path
 from furuta_bench.sim.metrics import TIMING_KEYS, with_current_names
 from furuta_bench.sim.scenarios import current_names
 from furuta_bench.sim.settings import controller_settings, recorded_settings
@@ -51,6 +62,9 @@ __all__ = [
     "EPISODE_PAGES",
     "SavedEpisode",
     "Reproduction",
+    "UNVERIFIED",
+    "unknown_schema",
+    "check_table_schema",
     "results_table",
     "saved_episodes",
     "entries_without_folder",
@@ -70,6 +84,25 @@ _BOOKKEEPING = frozenset(
 _TOP_LEVEL = ("duration", "control_period", "tracked_limit", "physics_timestep", "deadline", "simulator")
 _SECTIONS = ("sensor", "actuator", "success")
 _EXPRESSIBLE = frozenset({*_TOP_LEVEL, *_SECTIONS, "true_overrides", "prior_overrides", "watchdog_limits"})
+
+UNVERIFIED = "does not verify"
+"""The mark of a table row whose episode folder does not verify against its manifest (the reason is its tooltip)."""
+
+
+def unknown_schema(version: object) -> str | None:
+    """``unknown schema_version N`` when results of schema ``version`` cannot be read here, else None."""
+    return None if version in READABLE_SCHEMAS else f"unknown schema_version {version!r}"
+
+
+def check_table_schema(path: pathlib.Path, data: Mapping) -> None:
+    """Refuse a whole results table (``sweep.json``, ``suite.json``, ``robustness.json``) of a
+    ``schema_version`` this version cannot read: its fields may mean something else, so none is published."""
+    version = data.get("schema_version")
+    if version not in READABLE_SCHEMAS:
+        raise ConfigError(
+            f"report: {path}: schema_version is {version!r}, expected one of {', '.join(map(str, READABLE_SCHEMAS))} "
+            "(written by another version of furuta-bench?)"
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,6 +129,20 @@ class SavedEpisode:
             return f"metrics.json has schema_version {version!r}; this version reads {', '.join(map(str, READABLE_SCHEMAS))}"
         return manifest_problem(self.folder)
 
+    @property
+    def schema_problem(self) -> str | None:
+        """``unknown schema_version N`` when the folder's ``metrics.json`` is of a schema this version
+        cannot read (then none of its values is shown as data), else None."""
+        return None if self.folder is None else unknown_schema(self.metrics.get("schema_version"))
+
+    @property
+    def integrity_mark(self) -> str | None:
+        """The short mark a table shows for the folder: the :attr:`schema_problem`, :data:`UNVERIFIED`,
+        or None when it verifies (or has no folder)."""
+        if self.integrity_problem is None:
+            return None
+        return self.schema_problem or UNVERIFIED
+
     def file(self, name: str) -> pathlib.Path | None:
         if self.folder is None:
             return None
@@ -115,6 +162,7 @@ def results_table(directory: pathlib.Path) -> tuple[str, dict]:
                 raise ConfigError(f"report: cannot read {path} ({error})") from None
             if not isinstance(data, dict) or not isinstance(data.get("episodes"), list):
                 raise ConfigError(f"report: {path} is not a results table (no 'episodes' list)")
+            check_table_schema(path, data)
             data["episodes"] = [with_current_names(e) if isinstance(e, dict) else e for e in data["episodes"]]  # schema 2's names
             return name, data
     raise ConfigError(f"report {directory}: no sweep.json or suite.json there (run furuta-bench suite, sweep or robustness first)")
@@ -249,7 +297,7 @@ def _command_key(plant: str, scenario: str, controller: str, seed: int, set_text
 
     settings = parse_set_arguments(set_texts)
     built = get_scenario(scenario_id(plant, scenario)).with_settings(settings)
-    episode, _ = with_perturbation(Episode(built, controller, seed, controller_settings(settings), settings), None, list(perturb_texts))
+    episode = with_perturbation(Episode(built, controller, seed, controller_settings(settings), settings), list(perturb_texts))
     return episode.key
 
 
@@ -345,9 +393,42 @@ def episode_title(metrics: Mapping) -> str:
     return f"{metrics.get('scenario')} x {metrics.get('controller')}, seed {metrics.get('seed')}"
 
 
+def _integrity_note(episode: SavedEpisode) -> str:
+    if not episode.integrity_problem:
+        return ""
+    return (
+        f'<p id="integrity" class="note">These results do not verify: {escape(episode.integrity_problem)}. '
+        "(The manifest catches accidents and hand edits, not deliberate forgery.)</p>"
+    )
+
+
+def _file_list(episode: SavedEpisode, pages: pathlib.Path) -> str:
+    return "".join(
+        f'<li><a href="{escape(_relative(episode.folder / n, pages))}">{escape(n)}</a></li>'
+        for n in sorted(p.name for p in episode.folder.iterdir() if p.is_file())
+    )
+
+
+def render_unreadable_page(episode: SavedEpisode, pages: pathlib.Path) -> str:
+    """The page of a folder whose ``metrics.json`` is of an unknown ``schema_version``: the note and
+    its files, none of its values (their meaning in that schema is not known here)."""
+    parts = [
+        '<p><a href="../index.html">&larr; all results</a></p>',
+        f"<h1>{escape(episode.name)}</h1>",
+        _integrity_note(episode),
+        "<p>Its values are not shown: this version of furuta-bench cannot read that schema.</p>",
+        "<h2>Files</h2>",
+        f"<ul>{_file_list(episode, pages)}</ul>",
+    ]
+    return page(episode.name, "\n".join(parts))
+
+
 def render_episode_page(episode: SavedEpisode, reproduce: Reproduction, pages: pathlib.Path, plot: pathlib.Path | None, rerun: str) -> str:
-    """The HTML of one episode's page (written into ``pages``; every link relative to it)."""
+    """The HTML of one episode's page (written into ``pages``; every link relative to it; a command's
+    paths inside the results folder, the episode folder's parent, relative to that folder)."""
     m = episode.metrics
+    results = episode.folder.parent
+    command = shown_command(reproduce.argv, results)
     verdict = "success" if m.get("success") else "not a success"
     reasons = "".join(f"<li>{escape(r)}</li>" for r in m.get("failure_reasons") or [])
     parts = [
@@ -355,10 +436,12 @@ def render_episode_page(episode: SavedEpisode, reproduce: Reproduction, pages: p
         f"<h1>{escape(episode_title(m))}</h1>",
         f'<p id="verdict">status <b>{escape(m.get("status"))}</b>, <b>{verdict}</b></p>',
         f"<ul>{reasons}</ul>" if reasons else "",
-        f'<p id="integrity" class="note">These results do not verify: {escape(episode.integrity_problem)}.</p>' if episode.integrity_problem else "",
+        _integrity_note(episode),
         "<h2>Reproduce</h2>",
-        f'<pre id="command">{escape(reproduce.text)}</pre>',
+        f'<pre id="command">{escape("furuta-bench " + command)}</pre>',
     ]
+    if command != shlex.join(reproduce.argv):
+        parts.append(f"<p>Paths inside the results folder are relative to it: run the command in <code>{escape(results.name)}</code>.</p>")
     if reproduce.verified:
         parts.append(
             '<p class="ok" id="command-check">Checked: these arguments, parsed as the CLI parses them, rebuild this '
@@ -377,22 +460,18 @@ def render_episode_page(episode: SavedEpisode, reproduce: Reproduction, pages: p
         parts += ["<h2>Video</h2>", f'<video id="video" controls preload="metadata" src="{escape(_relative(video, pages))}"></video>']
     recording = episode.file("run.rrd")
     if recording is not None:
-        command = f"{rerun} {shlex.quote(str(recording.resolve()))}"
+        viewer = f"{rerun} {shlex.quote(shown_path(recording, results))}"
         parts += [
             "<h2>Recording</h2>",
-            "<p>Open it in the rerun viewer:</p>",
-            f'<pre id="rerun-command">{escape(command)}</pre>',
+            f"<p>Open it in the rerun viewer, in the results folder <code>{escape(results.name)}</code> (the one holding index.html):</p>",
+            f'<pre id="rerun-command">{escape(viewer)}</pre>',
             f"<p>(on a headless machine: <code>{escape(rerun)} --web-viewer FILE</code>); the file: "
             f'<a id="rerun-file" href="{escape(_relative(recording, pages))}">{escape(recording.name)}</a></p>',
         ]
     parts += ["<h2>Metrics</h2>", definition_table(deterministic_metrics(m), table_id="metrics")]
     parts += ["<h2>Settings</h2>", definition_table(_settings_rows(m), table_id="settings")]
     parts += ["<h2>Machine-dependent (timing)</h2>", definition_table(timing_metrics(m), table_id="timing")]
-    files = "".join(
-        f'<li><a href="{escape(_relative(episode.folder / n, pages))}">{escape(n)}</a></li>'
-        for n in sorted(p.name for p in episode.folder.iterdir() if p.is_file())
-    )
-    parts += ["<h2>Files</h2>", f"<ul>{files}</ul>", f"<p>key <code>{escape(m.get('key'))}</code></p>"]
+    parts += ["<h2>Files</h2>", f"<ul>{_file_list(episode, pages)}</ul>", f"<p>key <code>{escape(m.get('key'))}</code></p>"]
     return page(episode_title(m), "\n".join(p for p in parts if p))
 
 
@@ -412,9 +491,12 @@ def write_episode_pages(directory: pathlib.Path, episodes: Sequence[SavedEpisode
     rerun = rerun_command()
     written = {}
     for episode in episodes:
-        reproduce = reproduction(episode)
-        plot = _plot_for(episode, pages, _scenario_of(reproduce, episode), draw)
-        text = render_episode_page(episode, reproduce, pages, plot, rerun)
+        if episode.schema_problem:
+            text = render_unreadable_page(episode, pages)
+        else:
+            reproduce = reproduction(episode)
+            plot = _plot_for(episode, pages, _scenario_of(reproduce, episode), draw)
+            text = render_episode_page(episode, reproduce, pages, plot, rerun)
         path = pages / episode_page_name(episode)
         written[episode.name] = write_atomic(path, lambda temp, text=text: temp.write_text(text, encoding="utf-8"))
     return written

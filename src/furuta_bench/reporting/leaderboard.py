@@ -12,6 +12,16 @@ other files are relative links. ``leaderboard.json`` beside the index holds its 
   ones are left out), linked to the episode's page ``episodes/<episode-folder>.html``
   (:mod:`furuta_bench.reporting.episodes`: metrics, plot, video, reproducing command, rerun link).
 
+**Integrity.** Every table that lists episodes marks each row whose episode folder does not verify
+against its ``manifest.json`` (a flipped ``success``, a swapped ``trajectory.npz``, no manifest, a
+folder gone) or whose ``metrics.json`` (or table entry) is of an unknown ``schema_version`` (its
+values are then left out: they are not data this version can read); the mark's tooltip gives the
+reason, the row is highlighted, and a line at the top of the page counts them ("N of M episodes
+do not verify"). A robustness row (a controller) says how many of its episodes do not verify.
+A whole table (``robustness.json``, ``sweep.json``, ``suite.json``) of an unknown ``schema_version``
+is refused: one ConfigError line (exit 2 from the CLI). The manifest catches accidents and hand
+edits, not deliberate forgery (:data:`furuta_bench.execution.results.MANIFEST`).
+
 Click a column header to sort by it (again to reverse); type in the filter box to keep the rows
 that contain the text. ``furuta-bench report DIR`` is :func:`command`; ``furuta-bench report DIR_A
 DIR_B [--out DIR]`` compares two folders (:mod:`furuta_bench.reporting.compare`).
@@ -27,10 +37,21 @@ from collections.abc import Mapping, Sequence
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.io import write_atomic, write_json_atomic
 from furuta_bench.reporting.compare import DEFAULT_ATOL, DEFAULT_OVERLAYS, DEFAULT_RTOL, write_comparison
-from furuta_bench.reporting.episodes import EPISODE_PAGES, results_table, saved_episodes, write_episode_pages
-from furuta_bench.reporting.html import escape, page, table_section
+from furuta_bench.reporting.episodes import (
+    EPISODE_PAGES,
+    UNVERIFIED,
+    check_table_schema,
+    results_table,
+    saved_episodes,
+    unknown_schema,
+    write_episode_pages,
+)
+from furuta_bench.reporting.html import escape, integrity_summary, page, shown_command, table_section
 
-__all__ = ["leaderboard_data", "episode_rows", "render_html", "write_leaderboard", "build_parser", "command"]
+__all__ = ["VERIFIES", "episode_integrity", "leaderboard_data", "episode_rows", "render_html", "write_leaderboard", "build_parser", "command"]
+
+VERIFIES = "verifies"
+"""The integrity cell of a row whose episode folder verifies against its manifest."""
 
 _ROBUSTNESS_COLUMNS = (
     ("controller", "Controller", "text"),
@@ -43,6 +64,7 @@ _ROBUSTNESS_COLUMNS = (
     ("overall", "Overall", "score"),
     ("cvar_0.5_rms_tracked_error", "CVaR0.5 RMS tracked err (rad)", "number"),
     ("failure_rate", "Failure rate [%]", "percent"),
+    ("integrity", "Integrity", "text"),
 )
 _EPISODE_COLUMNS = (
     ("scenario", "Scenario", "text"),
@@ -51,12 +73,17 @@ _EPISODE_COLUMNS = (
     ("settings", "Settings", "text"),
     ("success", "Success", "text"),
     ("status", "Status", "text"),
+    ("integrity", "Integrity", "text"),
     ("rms_tracked_error", "RMS tracked err (rad)", "number"),
     ("max_abs_balanced", "max abs balanced (rad)", "number"),
     ("settling_time_balanced", "Settle alpha (s)", "number"),
     ("control_effort_V2s", "Effort (V^2 s)", "number"),
     ("max_abs_voltage", "max abs V", "number"),
 )
+
+
+_IDENTIFYING = frozenset({"scenario", "controller", "seed", "settings", "integrity"})
+"""The columns an episode row keeps when its values are of an unknown schema (so the row can be found)."""
 
 
 def _load(path: pathlib.Path) -> dict:
@@ -66,7 +93,31 @@ def _load(path: pathlib.Path) -> dict:
         raise ConfigError(f"report: cannot read {path} ({error})") from None
     if not isinstance(data, dict):
         raise ConfigError(f"report: {path} is not a results table")
+    check_table_schema(path, data)
     return data
+
+
+def episode_integrity(directory: pathlib.Path, entries: Sequence[Mapping]) -> list[tuple[str | None, str | None]]:
+    """``(mark, reason)`` per table entry: ``(VERIFIES, None)`` for a folder that verifies against its
+    manifest; ``(UNVERIFIED, why)`` for one that does not, or whose folder is gone; ``("unknown
+    schema_version N", why)`` for an entry or ``metrics.json`` this version cannot read; ``(None,
+    None)`` for an entry that never had a folder (``worker_crash``, ``worker_error``)."""
+    directory = pathlib.Path(directory)
+    complete = {e.name: e for e in saved_episodes(directory, entries)}
+    marks = []
+    for entry in entries:
+        folder = pathlib.Path(str(entry.get("output_dir") or "")).name
+        schema = unknown_schema(entry.get("schema_version"))
+        episode = complete.get(folder)
+        if schema:
+            marks.append((schema, f"its entry in the results table has {schema}; its values are not shown"))
+        elif episode is not None:
+            marks.append((episode.integrity_mark or VERIFIES, episode.integrity_problem))
+        elif folder:
+            marks.append((UNVERIFIED, f"its folder {folder} is missing or incomplete (no readable metrics.json and trajectory.json)"))
+        else:
+            marks.append((None, None))
+    return marks
 
 
 def _settings_text(entry: Mapping) -> str:
@@ -75,18 +126,53 @@ def _settings_text(entry: Mapping) -> str:
 
 
 def episode_rows(directory: pathlib.Path, entries: Sequence[Mapping], link_prefix: str) -> list[dict]:
-    """One table row per episode entry (deterministic metrics only); ``link`` to its page where its folder is complete."""
+    """One table row per episode entry (deterministic metrics only); ``link`` to its page where its folder is complete.
+
+    A row whose folder does not verify is marked (:func:`episode_integrity`: ``unverified``, the
+    ``integrity`` cell's mark and its reason as tooltip); one of an unknown schema keeps only the
+    columns that identify it."""
     complete = {e.name for e in saved_episodes(directory, entries)}
     rows = []
-    for entry in entries:
+    for entry, (mark, reason) in zip(entries, episode_integrity(directory, entries), strict=True):
         row = {key: entry.get(key) for key, _, _ in _EPISODE_COLUMNS}
         row["settings"] = _settings_text(entry)
         row["success"] = "yes" if entry.get("success") else "no"
+        row["integrity"] = mark
+        if mark not in (None, VERIFIES):
+            row["unverified"], row["titles"] = True, {"integrity": reason}
+            if mark != UNVERIFIED:  # an unknown schema: not data this version can read
+                row.update({key: None for key, _, _ in _EPISODE_COLUMNS if key not in _IDENTIFYING})
         folder = pathlib.Path(str(entry.get("output_dir") or "")).name
         if folder in complete:
             row["link"] = f"{link_prefix}{folder}.html"
         rows.append(row)
     return rows
+
+
+def _integrity_counts(rows: Sequence[Mapping]) -> dict[str, int]:
+    """How many episode rows were checked against their folder and how many of them do not verify."""
+    return {"checked": sum(r.get("integrity") is not None for r in rows), "unverified": sum(bool(r.get("unverified")) for r in rows)}
+
+
+def _controller_integrity(directory: pathlib.Path, entries: Sequence[Mapping]) -> tuple[dict[str, tuple[str, str | None]], dict[str, int]]:
+    """controller -> (its robustness row's integrity cell, the reasons), and the counts over every episode."""
+    per: dict[str, list[tuple[str | None, str | None]]] = {}
+    for entry, mark in zip(entries, episode_integrity(directory, entries), strict=True):
+        per.setdefault(str(entry.get("controller")), []).append(mark)
+    cells = {}
+    for controller, marks in per.items():
+        checked = [m for m in marks if m[0] is not None]
+        bad = [m for m in checked if m[0] != VERIFIES]
+        if not bad:
+            cells[controller] = (VERIFIES if checked else None, None)
+            continue
+        reasons = "; ".join(dict.fromkeys(str(reason) for _, reason in bad))
+        cells[controller] = (f"{len(bad)} of {len(checked)} episodes do not verify", reasons)
+    counts = {
+        "checked": sum(m[0] is not None for marks in per.values() for m in marks),
+        "unverified": sum(m[0] not in (None, VERIFIES) for marks in per.values() for m in marks),
+    }
+    return cells, counts
 
 
 def _episode_table(title: str, rows: list[dict], command: object) -> dict:
@@ -97,6 +183,7 @@ def _episode_table(title: str, rows: list[dict], command: object) -> dict:
         "rows": rows,
         "sort": {"key": "scenario", "descending": False},
         "command": command,
+        "integrity": _integrity_counts(rows),
     }
 
 
@@ -111,7 +198,15 @@ def leaderboard_data(directory: pathlib.Path) -> dict:
     if (directory / "robustness.json").is_file():
         data = _load(directory / "robustness.json")
         board = data.get("controllers") or {}
-        rows = [{key: entry.get(key) for key, _, _ in _ROBUSTNESS_COLUMNS} for entry in board.values()]
+        entries = results_table(directory)[1]["episodes"] if (directory / "sweep.json").is_file() else []
+        cells, counts = _controller_integrity(directory, entries)
+        rows = []
+        for name, entry in board.items():
+            row = {key: entry.get(key) for key, _, _ in _ROBUSTNESS_COLUMNS}
+            row["integrity"], reason = cells.get(str(entry.get("controller", name)), (None, None))
+            if reason:
+                row["unverified"], row["titles"] = True, {"integrity": reason}
+            rows.append(row)
         rows.sort(key=lambda r: (-(r["overall"] or 0.0), str(r["controller"])))
         columns = [
             c
@@ -126,6 +221,7 @@ def leaderboard_data(directory: pathlib.Path) -> dict:
             "rows": rows,
             "sort": {"key": "overall", "descending": True},
             "command": data.get("command"),
+            "integrity": counts,
         }
         if (directory / "sweep.json").is_file():
             result["episodes_page"] = f"{EPISODE_PAGES}/index.html"
@@ -142,14 +238,23 @@ def leaderboard_data(directory: pathlib.Path) -> dict:
     return _episode_table(f"{name.split('.')[0].title()}: {len(rows)} episodes", rows, data.get("command"))
 
 
-def render_html(data: Mapping) -> str:
-    """The self-contained page for :func:`leaderboard_data`'s ``data``."""
-    command_line = f"<p>Made by <code>{escape(data['command'])}</code></p>" if data.get("command") else ""
+def render_html(data: Mapping, results: pathlib.Path | None = None) -> str:
+    """The self-contained page for :func:`leaderboard_data`'s ``data``: the integrity line, the command
+    that made the folder (paths inside the results folder ``results`` relative to it), the table."""
+    command_line = ""
+    if data.get("command"):
+        shown = shown_command(str(data["command"]), results) if results is not None else str(data["command"])
+        where = (
+            f" (paths relative to the results folder <code>{escape(results.name)}</code>)" if results is not None and shown != data["command"] else ""
+        )
+        command_line = f"<p>Made by <code>{escape(shown)}</code>{where}</p>"
     episodes = (
         f'<p><a id="episodes-link" href="{escape(data["episodes_page"])}">Every episode</a> (a page each)</p>' if data.get("episodes_page") else ""
     )
     up = f'<p><a href="{escape(data["up"])}">&larr; back</a></p>' if data.get("up") else ""
-    return page(data["title"], f"{up}<h1>{escape(data['title'])}</h1>\n{command_line}\n{episodes}\n{table_section(data)}")
+    counts = data.get("integrity") or {}
+    summary = integrity_summary(counts.get("unverified", 0), counts.get("checked", 0))
+    return page(data["title"], f"{up}<h1>{escape(data['title'])}</h1>\n{summary}\n{command_line}\n{episodes}\n{table_section(data)}")
 
 
 def write_leaderboard(directory: pathlib.Path, *, draw: bool = True) -> pathlib.Path:
@@ -166,11 +271,11 @@ def write_leaderboard(directory: pathlib.Path, *, draw: bool = True) -> pathlib.
         rows = episode_rows(directory, entries, "")
         listing = _episode_table(f"{data['title']}: every episode", rows, tables[1].get("command"))
         listing["up"] = "../index.html"
-        text = render_html(listing)
+        text = render_html(listing, directory)
         write_atomic(directory / EPISODE_PAGES / "index.html", lambda temp: temp.write_text(text, encoding="utf-8"))
     write_json_atomic(directory / "leaderboard.json", data)
     index = directory / "index.html"
-    text = render_html(data)
+    text = render_html(data, directory)
     write_atomic(index, lambda temp: temp.write_text(text, encoding="utf-8"))
     return index
 
