@@ -82,6 +82,11 @@ def run_study(task: str, controller: str, work: pathlib.Path, workers: int) -> d
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(command)}: exit {done.returncode}")
     result = json.loads((out / "robustness.json").read_text())
+    timed_out = sum(entry.get("worker_timeouts", 0) for entry in result["controllers"].values())
+    if timed_out:  # a timeout measures this machine's speed, not the controller: no board entry (run again to retry them)
+        raise SystemExit(
+            f"{' '.join(command)}: {timed_out} episode(s) ended as worker_timeout (machine-dependent); run it again before it enters the board"
+        )
     result["leaderboard_command"] = " ".join(command).replace(str(work), "DIR")
     result["leaderboard_wall_time_s"] = result["wall_time_s"]  # the study's own clock (robustness.json)
     from furuta_bench.execution.results import folder_numeric_environments

@@ -9,6 +9,7 @@ its episode ends with ``controller_fault`` while version 1's completes.
 import json
 import os
 import pathlib
+import re
 import shlex
 import shutil
 
@@ -19,6 +20,7 @@ from furuta_bench.core.errors import ConfigError
 from furuta_bench.execution.perturb_option import parse_perturbation, with_perturbation
 from furuta_bench.execution.suite import prepare_episode, run_episode, run_suite
 from furuta_bench.execution.sweeps import SweepDefinition, build_episodes, parse_grid, run_sweep
+from furuta_bench.execution.sweeps.work import perturbed_factory
 from furuta_bench.reporting.compare import compare_folders, default_out, metric_differences, write_comparison
 from furuta_bench.reporting.episodes import deterministic_metrics, reproduction, saved_episodes
 from furuta_bench.reporting.leaderboard import build_parser, command, write_leaderboard
@@ -51,6 +53,7 @@ def make(context):
     return GivesUp(resolve_controller("lqr").factory(context))
 '''
 SHORT = {"duration": 2.0, "success.final_window": 0.5}
+TINY = {"duration": 0.3, "success.final_window": 0.1}
 
 
 def image_widths(page, selector):
@@ -211,11 +214,12 @@ def test_run_perturb_builds_the_robustness_episode_exactly(robustness_dir, tmp_p
     scenario = get_scenario(episode.metrics["scenario"]).with_settings(made.settings)
     base, spec = prepare_episode(scenario, "lqr", episode.metrics["seed"], options={}, settings=made.settings)
     items = [f"{k}={v!r}" for k, v in episode.metrics["perturbation"].items()]
-    again, factory = with_perturbation(base, spec.factory, items)
+    again = with_perturbation(base, items)
     assert again.key == episode.metrics["key"] and again.directory_name == episode.name
-    metrics = run_episode(again, tmp_path, plot=False, factory=factory)
+    metrics = run_episode(again, tmp_path, plot=False, factory=perturbed_factory(spec.factory, again.perturbation, again.seed))
     assert deterministic_metrics(metrics) == deterministic_metrics(episode.metrics)
-    assert with_perturbation(base, spec.factory, []) == (base, spec.factory)
+    nominal = with_perturbation(base, [])
+    assert nominal.perturbation.nominal and (nominal.key, nominal.directory_name) == (base.key, base.directory_name)
     for bad, message in (("k_resp=1", "KEY one of"), ("actuator_response=fast", "not a number"), ("actuator_response=3", r"\(0, 2\]")):
         with pytest.raises(ConfigError, match=message):
             parse_perturbation([bad])
@@ -250,7 +254,9 @@ def test_a_suite_episode_page_links_its_rerun_recording(tmp_path, browse):
 
     (text, href, widths), problems = browse(tmp_path / "episodes" / f"{episode.name}.html", actions)
     assert problems == [] and widths[0] > 0  # the suite saved plot.png; the page shows it
-    assert shlex.split(text)[1:] == [str(recording.resolve())] and shlex.split(text)[0].endswith("rerun")
+    # the command names the recording relative to the results folder (no local path on the page)
+    assert shlex.split(text)[1:] == [f"{episode.name}/run.rrd"] and shlex.split(text)[0].endswith("rerun")
+    assert (tmp_path / shlex.split(text)[1]).resolve() == recording.resolve()
     assert (tmp_path / "episodes" / href).resolve() == recording.resolve()
 
 
@@ -389,3 +395,110 @@ def test_bad_folders_are_one_line_and_exit_2(folders, tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err, argv
     assert sorted(os.listdir(tmp_path)) == ["empty"] and os.listdir(empty) == []  # nothing was written
+
+
+TABLE_DATA = re.compile(r'<script id="table-data" type="application/json">(.*?)</script>', re.S)
+
+
+def test_a_row_that_does_not_verify_is_marked_visibly_in_the_browser(tmp_path, browse):
+    """A flipped ``success`` in one metrics.json (tests/test_report_integrity.py has every tampering):
+    the rendered table highlights that row, its Integrity cell says so with the reason as tooltip,
+    and the line above the table counts it."""
+    run_suite([("qube/balance-v1", "lqr"), ("qube/balance-v1", "pid")], tmp_path, settings=TINY, rerun=False, videos="none", progress=None)
+    (lqr,) = [e for e in saved_episodes(tmp_path) if e.metrics["controller"] == "lqr"]
+    (lqr.folder / "metrics.json").write_text(json.dumps({**lqr.metrics, "success": not lqr.metrics["success"]}))
+    index = write_leaderboard(tmp_path, draw=False)
+
+    def actions(page):
+        marked = page.locator("#board tbody tr.unverified")
+        cell = marked.locator("td[data-key=integrity]")
+        return {
+            "rows": page.locator("#board tbody tr").count(),
+            "marked": marked.count(),
+            "controller": marked.locator("td[data-key=controller]").inner_text(),
+            "text": cell.inner_text(),
+            "title": cell.get_attribute("title"),
+            "visible": cell.is_visible(),
+            "colour": cell.evaluate("c => getComputedStyle(c).color"),
+            "background": cell.evaluate("c => getComputedStyle(c).backgroundColor"),
+            "others": page.locator("#board tbody tr:not(.unverified) td[data-key=integrity]").all_inner_texts(),
+            "summary": page.inner_text("#integrity-summary"),
+        }
+
+    seen, problems = browse(index, actions)
+    assert problems == [] and seen["rows"] == 2 and seen["marked"] == 1 and seen["controller"] == "lqr"
+    assert seen["text"] == "does not verify" and seen["visible"] and "metrics.json does not match" in seen["title"]
+    assert seen["colour"] == "rgb(160, 0, 0)" and seen["background"] == "rgb(253, 226, 226)"
+    assert seen["others"] == ["verifies"]
+    assert seen["summary"].startswith("1 of 2 episodes do not verify") and "not deliberate forgery" in seen["summary"]
+
+
+def test_script_like_strings_in_the_data_do_not_blank_the_table(tmp_path, browse):
+    """A controller file whose path holds ``<!--<script>`` and ``</script>`` (the folders ``<!--<script>``,
+    ``<`` and ``script>``), run by the real CLI into an ``--out`` below it: the embedded JSON is escaped,
+    so the browser draws every row and shows the strings as they are."""
+    weird = tmp_path / "<!--<script>" / "<" / "script>"
+    weird.mkdir(parents=True)
+    (weird / "mine.py").write_text(VERSION_1)
+    spec = f"{weird / 'mine.py'}:make"
+    assert "<!--<script>/</script>/mine.py" in spec
+    out = weird / "out"
+    argv = ["sweep", "--plant", "qube", "--scenario", "balance-v1", "--controller", "lqr", "--controller", spec]
+    assert cli.main([*argv, "--grid", "mp=0.024,0.026", "--set", "duration=0.3", "--executor", "serial", "--out", str(out)]) == 0
+    index = write_leaderboard(out, draw=False)
+    (embedded,) = TABLE_DATA.findall(index.read_text())
+    assert "<!--<script" not in embedded and "</script" not in embedded and "<" not in embedded and ">" not in embedded
+    assert sorted(r["controller"] for r in json.loads(embedded)["rows"]) == sorted(["lqr", "lqr", spec, spec])  # parses back
+
+    def actions(page):
+        return page.locator("#board tbody tr").count(), page.locator("#board tbody td[data-key=controller]").all_inner_texts()
+
+    (rows, controllers), problems = browse(index, actions)
+    assert problems == [] and rows == 4 and sorted(controllers) == sorted(["lqr", "lqr", spec, spec])
+    copy = pathlib.Path(shutil.copytree(out, tmp_path / "again", ignore=shutil.ignore_patterns("episodes", "index.html", "leaderboard.json")))
+    compared = write_comparison(out, copy, tmp_path / "cmp", overlays=0)
+    (embedded,) = TABLE_DATA.findall(compared.read_text())
+    assert "<" not in embedded and sorted(r["controller"] for r in json.loads(embedded)["rows"]) == sorted(["lqr", "lqr", spec, spec])
+    (rows, controllers), problems = browse(compared, actions)
+    assert problems == [] and rows == 4 and sorted(controllers) == sorted(["lqr", "lqr", spec, spec])
+
+
+def test_pages_name_no_local_path_inside_the_results_folder(tmp_path, browse):
+    """A sweep run by the CLI with an absolute ``--out`` and rerun recordings: the index's "Made by" command,
+    every episode page's rerun command and every link name paths inside the folder relative to it, so no
+    page holds the folder's absolute path; the comparison page links both folders relatively."""
+    out = (tmp_path / "results").resolve()
+    argv = ["sweep", "--plant", "qube", "--scenario", "balance-v1", "--controller", "lqr", "--grid", "mp=0.024,0.026"]
+    assert cli.main([*argv, "--set", "duration=0.3", "--executor", "serial", "--rerun", "--out", str(out)]) == 0
+    index = write_leaderboard(out, draw=False)
+    pages = [index, *sorted((out / "episodes").glob("*.html"))]
+    assert len(pages) == 3
+    for page_path in pages:
+        assert str(tmp_path) not in page_path.read_text(), page_path
+    made_by = re.search(r"Made by <code>(.*?)</code>", index.read_text()).group(1)
+    assert made_by.endswith("--rerun --out .")
+    for episode in saved_episodes(out):
+        text = (out / "episodes" / f"{episode.name}.html").read_text()
+        (rerun,) = re.findall(r'<pre id="rerun-command">(.*?)</pre>', text)
+        assert shlex.split(rerun)[1] == f"{episode.name}/run.rrd" and (out / shlex.split(rerun)[1]).is_file()
+    copy = pathlib.Path(shutil.copytree(out, tmp_path / "copy"))
+    compared = write_comparison(out, copy, tmp_path / "cmp", overlays=0)
+    assert str(tmp_path) not in compared.read_text()
+
+    def actions(page):
+        hrefs = page.eval_on_selector_all("a", "links => links.map(a => a.getAttribute('href'))")
+        page.locator("a", has_text="../results").click()
+        return hrefs, page.url
+
+    (hrefs, landed), problems = browse(compared, actions)
+    assert problems == [] and hrefs and not any(h.startswith(("/", "file:")) for h in hrefs)
+    assert landed == index.as_uri()
+
+
+def test_embedded_json_escapes_every_character_the_html_parser_could_act_on():
+    from furuta_bench.reporting.html import embedded_json
+
+    data = {"name": "a <!--<script> & </script> \u2028\u2029 b", "<key>": ["-->"]}
+    text = embedded_json(data)
+    assert not any(c in text for c in "<>&\u2028\u2029") and "\\u003c!--\\u003cscript\\u003e" in text
+    assert json.loads(text) == data

@@ -37,19 +37,31 @@ def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/runs"), help="output directory")
     parser.add_argument("--video", action="store_true", help="also render an MP4 (needs EGL or OSMesa)")
     parser.add_argument("--rerun", action="store_true", help="also write a rerun recording (.rrd)")
-    from furuta_bench.execution.arguments import add_break_lock_argument
+    from furuta_bench.execution.arguments import add_break_lock_argument, add_time_limit_argument
     from furuta_bench.execution.perturb_option import PERTURB_HELP
 
     parser.add_argument("--perturb", action="append", default=[], metavar="KEY=VALUE", help=PERTURB_HELP)
     add_break_lock_argument(parser)
+    add_time_limit_argument(parser)
     return parser
 
 
 def command(args: argparse.Namespace) -> int:
-    """Run one episode and write its folder; exit 0 if it met its success criteria, 1 if not."""
+    """Run one episode and write its folder; exit 0 if it met its success criteria, 1 if not.
+
+    A registered controller runs in this process; a controller file or module is never imported
+    here: it is learned in a child process (its options checked there) and its episode runs in a
+    worker process, which this one waits for under the episode's wall-time limit. So a contestant
+    that exits, kills its process or never returns gives a ``worker_crash`` or ``worker_timeout``
+    row and exit 1, never a silent exit or a hang (:mod:`furuta_bench.core.time_limit`).
+    """
     from furuta_bench.core.io import ensure_output_dir
+    from furuta_bench.core.time_limit import check_time_limit
     from furuta_bench.execution.folder_lock import folder_lock
-    from furuta_bench.execution.suite import markdown_table, prepare_episode, run_episode
+    from furuta_bench.execution.suite import markdown_table, prepare_episode
+    from furuta_bench.execution.sweeps.engine import outcome_metrics
+    from furuta_bench.execution.sweeps.executors import run_tasks
+    from furuta_bench.execution.sweeps.work import Task
     from furuta_bench.sim.scenarios import get_scenario
 
     if len(args.controller) != 1:
@@ -67,15 +79,24 @@ def command(args: argparse.Namespace) -> int:
         from furuta_bench.outputs.recording import require_rerun
 
         require_rerun()
+    time_limit = check_time_limit(args.episode_time_limit)
     episode, spec = prepare_episode(scenario, args.controller[0], args.seed, options=options, settings=settings)
     from furuta_bench.execution.perturb_option import with_perturbation
 
-    episode, factory = with_perturbation(episode, spec.factory, args.perturb)
+    episode = with_perturbation(episode, args.perturb)
+    task = Task(0, episode, plot=True, rerun=args.rerun, video=args.video, time_limit_s=time_limit)
     out = ensure_output_dir(args.out)  # everything is validated: only now is the disk touched
     with folder_lock(out, command=f"run {scenario.id} x {spec.name}", break_lock=args.break_lock):
-        print(f"running {scenario.id} x {spec.name} ({scenario.duration:g} s simulated) ...", file=sys.stderr, flush=True)
-        metrics = run_episode(episode, out, rerun=args.rerun, video=args.video, factory=factory, log=lambda m: print(m, file=sys.stderr, flush=True))
+        where = "" if spec.factory is not None else " in a worker process"
+        print(f"running {scenario.id} x {spec.name} ({scenario.duration:g} s simulated){where} ...", file=sys.stderr, flush=True)
+        if args.video:
+            print(f"  and rendering video.mp4 ({scenario.duration:g} s of simulation) ...", file=sys.stderr, flush=True)
+        [(_, outcome)] = run_tasks([task], "serial" if spec.factory is not None else "processes", 1)
+        metrics = outcome_metrics(out, episode, outcome)
     print(markdown_table([metrics]))
+    if "output_dir" not in metrics:  # worker_crash / worker_timeout / worker_error: no folder
+        print(f"no result: {metrics['status']}: {'; '.join(metrics['failure_reasons'])}")
+        return 1
     if metrics["failure_reasons"]:
         print("not a success: " + "; ".join(metrics["failure_reasons"]))
     print(f"\nresults in {metrics['output_dir']}/ (metrics.json, trajectory.npz/.json, plot.png)")
@@ -88,5 +109,5 @@ def command(args: argparse.Namespace) -> int:
     if "video" in outputs:
         print(f"video: {outputs['video']}")
     for name, error in metrics["output_errors"].items():
-        print(f"{name} not written: {error}", file=sys.stderr)
+        print(f"{name} skipped: {error}", file=sys.stderr)
     return 0 if metrics["success"] else 1

@@ -46,7 +46,8 @@ def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         type=int,
         default=1,
         metavar="N",
-        help="run the episodes on a local process pool of N workers (default 1: in this process); the same results and tables",
+        help="run the episodes on a local process pool of N workers (default 1: in this process, but a controller file always runs "
+        "in a worker); the same results and tables",
     )
     parser.add_argument("--no-rerun", action="store_true", help="do not write rerun recordings")
     parser.add_argument(
@@ -54,10 +55,11 @@ def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         action="store_true",
         help="also run every row from starts shifted by +-1/2 encoder count and flag the rows whose success flips (3x the episodes)",
     )
-    from furuta_bench.execution.arguments import add_break_lock_argument, add_mixed_environment_argument
+    from furuta_bench.execution.arguments import add_break_lock_argument, add_mixed_environment_argument, add_time_limit_argument
 
     add_mixed_environment_argument(parser)
     add_break_lock_argument(parser)
+    add_time_limit_argument(parser)
     return parser
 
 
@@ -83,6 +85,7 @@ def command(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             allow_mixed_env=args.allow_mixed_env,
             break_lock=args.break_lock,
+            episode_time_limit=args.episode_time_limit,
         )
     except SuiteInterrupted as stop:
         print(
@@ -111,8 +114,10 @@ def command(args: argparse.Namespace) -> int:
         print(f"The folder's tables cover all {len(everything)} complete episodes in {args.out}/ (earlier runs included{note}).")
     print(f"Table: {args.out / 'suite.md'}; all metrics: {args.out / 'suite.csv'} and {args.out / 'suite.json'}")
     print(f"Each episode's folder in {args.out}/ has metrics.json, trajectory.npz, plot.png" + ("" if args.no_rerun else " and run.rrd"))
-    for r in results:  # a worker_crash / worker_error row has no folder and no outputs: say why
-        if r.get("status") in ("worker_crash", "worker_error"):
+    from furuta_bench.execution.sweeps.engine import FAILURE_STATUSES
+
+    for r in results:  # a worker_crash / worker_error / worker_timeout row has no folder and no outputs: say why
+        if r.get("status") in FAILURE_STATUSES:
             print(f"{r['scenario']} x {r['controller']}: {r['status']}: {'; '.join(r.get('failure_reasons') or [])}", file=sys.stderr)
     recordings = [r["outputs"]["rerun"] for r in results if "rerun" in r.get("outputs", {})]
     if recordings:

@@ -86,6 +86,7 @@ def command(args: argparse.Namespace) -> int:
             extra={"command": getattr(args, "command_line", None)},
             allow_mixed_env=args.allow_mixed_env,
             break_lock=args.break_lock,
+            episode_time_limit=args.episode_time_limit,
         )
     except KeyboardInterrupt:
         print(f"sweep interrupted; the tables in {args.out} cover the finished episodes; run the same command again to resume", file=sys.stderr)

@@ -60,6 +60,7 @@ __all__ = [
     "coerce_value",
     "declared_bounds",
     "input_file_digests",
+    "input_file_defaults",
     "has_input_files",
     "describe_settings",
     "format_options",
@@ -394,6 +395,13 @@ def has_input_files(settings_type) -> bool:
     """Whether a settings dataclass declares an :class:`InputFile` field (``X`` or ``X | None``)."""
     fields, hints = _fields_and_types(settings_type)
     return any(_is_optional(hints[f.name])[1] is InputFile for f in fields)
+
+
+def input_file_defaults(settings_type) -> dict[str, str | None]:
+    """``{field: default}`` for every :class:`InputFile` field of a settings dataclass (``X`` or ``X | None``)."""
+    fields, hints = _fields_and_types(settings_type)
+    defaults = settings_type()
+    return {f.name: getattr(defaults, f.name) for f in fields if _is_optional(hints[f.name])[1] is InputFile}
 
 
 def input_file_digests(settings) -> dict[str, str]:

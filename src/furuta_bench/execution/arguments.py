@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["add_executor_arguments", "add_mixed_environment_argument"]
+__all__ = ["add_executor_arguments", "add_mixed_environment_argument", "add_break_lock_argument", "add_time_limit_argument"]
 
 
 def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
@@ -20,6 +20,19 @@ def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--address", default=None, help="a running dask scheduler (tcp://HOST:PORT) or ray cluster (HOST:PORT)")
     add_mixed_environment_argument(parser)
     add_break_lock_argument(parser)
+    add_time_limit_argument(parser)
+
+
+def add_time_limit_argument(parser: argparse.ArgumentParser) -> None:
+    """``--episode-time-limit SECONDS`` (run, suite, sweep, robustness; :mod:`furuta_bench.core.time_limit`)."""
+    parser.add_argument(
+        "--episode-time-limit",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="wall time an episode may take before it is stopped as worker_timeout, a machine-dependent failure "
+        "(default: 120 s + 50 x its simulated duration)",
+    )
 
 
 def add_break_lock_argument(parser: argparse.ArgumentParser) -> None:

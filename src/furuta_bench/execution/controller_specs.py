@@ -8,10 +8,11 @@ that one; ``--controller my_package.module:my_lqr`` does the same for an importa
 decorator), or a decorated function or class registered under one name. The source file's sha256
 is part of the run's identity, so editing the file never resumes stale results.
 
-:func:`resolve_controller` imports the file or module in this process: the run executes the
-contestant here for now (running contestants in a process of their own is a separate issue).
-What only needs the declarations (``furuta-bench list --controller FILE.py``) learns them in a
-child process instead: :mod:`furuta_bench.execution.declarations`.
+:func:`resolve_controller` imports the file or module in this process: what a worker does
+before it runs an episode. The commands' client never does: it learns what a file or module
+declares, and checks the options it is given, in a child process
+(:func:`furuta_bench.execution.declarations.learn_controller`), and its episodes run in worker
+processes.
 """
 
 from __future__ import annotations
@@ -23,22 +24,63 @@ import importlib.util
 import pathlib
 import sys
 import types
+from collections.abc import Mapping
 
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.execution.registry import controller_names, factory_of, load_controller
-from furuta_bench.interfaces import ControllerFactory, RegisteredController, declared_controllers, supports_of
+from furuta_bench.interfaces import ControllerFactory, RegisteredController, Supports, declared_controllers, supports_of
 
-__all__ = ["ControllerSpec", "resolve_controller", "check_supports", "import_controller_source", "module_declarations", "controller_in"]
+__all__ = [
+    "ControllerFacts",
+    "ControllerSpec",
+    "resolve_controller",
+    "check_supports",
+    "import_controller_source",
+    "module_declarations",
+    "controller_in",
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerFacts:
+    """What the client knows of a controller it has not imported (learned in a child process,
+    :func:`furuta_bench.execution.declarations.learn_controller`)."""
+
+    supports: Supports
+    option_names: frozenset[str] | None
+    """The options its settings declare, None when it declares no settings (its factory checks them)."""
+    input_files: Mapping[str, str | None]
+    """Its ``InputFile`` options and their defaults (the files whose bytes enter the run key)."""
 
 
 @dataclasses.dataclass(frozen=True)
 class ControllerSpec:
-    """A resolved controller: the name results are filed under, its factory, and its source's hash."""
+    """A resolved controller: the name results are filed under, its factory, and its source's hash.
+
+    ``factory`` is None for a contestant the client has not imported (a file or module, whose
+    declarations were learned in a child process: ``facts``); it is built only where it runs.
+    """
 
     name: str
-    factory: ControllerFactory
+    factory: ControllerFactory | None
     source_sha256: str | None = None
     """sha256 of the file the factory came from (own files and modules), None for registered controllers."""
+    facts: ControllerFacts | None = None
+
+    @property
+    def supports(self) -> Supports:
+        """The devices and tasks it declares."""
+        return self.facts.supports if self.facts is not None else supports_of(self.factory)
+
+    @property
+    def option_names(self) -> frozenset[str] | None:
+        """The option names its settings declare, or None when it declares no settings."""
+        if self.facts is not None:
+            return self.facts.option_names
+        settings_type = getattr(self.factory, "settings_type", None)
+        if settings_type is None or not dataclasses.is_dataclass(settings_type):
+            return None
+        return frozenset(f.name for f in dataclasses.fields(settings_type))
 
 
 def _sha256(path: pathlib.Path) -> str:
@@ -157,6 +199,6 @@ def check_supports(spec: ControllerSpec, device: str) -> None:
     Raises:
         ConfigError: the device is not one the controller supports (the message lists them).
     """
-    supports = supports_of(spec.factory)
+    supports = spec.supports
     if not supports.accepts_device(device):
         raise ConfigError(f"controller {spec.name}: written for device(s) {', '.join(supports.devices)}, not {device}")

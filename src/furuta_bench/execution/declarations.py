@@ -8,32 +8,52 @@ the file, writes no ``__pycache__`` beside it, and replies with JSON on its own 
 file's prints go to stderr). A file whose top level raises, exits (``sys.exit``, ``os._exit``),
 hangs past the timeout or leaves no readable reply is a one-line ConfigError naming it.
 
-Running an episode still imports the contestant in the judge's process
-(:func:`~furuta_bench.execution.controller_specs.resolve_controller`); moving that out of
-process is a separate issue.
+A run's client learns a contestant the same way (:func:`learn_controller`): the child imports
+the file or module, reports what it declares (supports, options, ``InputFile`` options) and its
+source's sha256, then builds the factory once per check the client sends (a scenario and the
+options of the command) and reports any ``ConfigError`` (a bad option is refused before anything
+is written). A factory that raises something else, exits, kills the child or hangs is not the
+client's business: the episode is run in a worker process, where it is that episode's result
+(a ``controller_fault``, ``worker_crash`` or ``worker_timeout``), and the other episodes go on.
 """
 
 from __future__ import annotations
 
+import base64
 import dataclasses
 import json
 import os
+import pickle
 import signal
 import subprocess
 import sys
-from collections.abc import Mapping
+import time
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from furuta_bench.core.errors import ConfigError
-from furuta_bench.core.options import OptionInfo, describe_settings
+from furuta_bench.core.options import OptionInfo, describe_settings, input_file_defaults
 from furuta_bench.execution.controller_specs import controller_in, import_controller_source, module_declarations, resolve_controller
 from furuta_bench.execution.registry import controller_names
 from furuta_bench.interfaces import RegisteredController, Supports, supports_of
 
-__all__ = ["DEFAULT_TIMEOUT", "Declaration", "declaration_of", "file_declarations", "controller_declarations", "main"]
+__all__ = [
+    "DEFAULT_TIMEOUT",
+    "CHECK_TIMEOUT",
+    "Declaration",
+    "declaration_of",
+    "file_declarations",
+    "controller_declarations",
+    "is_contestant_source",
+    "learn_controller",
+    "main",
+]
 
 DEFAULT_TIMEOUT = 30.0
 """Seconds the child may take to import the file (numpy, scipy, CasADi cold on a slow machine: a few)."""
+CHECK_TIMEOUT = 10.0
+"""Seconds :func:`learn_controller`'s child may take for its checks once the file is imported;
+checks not done by then are left to the worker that runs the episode (never a refusal)."""
 _MAX_TEXT = 300
 
 
@@ -114,8 +134,8 @@ def _last_line(text: str) -> str:
     return f"; its last words: {_one_line(lines[-1])!r}" if lines else ""
 
 
-def _kill(process: subprocess.Popen) -> None:
-    """End the child and anything it started (its own session), then reap it."""
+def _kill(process: subprocess.Popen) -> tuple[str, str]:
+    """End the child and anything it started (its own session), reap it, and return what it wrote."""
     try:
         if hasattr(os, "killpg"):
             os.killpg(process.pid, signal.SIGKILL)
@@ -123,14 +143,13 @@ def _kill(process: subprocess.Popen) -> None:
             process.kill()
     except ProcessLookupError:
         pass
-    process.communicate()
+    return process.communicate()
 
 
-def _ask_child(source: str, name: str | None, what: str, timeout: float) -> list[Declaration]:
-    request = json.dumps({"source": source, "name": name, "sys_path": list(sys.path)})
+def _start_child():
     environment = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     command = [sys.executable, "-P", "-m", "furuta_bench.execution.declarations"]
-    process = subprocess.Popen(
+    return subprocess.Popen(
         command,
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
@@ -141,6 +160,11 @@ def _ask_child(source: str, name: str | None, what: str, timeout: float) -> list
         env=environment,
         start_new_session=True,
     )
+
+
+def _ask_child(source: str, name: str | None, what: str, timeout: float) -> list[Declaration]:
+    request = json.dumps({"source": source, "name": name, "sys_path": list(sys.path)})
+    process = _start_child()
     try:
         reply, errors = process.communicate(request, timeout=timeout)
     except subprocess.TimeoutExpired:
@@ -200,6 +224,124 @@ def controller_declarations(spec: str, *, timeout: float = DEFAULT_TIMEOUT) -> l
     return _ask_child(source, name, spec, timeout)
 
 
+def is_contestant_source(spec: str) -> bool:
+    """Whether ``spec`` names a file or module (``FILE.py[:NAME]``, ``MODULE:NAME``) rather than a
+    registered controller: code the client learns in a child process and runs only in workers."""
+    return isinstance(spec, str) and spec not in controller_names() and (spec.endswith(".py") or ":" in spec)
+
+
+def _learning_replies(request: str, timeout: float) -> tuple[list[Any], str, bool, int | None]:
+    """Send ``request`` to a new child and read its reply lines: the first within ``timeout``
+    seconds (the import), the others within :data:`CHECK_TIMEOUT` more (the checks); then the
+    child is ended. Returns ``(decoded lines, its stderr's last lines, whether the first line never
+    came in time, its exit code)``."""
+    import queue
+    import threading
+
+    process = _start_child()
+    received: queue.Queue = queue.Queue()
+    errors: list[str] = []
+
+    def read() -> None:
+        for line in process.stdout:
+            received.put(line)
+        received.put(None)
+
+    def read_errors() -> None:  # the file's own prints: read, so a full pipe never blocks the child
+        for line in process.stderr:
+            errors.append(line)
+            del errors[:-20]
+
+    readers = [threading.Thread(target=read, daemon=True), threading.Thread(target=read_errors, daemon=True)]
+    for reader in readers:
+        reader.start()
+    try:
+        process.stdin.write(request)
+        process.stdin.close()
+    except OSError:  # the child is already gone: what it wrote is still read
+        pass
+    lines: list[Any] = []
+    hung = False
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            line = received.get(timeout=max(0.0, deadline - time.monotonic()))
+        except queue.Empty:
+            hung = not lines
+            break
+        if line is None:
+            break
+        try:
+            lines.append(json.loads(line))
+        except ValueError:
+            break
+        if len(lines) == 1:
+            deadline = time.monotonic() + CHECK_TIMEOUT
+    try:
+        os.killpg(process.pid, signal.SIGKILL)  # done or out of time: the child and anything it started
+    except (ProcessLookupError, PermissionError):
+        pass
+    process.wait()
+    for reader in readers:
+        reader.join(5)
+    return lines, "".join(errors), hung, process.returncode
+
+
+def learn_controller(spec: str, checks: Sequence[tuple[object, Mapping[str, object]]] = (), *, timeout: float = DEFAULT_TIMEOUT):
+    """The :class:`~furuta_bench.execution.controller_specs.ControllerSpec` a command's client uses.
+
+    A registered controller is resolved in this process (the judge's own code, or an installed
+    package's entry point); its options are checked by its caller
+    (:func:`~furuta_bench.execution.suite.prepare_episode`). A file or module is learned in a
+    child process (see the module docstring): the spec has no factory, and each
+    ``(scenario, options)`` of ``checks`` is built there once, its options first narrowed to the
+    ones the controller declares.
+
+    Raises:
+        ConfigError: one line: the file does not import or exits or hangs on import
+            (:func:`file_declarations`), it has no such controller, or a check's factory raised
+            ConfigError (the first one).
+    """
+    from furuta_bench.execution.controller_specs import ControllerFacts, ControllerSpec, resolve_controller
+
+    if not is_contestant_source(spec):
+        return resolve_controller(spec)
+    source, colon, name = spec.rpartition(":")
+    if not colon:
+        source, name = spec, None
+    elif not name.isidentifier():
+        raise ConfigError(f"--controller {spec}: {name!r} is not a Python name (expected FILE.py:NAME or MODULE:NAME)")
+    payload = base64.b64encode(pickle.dumps([(scenario, dict(options)) for scenario, options in checks])).decode("ascii")
+    request = json.dumps({"kind": "learn", "source": source, "name": name, "sys_path": list(sys.path), "checks": payload})
+    lines, errors, hung, exit_code = _learning_replies(request, timeout)
+    first = lines[0] if lines and isinstance(lines[0], dict) else None
+    reply = json.dumps(lines)
+    if first is None and hung:
+        raise ConfigError(f"--controller {spec}: importing it took longer than {timeout:g} s (does its top level wait or loop?)")
+    if first is None:
+        raise ConfigError(
+            f"--controller {spec}: the process importing it exited with code {exit_code} and no reply "
+            f"(does its top level call os._exit or kill itself?){_last_line(errors)}"
+        )
+    if "error" in first:
+        raise ConfigError(f"--controller {spec}: {_one_line(str(first['error']))}")
+    try:
+        learned = first["spec"]
+        devices = learned["supports"]["devices"]
+        facts = ControllerFacts(
+            supports=Supports(devices=None if devices is None else tuple(devices), tasks=tuple(learned["supports"]["tasks"])),
+            option_names=None if learned["option_names"] is None else frozenset(learned["option_names"]),
+            input_files=dict(learned["input_files"]),
+        )
+        digest = learned["source_sha256"]
+    except (KeyError, TypeError, ValueError):
+        raise ConfigError(f"--controller {spec}: unreadable reply from the process reading it: {_one_line(reply)[:80]!r}") from None
+    for answer in lines[1:]:
+        if isinstance(answer, dict) and answer.get("error"):
+            raise ConfigError(_one_line(str(answer["error"])))
+    return ControllerSpec(spec, None, digest, facts)
+
+
 # --- the child ---------------------------------------------------------------------------------
 
 
@@ -210,6 +352,37 @@ def _declare(source: str, name: str | None, spec: str) -> str:
     else:
         declarations = [declaration_of(name, controller_in(module, name, spec))]
     return json.dumps({"declarations": [d.to_json() for d in declarations]})
+
+
+def _learn(request: Mapping[str, Any], spec: str, reply) -> None:
+    """The child's side of :func:`learn_controller`: one line of facts, then one line per check
+    (each flushed at once: a check that kills the child leaves the lines before it)."""
+    from furuta_bench.sim.runner import controller_context
+
+    resolved = resolve_controller(spec)
+    factory = resolved.factory
+    settings_type = getattr(factory, "settings_type", None)
+    option_names = None if resolved.option_names is None else sorted(resolved.option_names)
+    input_files = input_file_defaults(settings_type) if settings_type is not None and dataclasses.is_dataclass(settings_type) else {}
+    supports = resolved.supports
+    devices = None if supports.devices is None else list(supports.devices)
+    facts = {"supports": {"devices": devices, "tasks": list(supports.tasks)}, "option_names": option_names, "input_files": input_files}
+    _send(reply, {"spec": {**facts, "source_sha256": resolved.source_sha256}})
+    for index, (scenario, options) in enumerate(pickle.loads(base64.b64decode(request["checks"]))):
+        mine = dict(options) if option_names is None else {k: v for k, v in options.items() if k in option_names}
+        error = None
+        try:
+            factory(controller_context(scenario, mine, spec))
+        except ConfigError as refused:
+            error = str(refused)
+        except BaseException:  # noqa: BLE001  (found again, as the episode's own result, where it runs)
+            pass
+        _send(reply, {"check": index, "error": error})
+
+
+def _send(reply, answer: Mapping[str, Any]) -> None:
+    reply.write(json.dumps(answer) + "\n")
+    reply.flush()
 
 
 def _error_text(error: BaseException, spec: str) -> str:
@@ -232,15 +405,20 @@ def main() -> None:
     reply = os.fdopen(os.dup(1), "w", encoding="utf-8")
     os.dup2(2, 1)
     spec = "?"
+    answer = None
     try:
         request = json.loads(sys.stdin.read())
         source, name = request["source"], request["name"]
         spec = source if name is None else f"{source}:{name}"
         sys.path[:] = request["sys_path"]
-        answer = _declare(source, name, spec)
+        if request.get("kind") == "learn":
+            _learn(request, spec, reply)
+        else:
+            answer = _declare(source, name, spec)
     except BaseException as error:  # noqa: BLE001  (the user's file: SystemExit and KeyboardInterrupt too, reported in one line)
         answer = json.dumps({"error": _error_text(error, spec)})
-    reply.write(answer)
+    if answer is not None:
+        reply.write(answer)
     reply.flush()
     for stream in (sys.stdout, sys.stderr):
         try:

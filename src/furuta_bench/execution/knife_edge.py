@@ -31,15 +31,16 @@ def shifted_scenario(scenario, offset: float):
     return dataclasses.replace(scenario, initial_state=tuple(state))
 
 
-_NOT_RERUN = ("worker_crash", "worker_error")
+_NOT_RERUN = ("worker_crash", "worker_error", "worker_timeout")
 
 
 def knife_edge_verdicts(rows: Sequence[Mapping], default_seed: int = 0, offsets: Sequence[float] = OFFSETS) -> dict[str, str]:
     """For each finished suite row (its metrics, with ``key``, ``scenario``, ``controller``, ``settings``,
     ``controller_options``, ``success``): ``"flips at +-1/2 count"`` when a shifted start changes its
     success, else ``"-"``; keyed by the row's key. A shifted episode that cannot run is a flip; a row whose
-    worker crashed is not run again here (its controller may end the process)."""
+    worker crashed or timed out is not run again here (its controller may end or hang the process)."""
     from furuta_bench.execution.controller_specs import resolve_controller
+    from furuta_bench.execution.declarations import is_contestant_source
     from furuta_bench.sim.metrics import episode_metrics
     from furuta_bench.sim.runner import run
     from furuta_bench.sim.scenarios import get_scenario
@@ -52,20 +53,39 @@ def knife_edge_verdicts(rows: Sequence[Mapping], default_seed: int = 0, offsets:
         seed = int(row["seed"]) if row.get("seed") is not None else default_seed
         scenario = get_scenario(row["scenario"]).with_settings(dict(row.get("settings") or {}))
         flipped = []
+        options = dict(row.get("controller_options") or {})
         for offset in offsets:
             try:
                 shifted = shifted_scenario(scenario, offset)
-                trajectory = run(
-                    shifted,
-                    resolve_controller(row["controller"]).factory,
-                    seed,
-                    controller_name=row["controller"],
-                    controller_options=dict(row.get("controller_options") or {}) or None,
-                )
-                met = bool(episode_metrics(trajectory, shifted)["success"])
+                if is_contestant_source(row["controller"]):  # never imported here: run in a worker process
+                    met = _success_in_worker(shifted, row["controller"], seed, options, row.get("source_sha256"))
+                else:
+                    trajectory = run(
+                        shifted,
+                        resolve_controller(row["controller"]).factory,
+                        seed,
+                        controller_name=row["controller"],
+                        controller_options=options or None,
+                    )
+                    met = bool(episode_metrics(trajectory, shifted)["success"])
             except Exception:  # noqa: BLE001 - a shifted start that cannot even run is not the same verdict
                 met = not row["success"]
             if met != bool(row["success"]):
                 flipped.append(f"{offset:+.2e} rad")
         verdicts[row["key"]] = f"flips at {', '.join(flipped)}" if flipped else "-"
     return verdicts
+
+
+def _success_in_worker(scenario, controller: str, seed: int, options: Mapping, source_sha256: str | None) -> bool:
+    """Whether a controller file's or module's episode on ``scenario`` succeeds, run in a worker process
+    (as the suite runs it); a crash, a timeout or a worker error is a failure."""
+    import json
+
+    from furuta_bench.execution.sweeps.executors import run_tasks
+    from furuta_bench.execution.sweeps.work import Outcome, SweepEpisode, Task
+
+    episode = SweepEpisode(scenario, controller, seed, dict(options), {}, source_sha256)
+    [(_, outcome)] = run_tasks([Task(0, episode)], "processes", 1)
+    if not isinstance(outcome, Outcome) or outcome.files is None:
+        return False
+    return bool(json.loads(outcome.files["metrics.json"])["success"])

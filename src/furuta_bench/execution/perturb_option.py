@@ -4,8 +4,8 @@ A robustness study's noise and actuator-response episodes perturb the signals ar
 controller (:class:`furuta_bench.execution.sweeps.work.SignalPerturbation`: ``velocity_noise_std`` in rad/s
 on the measured velocities, ``voltage_noise_std`` in V on the command, ``actuator_response`` the
 first-order gain ``k_resp``), which no ``--set`` key expresses. With this option ``run`` builds the
-same :class:`~furuta_bench.execution.sweeps.work.SweepEpisode` (so the same key and folder name) and the same
-wrapped controller factory as the study's workers, so the reproducing command of such an episode
+same :class:`~furuta_bench.execution.sweeps.work.SweepEpisode` (so the same key and folder name),
+run as the study's workers run it, so the reproducing command of such an episode
 (:func:`furuta_bench.reporting.episodes.reproduction`) runs it exactly.
 """
 
@@ -44,14 +44,13 @@ def parse_perturbation(items: Sequence[str]):
     return SignalPerturbation(**values)
 
 
-def with_perturbation(episode, factory, items: Sequence[str]):
-    """``(episode, factory)`` for ``run --perturb ITEMS``: unchanged without items, else the study's
-    ``SweepEpisode`` (its key holds the perturbation) and the perturbed factory."""
-    perturbation = parse_perturbation(items)
-    if perturbation.nominal:
-        return episode, factory
+def with_perturbation(episode, items: Sequence[str]):
+    """The ``SweepEpisode`` of ``run --perturb ITEMS``: the study's episode with that perturbation (its
+    key holds it; the worker wraps the controller, :func:`~furuta_bench.execution.sweeps.work.perturbed_factory`),
+    or without items the nominal one (the same key and folder as ``episode``)."""
     from furuta_bench.execution.suite import Episode
-    from furuta_bench.execution.sweeps.work import SweepEpisode, perturbed_factory
+    from furuta_bench.execution.sweeps.work import SweepEpisode
 
+    perturbation = parse_perturbation(items)
     fields = {f.name: getattr(episode, f.name) for f in dataclasses.fields(Episode)}
-    return SweepEpisode(**fields, perturbation=perturbation), perturbed_factory(factory, perturbation, episode.seed)
+    return SweepEpisode(**fields, perturbation=perturbation)

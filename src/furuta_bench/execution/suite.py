@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import functools
+import hashlib
 import io
 import json
 import pathlib
@@ -28,7 +29,9 @@ from furuta_bench.core.frozen import FrozenMap
 from furuta_bench.core.interrupts import watch_sigint
 from furuta_bench.core.io import ensure_output_dir, write_atomic, write_json_atomic
 from furuta_bench.core.options import has_input_files, input_file_digests, settings_from_options
+from furuta_bench.core.time_limit import check_time_limit
 from furuta_bench.execution.controller_specs import ControllerSpec, check_supports, resolve_controller
+from furuta_bench.execution.declarations import learn_controller
 from furuta_bench.execution.folder_lock import folder_lock
 from furuta_bench.execution.results import (
     SCHEMA_VERSION,
@@ -149,21 +152,23 @@ def _settings_text(settings: Mapping[str, object]) -> str:
     return " ".join(f"{k}={v}" for k, v in sorted(settings.items())) or "-"
 
 
-def _declared_options(factory) -> set[str] | None:
-    """The option names a factory declares through its ``settings_type``, or None if it declares none."""
-    settings_type = getattr(factory, "settings_type", None)
-    if settings_type is None or not dataclasses.is_dataclass(settings_type):
-        return None
-    return {f.name for f in dataclasses.fields(settings_type)}
-
-
 def input_digests(spec: ControllerSpec, scenario: Scenario, options: Mapping[str, object]) -> dict[str, str]:
     """The sha256 of every file the controller's ``InputFile`` options name, by option ({} when its
     settings declare none); a bad option is the ConfigError its declaration words."""
+    merged = controller_options(scenario, options, spec.name)
+    if spec.factory is None:  # learned in a child process: its InputFile options and their defaults
+        digests = {}
+        for name, default in spec.facts.input_files.items():
+            path = merged.get(name, default)
+            if path:
+                try:
+                    digests[name] = hashlib.sha256(pathlib.Path(str(path)).expanduser().read_bytes()).hexdigest()
+                except OSError as error:
+                    raise ConfigError(f"controller {spec.name}: ctrl.{name}: cannot read {path!r} ({error.strerror or error})") from None
+        return digests
     settings_type = getattr(spec.factory, "settings_type", None)
     if settings_type is None or not has_input_files(settings_type):
         return {}
-    merged = controller_options(scenario, options, spec.name)
     return input_file_digests(settings_from_options(settings_type(), merged, spec.name))
 
 
@@ -177,13 +182,19 @@ def prepare_episode(
 ) -> tuple[Episode, ControllerSpec]:
     """Validate an episode before anything touches the disk: the seed, the device (the controller
     must declare it: :func:`~furuta_bench.execution.controller_specs.check_supports`), and the controller's
-    options (its factory is built once with the real context: a bad option is a ConfigError now)."""
+    options (a registered controller's factory is built once with the real context: a bad option is
+    a ConfigError now; a file or module named by ``controller`` is learned, and its options checked,
+    in a child process: :func:`~furuta_bench.execution.declarations.learn_controller`)."""
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"--seed: expected a whole number >= 0, got {seed!r}")
-    spec = controller if isinstance(controller, ControllerSpec) else resolve_controller(controller)
+    if not isinstance(controller, ControllerSpec):
+        controller = learn_controller(controller, [(scenario, options or {})])
+    spec = controller
     check_supports(spec, scenario.plant)
     digests = input_digests(spec, scenario, options or {})
     episode = Episode(scenario, spec.name, seed, dict(options or {}), dict(settings or {}), spec.source_sha256, digests)
+    if spec.factory is None:
+        return episode, spec  # its options were checked where it was learned
     context = controller_context(scenario, episode.controller_options, spec.name)
     try:
         spec.factory(context)
@@ -305,7 +316,7 @@ def select_pairs(
 
 
 def _options_for(spec: ControllerSpec, options: Mapping[str, object]) -> dict[str, object]:
-    declared = _declared_options(spec.factory)
+    declared = spec.option_names
     return dict(options) if declared is None else {k: v for k, v in options.items() if k in declared}
 
 
@@ -321,14 +332,19 @@ def run_suite(
     jobs: int = 1,
     allow_mixed_env: bool = False,
     break_lock: bool = False,
+    episode_time_limit: float | None = None,
 ) -> list[dict]:
     """Run every (scenario, controller) pair; resume from ``out_dir``; write the folder's tables.
 
     ``ctrl.X`` settings go to the controllers that declare option ``X`` (an option no selected
     controller declares is a ConfigError). Everything is validated before the disk is touched.
-    The episodes go through the sweep engine's executors, one path for any ``jobs``: the serial
-    executor for one, a process pool of ``jobs`` workers otherwise (crash retry, ``worker_crash``);
-    the results and tables are the same for any number.
+    The episodes go through the sweep engine's executors, one path for any ``jobs``: a process pool
+    of ``jobs`` workers (crash retry, ``worker_crash``), or for one job and only registered
+    controllers the serial executor; a controller file or module is never imported here (it is
+    learned in a child process, :func:`~furuta_bench.execution.declarations.learn_controller`) and
+    runs on the pool even for one job. Each episode runs under ``episode_time_limit`` seconds of
+    wall time (None: the default for its duration; :mod:`furuta_bench.core.time_limit`), past which
+    it is a ``worker_timeout``. The results and tables are the same for any number of jobs.
     A folder holding episodes of another numeric environment is refused unless ``allow_mixed_env``.
     The folder is locked while the suite writes (:mod:`furuta_bench.execution.folder_lock`; ``break_lock``
     takes over a lock whose holder is gone).
@@ -337,13 +353,17 @@ def run_suite(
         raise ConfigError(f"videos: expected all, highlights or none, got {videos!r}")
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ConfigError(f"--jobs: expected a whole number >= 1, got {jobs!r}")
+    episode_time_limit = check_time_limit(episode_time_limit)
     settings = dict(settings or {})
     options = controller_settings(settings)
-    specs: dict[str, ControllerSpec] = {}
+    scenarios_of: dict[str, list[Scenario]] = {}
+    for scenario_id, controller in pairs:
+        scenarios_of.setdefault(controller, []).append(get_scenario(scenario_id).with_settings(settings))
+    specs = {controller: learn_controller(controller, [(s, options) for s in scenarios]) for controller, scenarios in scenarios_of.items()}
     episodes: list[tuple[Episode, ControllerSpec]] = []
     used_options: set[str] = set()
     for scenario_id, controller in pairs:
-        spec = specs.get(controller) or specs.setdefault(controller, resolve_controller(controller))
+        spec = specs[controller]
         mine = _options_for(spec, options)
         used_options |= set(mine)
         scenario = get_scenario(scenario_id).with_settings(settings)
@@ -354,7 +374,8 @@ def run_suite(
             f"--set {', '.join('ctrl.' + u for u in unused)}: no selected controller declares this option "
             f"(controllers: {', '.join(specs)}; see furuta-bench list --controller NAME)"
         )
-    expected = numeric_env.tag(numeric_env.current()) if jobs == 1 else numeric_env.expected_for_workers()
+    in_process = jobs == 1 and all(spec.factory is not None for spec in specs.values())
+    expected = numeric_env.tag(numeric_env.current()) if in_process else numeric_env.expected_for_workers()
     check_numeric_environment(pathlib.Path(out_dir), expected, allow_mixed_env)
     out_dir = ensure_output_dir(out_dir)
     with folder_lock(out_dir, command=f"suite of {len(episodes)} episodes", break_lock=break_lock):
@@ -362,7 +383,7 @@ def run_suite(
         results: list[dict | None] = [None] * len(episodes)
         try:
             with watch_sigint():
-                _run_episodes(episodes, out_dir, rerun, videos, jobs, progress, results)
+                _run_episodes(episodes, out_dir, (rerun, videos), (jobs, in_process, episode_time_limit), progress, results)
         except KeyboardInterrupt:
             finished = [r for r in results if r is not None]
             _write_tables(out_dir, finished)
@@ -393,10 +414,14 @@ def _verdict(metrics: Mapping) -> str:
     return f"failed ({early.removeprefix('episode ended early: ')})" if early else f"failed ({metrics['status']})"
 
 
-def _run_episodes(episodes, out_dir: pathlib.Path, rerun: bool, videos: str, jobs: int, progress, results: list) -> None:
-    """The suite's episodes on the serial executor (``jobs`` 1) or a process pool
-    (:mod:`furuta_bench.execution.sweeps.executors`), each result put in its slot of ``results`` as it
-    finishes (so an interrupt keeps the finished ones)."""
+def _run_episodes(
+    episodes, out_dir: pathlib.Path, outputs: tuple[bool, str], execution: tuple[int, bool, float | None], progress, results: list
+) -> None:
+    """The suite's episodes on the serial executor (``in_process``) or a process pool of ``jobs``
+    (:mod:`furuta_bench.execution.sweeps.executors`), each under its time limit, each result put in its
+    slot of ``results`` as it finishes (so an interrupt keeps the finished ones)."""
+    rerun, videos = outputs
+    jobs, in_process, time_limit = execution
     from furuta_bench.execution.sweeps.engine import outcome_metrics
     from furuta_bench.execution.sweeps.executors import run_tasks
     from furuta_bench.execution.sweeps.work import SweepEpisode, Task
@@ -412,11 +437,12 @@ def _run_episodes(episodes, out_dir: pathlib.Path, rerun: bool, videos: str, job
             continue
         # The nominal signal perturbation: the same key and folder as the suite's own episode.
         fields = {f.name: getattr(episode, f.name) for f in dataclasses.fields(Episode)}
-        tasks.append(Task(i, SweepEpisode(**fields), plot=True, rerun=rerun, video=video))
+        tasks.append(Task(i, SweepEpisode(**fields), plot=True, rerun=rerun, video=video, time_limit_s=time_limit))
     if not tasks:
         return
-    print(f"{len(tasks)} episodes {'in this process' if jobs == 1 else f'on {jobs} workers'} ...", file=progress, flush=True)
-    for count, (task, outcome) in enumerate(run_tasks(tasks, "serial" if jobs == 1 else "processes", jobs), start=1):
+    where = "in this process" if in_process else f"on {jobs} worker process{'es' if jobs > 1 else ''}"
+    print(f"{len(tasks)} episodes {where} ...", file=progress, flush=True)
+    for count, (task, outcome) in enumerate(run_tasks(tasks, "serial" if in_process else "processes", jobs), start=1):
         metrics = results[task.index] = outcome_metrics(out_dir, task.episode, outcome)
         label = f"[{task.index + 1}/{total}] {task.episode.scenario.id} x {task.episode.controller}"
         wall = f", {metrics['wall_time_s']:.2f} s" if "wall_time_s" in metrics else ""

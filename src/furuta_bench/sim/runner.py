@@ -16,7 +16,9 @@ it is busy.
 
 A controller that raises anything (``SystemExit`` and its own ``KeyboardInterrupt`` included),
 in its factory, ``reset`` or ``step``, ends its episode as a recorded fault; a person's Ctrl-C
-(:mod:`furuta_bench.core.interrupts`) and a ConfigError from the factory (bad options) propagate.
+(:mod:`furuta_bench.core.interrupts`), the episode's wall-time limit
+(:mod:`furuta_bench.core.time_limit`) and a ConfigError from the factory (bad options) propagate.
+A contestant's ``os.fork()`` child that returns into the loop is ended (:func:`leave_if_forked`).
 
 The loop knows nothing of MuJoCo: it drives a :class:`~furuta_bench.sim.plant.Plant` (MuJoCo or a
 device's analytic model: the scenario's ``simulator`` setting) and reads the state layout,
@@ -31,6 +33,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 import time
 import traceback
 from collections.abc import Callable
@@ -41,6 +44,7 @@ from furuta_bench.core import numeric_env
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.events import Event, Status
 from furuta_bench.core.interrupts import is_real_interrupt
+from furuta_bench.core.time_limit import EpisodeTimeLimit
 from furuta_bench.interfaces import Controller, ControllerContext
 from furuta_bench.sim.plant import Plant, make_plant
 from furuta_bench.sim.scenarios import Scenario
@@ -140,6 +144,25 @@ def command_error(u, n_inputs: int) -> str | None:
     return None
 
 
+getpid = os.getpid
+
+
+def _not_a_fault(error: BaseException) -> bool:
+    """Exceptions a controller's call lets through instead of faulting its episode: a person's
+    Ctrl-C or SIGTERM (:mod:`furuta_bench.core.interrupts`) and the episode's wall-time limit
+    (:mod:`furuta_bench.core.time_limit`)."""
+    return isinstance(error, EpisodeTimeLimit) or (isinstance(error, KeyboardInterrupt) and is_real_interrupt())
+
+
+def leave_if_forked(pid: int) -> None:
+    """End this process at once when it is not ``pid``: a contestant called ``os.fork()`` and its
+    child returned into the judge's loop. Carrying on would run the episode twice, print its table
+    twice and write its folder from two processes (and, on a pool, leave a copy of the worker that
+    keeps the pool's pipes open); ``os._exit`` skips the parent's buffers, handlers and files."""
+    if os.getpid() != pid:
+        os._exit(0)
+
+
 class EpisodeLoop:
     """One episode's loop, in three parts short enough to read at once: setup, tick, finish.
 
@@ -176,6 +199,7 @@ class EpisodeLoop:
         self.sensor = device.make_sensor(scenario.sensor, T, np.random.default_rng(sensor_stream), self.plant.params)
         self.context = controller_context(scenario, self.user_options, controller_name)
         self.events: list[Event] = []
+        self._pid = os.getpid()  # a contestant's fork that returns into this loop is ended (leave_if_forked)
         self.fault_traceback: str | None = None
         """The traceback of the exception that ended the episode as a controller fault (kept in ``trajectory.json``)."""
         self.status = Status.COMPLETED
@@ -230,13 +254,15 @@ class EpisodeLoop:
         stage = "the factory"
         try:
             controller = make_controller(self.context)
+            leave_if_forked(self._pid)
             stage = "reset()"
             controller.reset()
+            leave_if_forked(self._pid)
             return controller
         except ConfigError:
             raise  # bad options are bad input, not a controller fault
         except BaseException as error:
-            if isinstance(error, KeyboardInterrupt) and is_real_interrupt():
+            if _not_a_fault(error):
                 raise
             self.fault_traceback = "".join(traceback.format_exception(error))
             self._stop(Event(0.0, Status.CONTROLLER_FAULT, f"{stage} raised {type(error).__name__}: {error}"), 0)
@@ -366,13 +392,15 @@ class EpisodeLoop:
         try:
             u = self._step(y, k * self.T)
         except BaseException as error:  # a crashing controller is a result, not a crashed benchmark
-            if isinstance(error, KeyboardInterrupt) and is_real_interrupt():
+            if _not_a_fault(error):
                 raise
             elapsed = self.C[k] = (clock() - start) * 1e-9
             u, fault = None, f"step() raised {type(error).__name__}: {error}"
             self.fault_traceback = "".join(traceback.format_exception(error))
         else:
             elapsed = self.C[k] = (clock() - start) * 1e-9
+            if getpid() != self._pid:
+                leave_if_forked(self._pid)
             fault = command_error(u, self.n_inputs)
             if fault is not None:
                 u = None

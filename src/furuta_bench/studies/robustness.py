@@ -233,17 +233,16 @@ def study_episodes(scenario, controllers: Sequence[str], plan: StudyPlan):
     The same episode can serve two criteria (noise level 0 of both noise criteria is the nominal
     episode with seeds 0..9): it runs once and counts in both.
     """
-    from furuta_bench.execution.controller_specs import resolve_controller
+    from furuta_bench.execution.declarations import learn_controller
     from furuta_bench.execution.suite import prepare_episode
-    from furuta_bench.interfaces import supports_of
 
     if plan.duration is not None:
         scenario = scenario.with_settings({"duration": plan.duration})
     plan_variations = variations(scenario, plan)
     rows, unique = [], {}
     for name in dict.fromkeys(controllers):
-        spec = resolve_controller(name)
-        tasks = supports_of(spec.factory).tasks
+        spec = learn_controller(name, [(scenario, {})])
+        tasks = spec.supports.tasks
         if scenario.task not in tasks:
             raise ConfigError(
                 f"robustness: controller {spec.name} declares the task(s) {', '.join(tasks)}; {scenario.id} is a {scenario.task} scenario "
@@ -293,6 +292,9 @@ def scores(rows: Sequence[tuple], results: Mapping[str, Mapping]) -> dict[str, d
         entry["failure_rate"] = 1.0 - sum(bool(o.get("success")) for o in outcomes) / len(outcomes)
         entry["episodes"] = counts
         entry["worker_crashes"] = sum(o.get("status") == "worker_crash" for o in outcomes)
+        entry["worker_timeouts"] = sum(o.get("status") == "worker_timeout" for o in outcomes)
+        if entry["worker_timeouts"]:
+            entry["machine_dependent"] = True  # a timeout measures this machine: the score is no board entry until rerun
         board[controller] = entry
     return board
 
@@ -406,6 +408,7 @@ def run_robustness(
     command_line: str | None = None,
     allow_mixed_env: bool = False,
     break_lock: bool = False,
+    episode_time_limit: float | None = None,
 ) -> dict:
     """Run (or resume) the study and write ``robustness.json/.csv/.md`` (+ plots); returns the JSON data."""
     from furuta_bench.core.io import SCHEMA_VERSION, write_atomic, write_json_atomic
@@ -432,6 +435,7 @@ def run_robustness(
         progress=progress,
         allow_mixed_env=allow_mixed_env,
         break_lock=break_lock,
+        episode_time_limit=episode_time_limit,
     )
     results = {e["key"]: e for e in sweep.episodes}
     board = scores(rows, results)
@@ -510,6 +514,7 @@ def command(args: argparse.Namespace) -> int:
             command_line=line,
             allow_mixed_env=args.allow_mixed_env,
             break_lock=args.break_lock,
+            episode_time_limit=args.episode_time_limit,
         )
     except KeyboardInterrupt:
         print(f"robustness interrupted; run the same command again to resume from {args.out}", file=sys.stderr)

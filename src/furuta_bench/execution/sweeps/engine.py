@@ -14,8 +14,8 @@ resume). Only the client writes: workers return each episode folder's files as b
   episode keys); another definition in the same folder is refused with the reason;
 * **failures recorded, the sweep goes on**: a controller fault is its episode's status (the
   runner's); a judge error on the worker is ``worker_error``; a worker process that dies on an
-  episode twice is ``worker_crash``. Both count as failures; neither has a folder, so a later
-  run tries them again.
+  episode twice is ``worker_crash``; an episode past its wall-time limit is ``worker_timeout``
+  (machine-dependent). All count as failures; none has a folder, so a later run tries them again.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from collections.abc import Mapping, Sequence
 from furuta_bench.core import numeric_env
 from furuta_bench.core.errors import ConfigError
 from furuta_bench.core.io import ensure_output_dir, write_atomic, write_json_atomic
+from furuta_bench.core.time_limit import check_time_limit
 from furuta_bench.execution.folder_lock import folder_lock
 from furuta_bench.execution.results import (
     SCHEMA_VERSION,
@@ -43,13 +44,17 @@ from furuta_bench.execution.results import (
     write_staged_json,
 )
 from furuta_bench.execution.suite import csv_text, markdown_table
-from furuta_bench.execution.sweeps.executors import WorkerCrash, run_tasks
+from furuta_bench.execution.sweeps.executors import WorkerCrash, WorkerTimeout, run_tasks
 from furuta_bench.execution.sweeps.work import Outcome, SweepEpisode, Task
 
-__all__ = ["SweepResult", "definition_hash", "outcome_metrics", "run_sweep", "FAILURE_STATUSES"]
+__all__ = ["SweepResult", "definition_hash", "outcome_metrics", "run_sweep", "FAILURE_STATUSES", "TIMEOUT_STATUS"]
 
-FAILURE_STATUSES = ("worker_crash", "worker_error")
-"""Statuses the engine gives an episode that produced no result; each counts as a failure in every score."""
+TIMEOUT_STATUS = "worker_timeout"
+"""The status of an episode stopped by its wall-time limit (:mod:`furuta_bench.core.time_limit`)."""
+FAILURE_STATUSES = ("worker_crash", "worker_error", TIMEOUT_STATUS)
+"""Statuses the engine gives an episode that produced no result; each counts as a failure in every
+score, has no folder (so a later run tries it again); a ``worker_timeout`` also makes what it
+enters machine-dependent (no golden record or board takes it)."""
 
 
 @dataclasses.dataclass
@@ -125,11 +130,16 @@ def _done(out_dir: pathlib.Path, episode: SweepEpisode, wanted: Sequence[str]) -
     return metrics
 
 
-def outcome_metrics(out_dir: pathlib.Path, episode: SweepEpisode, outcome: Outcome | WorkerCrash) -> dict:
+def outcome_metrics(out_dir: pathlib.Path, episode: SweepEpisode, outcome: Outcome | WorkerCrash | WorkerTimeout) -> dict:
     """An executor's outcome as the episode's metrics: its folder committed into ``out_dir``, or the
-    ``worker_crash`` / ``worker_error`` failure (no folder) that counts as a failure everywhere."""
+    ``worker_crash`` / ``worker_error`` / ``worker_timeout`` failure (no folder) that counts as a
+    failure everywhere. A ``worker_timeout`` is marked ``machine_dependent``: it says how fast this
+    machine was, not how good the controller is."""
     if isinstance(outcome, WorkerCrash):
         return _failure(episode, "worker_crash", outcome.detail)
+    if isinstance(outcome, WorkerTimeout) or outcome.timed_out:
+        detail = outcome.detail if isinstance(outcome, WorkerTimeout) else str(outcome.error)
+        return {**_failure(episode, TIMEOUT_STATUS, detail), "machine_dependent": True}
     if outcome.error is not None:
         return _failure(episode, "worker_error", outcome.error)
     return _commit(out_dir, episode, outcome.files, outcome.worker)
@@ -165,6 +175,7 @@ def run_sweep(
     extra: Mapping[str, object] | None = None,
     allow_mixed_env: bool = False,
     break_lock: bool = False,
+    episode_time_limit: float | None = None,
 ) -> SweepResult:
     """Run every episode not already complete in ``out_dir``; write ``sweep.json/.csv/.md``.
 
@@ -175,7 +186,9 @@ def run_sweep(
     A folder holding episodes of another numeric environment than the workers' is refused unless
     ``allow_mixed_env`` (:func:`furuta_bench.execution.results.check_numeric_environment`). The folder is
     locked while the sweep writes (:mod:`furuta_bench.execution.folder_lock`; ``break_lock`` takes over
-    a lock whose holder is gone).
+    a lock whose holder is gone). Each episode runs under ``episode_time_limit`` seconds of wall time
+    (None: :func:`~furuta_bench.core.time_limit.default_time_limit` of its duration); past it, it is
+    a ``worker_timeout``.
     """
     import multiprocessing
 
@@ -200,22 +213,27 @@ def run_sweep(
     from furuta_bench.execution.sweeps.executors import check_executor
 
     check_executor(executor, workers, address)  # before the disk is touched
+    episode_time_limit = check_time_limit(episode_time_limit, "episode_time_limit")
     expected = numeric_env.tag(numeric_env.current()) if executor == "serial" else numeric_env.expected_for_workers(local=address is None)
     check_numeric_environment(pathlib.Path(out_dir), expected, allow_mixed_env)
     started = time.perf_counter()
     digest = definition_hash(name, episodes)
     out_dir = ensure_output_dir(out_dir)
     with folder_lock(out_dir, command=f"{name} of {len(episodes)} episodes", break_lock=break_lock):
-        return _run_locked(episodes, out_dir, name, digest, executor, workers, address, plot, rerun, video, progress, extra, expected, started)
+        outputs = (plot, rerun, video)
+        return _run_locked(
+            episodes, out_dir, name, digest, executor, workers, address, outputs, episode_time_limit, progress, extra, expected, started
+        )
 
 
-def _run_locked(episodes, out_dir, name, digest, executor, workers, address, plot, rerun, video, progress, extra, expected, started) -> SweepResult:
+def _run_locked(episodes, out_dir, name, digest, executor, workers, address, outputs, time_limit, progress, extra, expected, started) -> SweepResult:
     """:func:`run_sweep` once the folder is locked: check the definition, clean, resume, run, write the tables."""
     _check_definition(out_dir, name, digest, len(episodes))
     clean_output_dir(out_dir)
+    plot, rerun, video = outputs
     wanted = [name for name, on in (("plot", plot), ("rerun", rerun), ("video", video)) if on]
     results: list[dict | None] = [_done(out_dir, e, wanted) for e in episodes]
-    tasks = [Task(i, e, plot, rerun, video) for i, e in enumerate(episodes) if results[i] is None]
+    tasks = [Task(i, e, plot, rerun, video, time_limit) for i, e in enumerate(episodes) if results[i] is None]
     resumed = len(episodes) - len(tasks)
     if progress is not None and resumed:
         print(f"sweep {name}: {resumed} of {len(episodes)} episodes already done in {out_dir}", file=progress, flush=True)

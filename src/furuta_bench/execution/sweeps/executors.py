@@ -28,6 +28,14 @@ and on its one retry. A crash is never blamed on a task that was merely queued:
   size. Dask's local cluster runs without the workers' profiler and with slow monitors
   (:data:`DASK_LOCAL_CONFIG`: a default worker spends ~7 % more CPU on an episode).
 
+Every episode runs under its wall-time limit (:mod:`furuta_bench.core.time_limit`; the task's
+``limit_s``). Past it the worker stops the episode itself (an ``Outcome`` marked ``timed_out``);
+one still running ``GRACE_S`` later is ended with its process, after reporting its task (on a
+queue to the process pool's client; in a temporary folder the client reads, for a local Dask or
+Ray cluster): that episode is a :class:`WorkerTimeout` and is not retried again (the scheduler of
+Dask or Ray may already have retried it once), while the other tasks it took down go again as
+after a crash. A remote cluster's worker has no such channel: its death is handled as a crash.
+
 Workers are started in the pinned numeric environment (:mod:`furuta_bench.core.numeric_env`: one
 OpenBLAS kernel family and thread, numpy's baseline loops, libm's FMA variant), so a pool gives the
 bits of one process; the process pool uses the ``spawn`` start method (no forked MuJoCo or BLAS state).
@@ -38,8 +46,10 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import os
+import pathlib
 import socket
 import sys
+import tempfile
 import time
 from collections import deque
 from collections.abc import Iterator, Sequence
@@ -62,6 +72,7 @@ __all__ = [
     "local_dask_cluster",
     "start_local_ray",
     "WorkerCrash",
+    "WorkerTimeout",
     "default_workers",
     "check_address",
     "check_executor",
@@ -99,6 +110,15 @@ workers can be started with ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``
 @dataclasses.dataclass(frozen=True)
 class WorkerCrash:
     """The worker died running this task, on its try and its retry."""
+
+    index: int
+    detail: str
+
+
+@dataclasses.dataclass(frozen=True)
+class WorkerTimeout:
+    """The task ran past its wall-time limit and did not stop: its pool worker was ended
+    (:func:`furuta_bench.execution.sweeps.work.execute`'s hard stop). Not retried."""
 
     index: int
     detail: str
@@ -167,19 +187,30 @@ def _die_with_parent() -> None:
         os._exit(1)
 
 
-def _count_started(started) -> None:
-    """Pool initializer: count a worker that got through its start-up (spawn's re-import of the main module)."""
+def _count_started(started, timeouts) -> None:
+    """Pool initializer: count a worker that got through its start-up (spawn's re-import of the main
+    module), and give it the queue where a hard time limit reports its task."""
     _die_with_parent()
+    from furuta_bench.execution.sweeps.work import report_timeouts_to
+
+    report_timeouts_to(timeouts)
     with started.get_lock():
         started.value += 1
 
 
-def _pool(workers: int, started):
+def _pool(workers: int, started, timeouts):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     context = multiprocessing.get_context("spawn")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_count_started, initargs=(started,))
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_count_started, initargs=(started, timeouts))
+
+
+def _timed_out(timeouts, seen: set[int]) -> set[int]:
+    """``seen`` plus the task indices the pool's workers reported as stopped by their hard time limit."""
+    while not timeouts.empty():
+        seen.add(timeouts.get())
+    return seen
 
 
 START_UP_FAILURE = (
@@ -210,28 +241,30 @@ def _processes(tasks: Sequence[Task], workers: int) -> Iterator[tuple[Task, Outc
 
     from furuta_bench.execution.sweeps.work import execute, execute_chunk
 
-    started = multiprocessing.get_context("spawn").Value("i", 0)
+    context = multiprocessing.get_context("spawn")
+    started, timeouts = context.Value("i", 0), context.SimpleQueue()
+    stopped: set[int] = set()  # indices of tasks whose worker was ended by their hard time limit
     queue = deque(tasks)
     retries: deque = deque()  # tasks whose pool broke: run one at a time, each alone in the pool
     crashed = False
     with _pinned_environment():
-        pool = _pool(workers, started)
+        pool = _pool(workers, started, timeouts)
         in_flight: dict = {}
         try:
             while queue or retries or in_flight:
                 if retries:
                     task = retries.popleft()
                     try:
-                        outcome = pool.submit(execute, task).result()
+                        outcome = pool.submit(execute, task, True).result()
                     except BrokenProcessPool:
-                        outcome = WorkerCrash(task.index, "the worker process died running this episode, and again on its retry")
+                        outcome = _lost(task, _timed_out(timeouts, stopped), "the worker process died running this episode, and again on its retry")
                         pool.shutdown(wait=True, cancel_futures=True)
-                        pool = _pool(workers, started)
+                        pool = _pool(workers, started, timeouts)
                     yield task, outcome
                     continue
                 while queue and len(in_flight) < 2 * workers:
                     chunk = tuple(queue.popleft() for _ in range(min(len(queue), chunk_size(len(queue), workers, crashed=crashed))))
-                    in_flight[pool.submit(execute_chunk, chunk)] = chunk
+                    in_flight[pool.submit(execute_chunk, chunk, True)] = chunk
                 done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
                 suspects: list[Task] = []
                 finished: list[tuple[Task, Outcome]] = []
@@ -251,14 +284,31 @@ def _processes(tasks: Sequence[Task], workers: int) -> Iterator[tuple[Task, Outc
                             suspects += chunk
                     in_flight.clear()
                     crashed = True
-                    retries.extend(sorted(suspects, key=lambda t: t.index))
                     pool.shutdown(wait=True, cancel_futures=True)
-                    pool = _pool(workers, started)
+                    # A task whose worker its own time limit ended is a worker_timeout, never retried (it
+                    # would only wait as long again); the others of the broken pool go again, one at a time.
+                    _timed_out(timeouts, stopped)
+                    for task in suspects:
+                        if task.index in stopped:
+                            finished.append((task, _lost(task, stopped, "")))
+                    retries.extend(sorted((t for t in suspects if t.index not in stopped), key=lambda t: t.index))
+                    pool = _pool(workers, started, timeouts)
                 yield from finished
         finally:
             for future in in_flight:
                 future.cancel()
             pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _lost(task: Task, stopped: set[int], crash_detail: str) -> WorkerCrash | WorkerTimeout:
+    """The outcome of a task whose worker process died: a timeout when its own time limit ended it, else a crash."""
+    if task.index in stopped:
+        return WorkerTimeout(
+            task.index,
+            f"the episode ran past its wall-time limit of {task.limit_s:g} s and did not stop; its worker process was ended "
+            "(machine-dependent: a later run tries it again)",
+        )
+    return WorkerCrash(task.index, crash_detail)
 
 
 def chunks_of(tasks: Sequence[Task], workers: int) -> list[tuple[Task, ...]]:
@@ -268,6 +318,22 @@ def chunks_of(tasks: Sequence[Task], workers: int) -> list[tuple[Task, ...]]:
     while queue:
         chunks.append(tuple(queue.popleft() for _ in range(min(len(queue), chunk_size(len(queue), workers)))))
     return chunks
+
+
+@contextlib.contextmanager
+def _local_timeout_reports(tasks: Sequence[Task], local: bool) -> Iterator[tuple[Sequence[Task], pathlib.Path | None]]:
+    """The tasks and, for a local cluster, a temporary folder where a worker's hard time limit leaves
+    its task's index (``Task.timeout_reports``), removed afterwards; a remote cluster gets none."""
+    if not local:
+        yield tasks, None
+        return
+    with tempfile.TemporaryDirectory(prefix="furuta-timeouts-") as folder:
+        yield [dataclasses.replace(task, timeout_reports=folder) for task in tasks], pathlib.Path(folder)
+
+
+def _reported(folder: pathlib.Path | None, task: Task) -> bool:
+    """Whether the task's worker was ended by the task's own hard time limit (a local cluster's report)."""
+    return folder is not None and (folder / str(task.index)).exists()
 
 
 def _chunk_key(chunk: tuple[Task, ...], attempt: str) -> str:
@@ -324,6 +390,7 @@ def _dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[
     from furuta_bench.execution.sweeps.work import execute_chunk
 
     with contextlib.ExitStack() as stack:
+        tasks, reports = stack.enter_context(_local_timeout_reports(tasks, address is None))
         if address is None:
             client = stack.enter_context(Client(stack.enter_context(local_dask_cluster(workers))))
         else:
@@ -336,16 +403,17 @@ def _dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[
             while queue or suspects or in_flight:
                 if suspects and not in_flight:
                     task = suspects.popleft()
-                    alone = client.submit(execute_chunk, (task,), pure=False, key=_chunk_key((task,), "alone"))
+                    alone = client.submit(execute_chunk, (task,), True, pure=False, key=_chunk_key((task,), "alone"))
                     try:
                         _bounded_wait(client, [alone], f"episode {task.index} ({task.episode.directory_name}) alone")
                         yield task, alone.result()[0]
                     except KilledWorker as error:
-                        yield task, WorkerCrash(task.index, f"the dask worker died running this episode alone, and again on its retry ({error})")
+                        crash = f"the dask worker died running this episode alone, and again on its retry ({error})"
+                        yield task, _lost(task, {task.index} if _reported(reports, task) else set(), crash)
                     continue
                 while queue and not suspects and len(in_flight) < 2 * threads:
                     chunk = queue.popleft()
-                    in_flight[client.submit(execute_chunk, chunk, pure=False, key=_chunk_key(chunk, "first"))] = chunk
+                    in_flight[client.submit(execute_chunk, chunk, True, pure=False, key=_chunk_key(chunk, "first"))] = chunk
                 done = _bounded_wait(client, list(in_flight), f"{len(in_flight)} chunk(s) of episodes")
                 for future in done:
                     chunk = in_flight.pop(future)
@@ -353,8 +421,11 @@ def _dask(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[
                         outcomes = future.result()
                     except KilledWorker:
                         # The scheduler blames every task on a dead worker, queued ones too: which one
-                        # killed it is settled by running each of them alone (no other task in flight).
-                        suspects.extend(chunk)
+                        # killed it is settled by running each of them alone (no other task in flight),
+                        # unless its own time limit reported ending it (a worker_timeout, not retried).
+                        stopped = {t.index for t in chunk if _reported(reports, t)}
+                        yield from ((t, _lost(t, stopped, "")) for t in chunk if t.index in stopped)
+                        suspects.extend(t for t in chunk if t.index not in stopped)
                         continue
                     yield from zip(chunk, outcomes)
         finally:
@@ -432,23 +503,30 @@ def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[t
         else:
             start_local_ray(workers)
     pending: dict = {}
+    reports_context = _local_timeout_reports(tasks, address is None)
+    tasks, reports = reports_context.__enter__()
     try:
         remote = ray.remote(num_cpus=1, max_retries=1)(execute_chunk)
         slots = workers if address is None else max(1, int(ray.cluster_resources().get("CPU", 1)))
-        pending = {remote.remote(chunk): chunk for chunk in chunks_of(tasks, slots)}
+        pending = {remote.remote(chunk, True): chunk for chunk in chunks_of(tasks, slots)}
         while pending:
             ready = _ray_bounded_wait(list(pending), f"{len(pending)} chunk(s) of episodes")
             chunk = pending.pop(ready[0])
             try:
                 outcomes = ray.get(ready[0])
             except WorkerCrashedError as error:
+                stopped = {t.index for t in chunk if _reported(reports, t)}
+                yield from ((t, _lost(t, stopped, "")) for t in chunk if t.index in stopped)
+                chunk = tuple(t for t in chunk if t.index not in stopped)
+                if not chunk:
+                    continue
                 if len(chunk) == 1:
                     yield (
                         chunk[0],
                         WorkerCrash(chunk[0].index, f"the ray worker died running this episode, and again on its retry ({type(error).__name__})"),
                     )
                 else:  # each of the chunk's tasks goes again alone
-                    pending.update({remote.remote((task,)): (task,) for task in chunk})
+                    pending.update({remote.remote((task,), True): (task,) for task in chunk})
                 continue
             yield from zip(chunk, outcomes)
     finally:
@@ -456,6 +534,7 @@ def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[t
             ray.cancel(ref, force=True)
         if started:
             ray.shutdown()
+        reports_context.__exit__(None, None, None)
 
 
 def _require(executor: str) -> None:

@@ -183,7 +183,7 @@ def build_episodes(definition: SweepDefinition) -> list[SweepEpisode]:
     Each (scenario, controller) pair is validated once with the real controller context (a bad
     option is a ConfigError before anything runs); every grid point is validated as a scenario.
     """
-    from furuta_bench.execution.controller_specs import resolve_controller
+    from furuta_bench.execution.declarations import learn_controller
     from furuta_bench.execution.suite import input_digests, prepare_episode
     from furuta_bench.sim.scenarios import get_scenario
 
@@ -192,13 +192,12 @@ def build_episodes(definition: SweepDefinition) -> list[SweepEpisode]:
     for seed in definition.seeds:
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ConfigError(f"--seed: expected whole numbers >= 0, got {seed!r}")
-    specs = {name: resolve_controller(name) for name in dict.fromkeys(definition.controllers)}
     points = grid_points(definition.grid)
-    option_keys = {k for p in points for k in controller_settings(p)} | set(controller_settings(definition.settings))
-    declared: dict[str, set[str] | None] = {}
-    for name, spec in specs.items():
-        settings_type = getattr(spec.factory, "settings_type", None)
-        declared[name] = {f.name for f in dataclasses.fields(settings_type)} if settings_type and dataclasses.is_dataclass(settings_type) else None
+    fixed = controller_settings(definition.settings)
+    checks = [(get_scenario(scenario_id).with_settings(definition.settings), fixed) for scenario_id in definition.scenarios]
+    specs = {name: learn_controller(name, checks) for name in dict.fromkeys(definition.controllers)}
+    option_keys = {k for p in points for k in controller_settings(p)} | set(fixed)
+    declared = {name: spec.option_names for name, spec in specs.items()}
     unused = sorted(k for k in option_keys if not any(d is None or k in d for d in declared.values()))
     if unused:
         raise ConfigError(f"--grid/--set ctrl.{unused[0]}: no selected controller declares this option (see furuta-bench list --controller NAME)")
@@ -206,7 +205,6 @@ def build_episodes(definition: SweepDefinition) -> list[SweepEpisode]:
     for scenario_id in definition.scenarios:
         base = get_scenario(scenario_id)
         for name, spec in specs.items():  # validate the pair once, with the fixed settings
-            fixed = controller_settings(definition.settings)
             prepare_episode(base.with_settings(definition.settings), spec, 0, options=_mine(fixed, declared[name]))
         for point in points:
             settings = {**dict(definition.settings), **point}

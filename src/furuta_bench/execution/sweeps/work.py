@@ -23,6 +23,7 @@ result on any worker. The perturbation is part of the episode's key (and folder 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import math
@@ -35,6 +36,7 @@ import traceback
 from collections.abc import Mapping
 
 from furuta_bench.core.errors import ConfigError
+from furuta_bench.core.time_limit import EpisodeTimeLimit, default_time_limit, wall_time_limit
 from furuta_bench.execution.results import run_key
 from furuta_bench.execution.suite import Episode
 
@@ -48,6 +50,8 @@ __all__ = [
     "execute",
     "execute_chunk",
     "worker_environment",
+    "report_timeouts_to",
+    "TIMED_OUT_EXIT",
 ]
 
 
@@ -165,6 +169,15 @@ class Task:
     """Write ``run.rrd`` (the suite's recordings; sweeps leave them out)."""
     video: bool = False
     """Render ``video.mp4`` (the suite's videos; sweeps leave them out)."""
+    time_limit_s: float | None = None
+    """The episode's wall-time limit (:mod:`furuta_bench.core.time_limit`); None: the default for its duration."""
+    timeout_reports: str | None = None
+    """A folder the client reads (a local Dask or Ray cluster): where the hard stop leaves the task's index."""
+
+    @property
+    def limit_s(self) -> float:
+        """The wall-time limit that applies: :attr:`time_limit_s`, else :func:`~furuta_bench.core.time_limit.default_time_limit`."""
+        return self.time_limit_s if self.time_limit_s is not None else default_time_limit(self.episode.scenario.duration)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -175,6 +188,37 @@ class Outcome:
     files: Mapping[str, bytes] | None
     error: str | None
     worker: Mapping[str, object]
+    timed_out: bool = False
+    """The episode ran past its wall-time limit (``error`` says so): a ``worker_timeout``."""
+
+
+TIMED_OUT_EXIT = 75
+"""The exit code of a pool worker ended by an episode's hard time limit."""
+_TIMEOUT_REPORTS = None
+"""The process pool's queue of timed-out task indices (set by the pool's initializer, :func:`report_timeouts_to`)."""
+
+
+def report_timeouts_to(queue) -> None:
+    """In a pool worker: where a hard time limit reports its task's index before ending the process."""
+    global _TIMEOUT_REPORTS
+    _TIMEOUT_REPORTS = queue
+
+
+def _hard_stop(task: Task):
+    """What a worker does when an episode is still running ``GRACE_S`` after its limit: tell the
+    client which task it was (the process pool's queue, or a local cluster's folder), then end the
+    process, the only way to stop a call blocked in C code or a contestant that swallows the
+    limit's exception. A remote Dask or Ray worker has no such channel: its death is seen as a crash."""
+
+    def stop() -> None:
+        if _TIMEOUT_REPORTS is not None:
+            _TIMEOUT_REPORTS.put(task.index)
+        if task.timeout_reports is not None:
+            with contextlib.suppress(OSError):
+                pathlib.Path(task.timeout_reports, str(task.index)).write_text(str(os.getpid()), encoding="ascii")
+        os._exit(TIMED_OUT_EXIT)
+
+    return stop
 
 
 _PINNED = False
@@ -239,28 +283,40 @@ def _scratch_root() -> str | None:
     return None
 
 
-def execute(task: Task) -> Outcome:
+def execute(task: Task, hard_stop: bool = False) -> Outcome:
     """Run one episode on a worker; an exception becomes the Outcome's ``error`` (a crash of the
-    worker process itself is the executor's to detect)."""
+    worker process itself is the executor's to detect).
+
+    The whole episode (importing its controller, running it, writing its files) runs under the
+    task's wall-time limit (:mod:`furuta_bench.core.time_limit`): past it the Outcome is
+    ``timed_out``; ``hard_stop`` (a worker process, never the client's own) also ends the process
+    when the episode has not stopped ``GRACE_S`` later.
+    """
     _pin_blas()
     from furuta_bench.execution.suite import run_episode
 
     episode = task.episode
     try:
-        factory = perturbed_factory(_factory(episode), episode.perturbation, episode.seed)
-        with tempfile.TemporaryDirectory(prefix="furuta-sweep-", dir=_scratch_root()) as tmp:
-            run_episode(episode, pathlib.Path(tmp), plot=task.plot, rerun=task.rerun, video=task.video, factory=factory)
-            folder = pathlib.Path(tmp) / episode.directory_name
-            files = {path.name: path.read_bytes() for path in sorted(folder.iterdir()) if path.is_file()}
+        with wall_time_limit(task.limit_s, _hard_stop(task) if hard_stop else None):
+            with tempfile.TemporaryDirectory(prefix="furuta-sweep-", dir=_scratch_root()) as tmp:
+                factory = perturbed_factory(_factory(episode), episode.perturbation, episode.seed)
+                run_episode(episode, pathlib.Path(tmp), plot=task.plot, rerun=task.rerun, video=task.video, factory=factory)
+                folder = pathlib.Path(tmp) / episode.directory_name
+                files = {path.name: path.read_bytes() for path in sorted(folder.iterdir()) if path.is_file()}
         return Outcome(task.index, files, None, worker_environment())
+    except EpisodeTimeLimit:
+        detail = f"the episode ran past its wall-time limit of {task.limit_s:g} s and was stopped (machine-dependent: a later run tries it again)"
+        return Outcome(task.index, None, detail, worker_environment(), timed_out=True)
     except ConfigError as error:
         return Outcome(task.index, None, str(error), worker_environment())
+    except SystemExit as error:  # a controller file's top level exiting on import (the runner contains it in factory and step)
+        return Outcome(task.index, None, f"importing the controller raised SystemExit({error.code!r})", worker_environment())
     except Exception as error:  # a judge-side failure: recorded, the sweep goes on
         last = traceback.extract_tb(error.__traceback__)[-1:]
         where = f" ({last[0].filename}:{last[0].lineno})" if last else ""
         return Outcome(task.index, None, f"{type(error).__name__}: {error}{where}", worker_environment())
 
 
-def execute_chunk(tasks: tuple[Task, ...]) -> list[Outcome]:
+def execute_chunk(tasks: tuple[Task, ...], hard_stop: bool = False) -> list[Outcome]:
     """:func:`execute` for each task, in order (several episodes per message to a pool worker)."""
-    return [execute(task) for task in tasks]
+    return [execute(task, hard_stop) for task in tasks]
