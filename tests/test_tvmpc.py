@@ -1,5 +1,6 @@
-"""Seed 000 TV-MPC: decomposition, Laguerre functions, algebraic cost matrices, the two cases."""
+"""Seed 000 TV-MPC: decomposition, Laguerre functions, the cost matrices of eq. (22), the two cases."""
 
+import decimal
 import math
 
 import numpy as np
@@ -11,7 +12,7 @@ from furuta_bench.devices.furuta.dynamics import FurutaDynamics
 from furuta_bench.devices.furuta.params import params_for
 from furuta_bench.execution.registry import load_controller
 from furuta_bench.sim.metrics import episode_metrics
-from furuta_bench.sim.runner import run
+from furuta_bench.sim.runner import controller_context, run
 from furuta_bench.sim.scenarios import get_scenario
 from furuta_controllers.tvmpc.laguerre import laguerre_functions, laguerre_generator
 from furuta_controllers.tvmpc.prediction import LaguerreCost, laguerre_cost_matrices
@@ -52,7 +53,7 @@ def test_laguerre_functions_are_orthonormal_on_zero_to_infinity():
 
 
 @pytest.mark.parametrize("shift", [0.0, 3.0], ids=["with integrator", "shifted"])
-def test_algebraic_omega_and_psi_equal_fine_quadrature(shift):
+def test_omega_and_psi_equal_fine_quadrature(shift):
     rng = np.random.default_rng(2)
     A = rng.normal(size=(6, 6))
     A[4:] = 0.0
@@ -67,7 +68,7 @@ def test_algebraic_omega_and_psi_equal_fine_quadrature(shift):
 
     # phi(t)' = int_0^t e^{A (t - s)} B L(s)' ds solves d phi/dt = A phi + B L(t)', phi(0) = 0, with
     # dL/dt = A_p L, L(0) = L0: integrated by DOP853 at tight tolerances (an oracle independent of the
-    # Sylvester / Van Loan algebra under test, and far cheaper than a quadrature per sample).
+    # block exponential, Romberg rule and doubling under test, and far cheaper than a quadrature per sample).
     def rhs(_t, z):
         phi, lag = z[:30].reshape(6, 5), z[30:]
         return np.concatenate([(A @ phi + B @ lag[None, :]).ravel(), A_p @ lag])
@@ -82,6 +83,169 @@ def test_algebraic_omega_and_psi_equal_fine_quadrature(shift):
     for O, p in ((Omega, psi), (Omega_fast, psi_fast)):
         np.testing.assert_allclose(O, Omega_q, rtol=2e-5, atol=1e-8 * np.abs(Omega_q).max())
         np.testing.assert_allclose(p, psi_q, rtol=2e-5, atol=1e-8 * np.abs(psi_q).max())
+
+
+def _ode_quadrature(A, B, Q, r, A_p, L0, T, panels=16, nodes=8):
+    """``(Omega, psi)`` of eq. (22) with ``e^{A tau}``, ``phi(tau)'`` and ``L(tau)`` integrated as one ODE
+    by DOP853 (``d phi'/dtau = A phi' + B L(tau)'``, ``dL/dtau = A_p L``) and composite Gauss-Legendre
+    quadrature: no matrix exponential, no Sylvester equation, nothing that cancels (each term of the
+    sum is ``w phi Q phi'`` with ``w > 0``). Accurate to ~5e-13 relative at Case A (against the closed
+    form in 70 digits)."""
+    m, n = A.shape[0], len(L0)
+    x, w = np.polynomial.legendre.leggauss(nodes)
+    h = T / panels
+    taus = (np.arange(panels)[:, None] * h + (x[None, :] + 1.0) * h / 2.0).ravel()
+    weights = np.tile(w * h / 2.0, panels)
+
+    def rhs(_t, z):
+        Phi, phi, lag = z[: m * m].reshape(m, m), z[m * m : m * m + m * n].reshape(m, n), z[m * m + m * n :]
+        return np.concatenate([(A @ Phi).ravel(), (A @ phi + np.outer(B[:, 0], lag)).ravel(), A_p @ lag])
+
+    z0 = np.concatenate([np.eye(m).ravel(), np.zeros(m * n), L0])
+    solution = scipy.integrate.solve_ivp(rhs, (0.0, T), z0, method="DOP853", t_eval=taus, rtol=1e-12, atol=1e-14)
+    assert solution.success
+    Phi = solution.y[: m * m].T.reshape(-1, m, m)
+    phi = solution.y[m * m : m * m + m * n].T.reshape(-1, m, n)
+    weighted = phi * weights[:, None, None]
+    Omega = r * np.eye(n) + np.einsum("kin,kij->nj", weighted, np.matmul(Q, phi))
+    psi = np.einsum("kin,kij->nj", weighted, np.matmul(Q, Phi))
+    return 0.5 * (Omega + Omega.T), psi
+
+
+def _closed_form_in_decimal(A, B, Q, r, A_p, L0, T, digits=70):
+    """``(Omega, psi)`` of eq. (22) by the closed form the Sylvester algebra used (``phi' = X e^{A_p' tau} -
+    e^{A tau} X``, ``Omega = R_L + I1 - I2 X - (I2 X)' + X' I3 X``), in ``digits``-digit decimal arithmetic:
+    its cancellation (Case A: terms ~1e22 for a smallest eigenvalue of 0.01, 24 digits) leaves ~45. ``e^{A_p T}`` in closed form (Laguerre
+    polynomials), the other exponentials by a Taylor series after scaling and squaring, the Sylvester
+    equations by substitution (``A_p`` is triangular). scipy works in double precision only, hence the
+    hand-written arithmetic; it agreed with mpmath at 60 digits to the last double bit. ~0.7 s."""
+    D = decimal.Decimal
+    with decimal.localcontext() as ctx:
+        ctx.prec = digits
+        m, n = A.shape[0], len(L0)
+        p = -D(float(A_p[0, 0]))
+        assert np.array_equal(A_p, -float(p) * np.eye(n) - 2.0 * float(p) * np.tril(np.ones((n, n)), -1)) and np.all(L0 == L0[0])
+        zero = D(0)
+
+        def mat(M):
+            return [[D(float(v)) for v in row] for row in np.atleast_2d(M)]
+
+        def mul(X, Y):
+            Yt = list(zip(*Y))
+            return [[sum((a * b for a, b in zip(row, col)), zero) for col in Yt] for row in X]
+
+        def add(X, Y, s=1):
+            return [[a + s * b for a, b in zip(rx, ry)] for rx, ry in zip(X, Y)]
+
+        def tr(X):
+            return [list(col) for col in zip(*X)]
+
+        def eye(k):
+            return [[D(int(i == j)) for j in range(k)] for i in range(k)]
+
+        def expm(M):  # Taylor series after scaling to norm < 1/2, then squaring: exact enough at this precision
+            norm = max(sum(abs(v) for v in row) for row in M)
+            s = 0
+            while norm > D("0.5"):
+                norm /= 2
+                s += 1
+            scale = D(2) ** -s
+            Ms = [[v * scale for v in row] for row in M]
+            term, total = eye(len(M)), eye(len(M))
+            for k in range(1, 200):
+                term = [[v / k for v in row] for row in mul(term, Ms)]
+                total = add(total, term)
+                if max(abs(v) for row in term for v in row) < D(10) ** (-digits - 5):
+                    break
+            for _ in range(s):
+                total = mul(total, total)
+            return total
+
+        def solve(M, b):  # Gaussian elimination with partial pivoting
+            k = len(M)
+            aug = [list(M[i]) + [b[i]] for i in range(k)]
+            for c in range(k):
+                piv = max(range(c, k), key=lambda i: abs(aug[i][c]))
+                aug[c], aug[piv] = aug[piv], aug[c]
+                for i in range(c + 1, k):
+                    f = aug[i][c] / aug[c][c]
+                    aug[i] = [a - f * b for a, b in zip(aug[i], aug[c])]
+            x = [zero] * k
+            for i in reversed(range(k)):
+                x[i] = (aug[i][k] - sum((aug[i][j] * x[j] for j in range(i + 1, k)), zero)) / aug[i][i]
+            return x
+
+        Ad, Bd, Qd, l0, Td = mat(A), [D(float(v)) for v in B[:, 0]], mat(Q), D(float(L0[0])), D(float(T))
+        # e^{A_p T}: lower triangular Toeplitz, e^{-pT} (L_k(2pT) - L_{k-1}(2pT)) on the k-th subdiagonal (Laguerre polynomials)
+        x = 2 * p * Td
+        lag = [D(1), 1 - x]
+        for k in range(1, n):
+            lag.append(((2 * k + 1 - x) * lag[k] - k * lag[k - 1]) / (k + 1))
+        diag = [lag[0]] + [lag[k] - lag[k - 1] for k in range(1, n)]
+        f = (-p * Td).exp()
+        eAp = [[f * diag[i - j] if i >= j else zero for j in range(n)] for i in range(n)]
+        eA = expm([[v * Td for v in row] for row in Ad])
+        # X: A X - X A_p' = -B L0', column by column (A_p' is upper triangular)
+        cols = []
+        for j in range(n):
+            rhs = [-b * l0 + sum((-2 * p * cols[k][i] for k in range(j)), zero) for i, b in enumerate(Bd)]
+            cols.append(solve([[Ad[i][c] + (p if i == c else zero) for c in range(m)] for i in range(m)], rhs))
+        X = tr(cols)
+
+        def left_solve(C, G):  # A_p Y + Y G = C, row by row (A_p is lower triangular)
+            Y = []
+            GpT = tr([[G[i][c] - (p if i == c else zero) for c in range(len(G))] for i in range(len(G))])
+            for i in range(len(C)):
+                rhs = [C[i][c] + sum((2 * p * Y[k][c] for k in range(i)), zero) for c in range(len(C[0]))]
+                Y.append(solve(GpT, rhs))
+            return Y
+
+        XtQ = mul(tr(X), Qd)
+        M1 = mul(XtQ, X)
+        ApT = [[-p if i == j else (-2 * p if j > i else zero) for j in range(n)] for i in range(n)]  # A_p'
+        I1 = left_solve(add(mul(mul(eAp, M1), tr(eAp)), M1, -1), ApT)
+        I2 = left_solve(add(mul(mul(eAp, XtQ), eA), XtQ, -1), Ad)
+        # I3 by Van Loan: expm([[-A', Q], [0, A]] T) has top-right block e^{-A'T} I3
+        blk = [[(-Ad[c][i] if c < m else Qd[i][c - m]) * Td for c in range(2 * m)] for i in range(m)]
+        blk += [[(zero if c < m else Ad[i][c - m]) * Td for c in range(2 * m)] for i in range(m)]
+        E = expm(blk)
+        I3 = mul(tr(eA), [row[m:] for row in E[:m]])
+        I2X = mul(I2, X)
+        Omega = add(add(add(I1, I2X, -1), tr(I2X), -1), mul(mul(tr(X), I3), X))
+        Omega = [[v + (D(float(r)) if i == j else zero) for j, v in enumerate(row)] for i, row in enumerate(Omega)]
+        psi = add(I2, mul(tr(X), I3), -1)
+        return np.array([[float(v) for v in row] for row in Omega]), np.array([[float(v) for v in row] for row in psi])
+
+
+@pytest.mark.parametrize("case", ["a", "b"])
+def test_omega_at_the_full_basis_is_bounded_below_by_r_and_equals_a_70_digit_reference(case):
+    """At the registered settings (N = 50, T_p = 2 s) and the scenario's first state: every eigenvalue
+    of Omega is >= r (eq. (22): R_L plus a positive semidefinite integral) up to the symmetric
+    eigensolver's round-off, its condition number is within 1 % of the 70-digit reference's, and Omega
+    and psi equal that reference; the ODE quadrature (independent of the closed form) agrees too. The
+    Sylvester algebra this replaces gave eigenvalues down to -2e22 in Case A and 0.0996 < r = 0.1 in Case B."""
+    scenario = get_scenario(f"srv02/tvmpc-case-{case}-v1")
+    controller = load_controller(f"tvmpc_case_{case}")(controller_context(scenario, {}))
+    s = controller.settings
+    assert s.n_laguerre == 50 and s.prediction_horizon == 2.0
+    A, B, _ = controller.augmented_model(np.asarray(scenario.initial_state, dtype=float))
+    Omega, psi, A_pred = controller.cost_matrices(A, B)
+    Q = controller.Q if s.gamma == 0.0 else controller.Q + 2.0 * (s.gamma + s.beta) * controller._P  # Q_gamma, as cost_matrices
+    Omega_ref, psi_ref = _closed_form_in_decimal(A_pred, B, Q, s.r, controller.A_p, controller.L0, s.prediction_horizon)
+
+    eigenvalues, eigenvalues_ref = np.linalg.eigvalsh(Omega), np.linalg.eigvalsh(Omega_ref)
+    round_off = len(Omega) * np.finfo(float).eps * eigenvalues_ref[-1]  # eigvalsh's backward error, n eps ||Omega||_2
+    assert eigenvalues_ref[0] >= s.r - round_off  # the reference is sane
+    assert eigenvalues[0] >= s.r - round_off
+    cond, cond_ref = eigenvalues[-1] / eigenvalues[0], eigenvalues_ref[-1] / eigenvalues_ref[0]
+    assert cond == pytest.approx(cond_ref, rel=0.01)
+    np.testing.assert_allclose(Omega, Omega_ref, rtol=0.0, atol=1e-11 * np.abs(Omega_ref).max())
+    np.testing.assert_allclose(psi, psi_ref, rtol=0.0, atol=1e-11 * np.abs(psi_ref).max())
+    Omega_ode, psi_ode = _ode_quadrature(A_pred, B, Q, s.r, controller.A_p, controller.L0, s.prediction_horizon)
+    np.testing.assert_allclose(Omega_ode, Omega_ref, rtol=0.0, atol=1e-9 * np.abs(Omega_ref).max())
+    np.testing.assert_allclose(psi_ode, psi_ref, rtol=0.0, atol=1e-9 * np.abs(psi_ref).max())
+    if case == "a":  # seed 000 sec. V-A: 2.82e13 (the Sylvester algebra in double precision: ~1e19 and indefinite)
+        assert abs(math.log10(cond / 2.82e13)) <= 1.0
 
 
 @pytest.fixture(scope="module")
@@ -104,11 +268,20 @@ def test_case_b_tracks_the_cubic_reference_on_the_mujoco_plant(case_runs):
     assert np.nanmax(trajectory.internals["fitness"]) < 0.05
 
 
-def test_case_a_is_orders_of_magnitude_worse_conditioned_than_case_b(case_runs):
-    cond_a = np.nanmedian(case_runs["a"][1].internals["omega_condition"])
+def test_case_a_completes_the_stated_horizon_with_a_positive_definite_hessian(case_runs):
+    """Case A (Table 3, T_p = 2 s) on the MuJoCo plant: the cubic is tracked to t_f (paper: 0.046 rad
+    max error; the bound is Case B's test's), Omega is positive definite every period, and its
+    conditioning is still many orders worse than Case B's (paper: 2.82e13 vs 12.45)."""
+    scenario, trajectory = case_runs["a"]
+    metrics = episode_metrics(trajectory, scenario)
+    assert metrics["status"] == "completed" and metrics["success"], metrics["failure_reasons"]
+    assert np.abs(trajectory.x[:, 0] - trajectory.reference).max() < 0.15
+    assert np.nansum(trajectory.internals["omega_indefinite"]) == 0.0 and metrics["solver_failures"] == 0
+    cond_a = np.nanmedian(trajectory.internals["omega_condition"])
     cond_b = np.nanmedian(case_runs["b"][1].internals["omega_condition"])
     assert cond_b < 100.0 and cond_a > 1e6 * cond_b
-    assert np.nanmax(case_runs["a"][1].internals["max_real_eigenvalue"]) > 0.0  # unstable prediction model
+    assert abs(math.log10(cond_a / 2.82e13)) <= 1.0
+    assert np.nanmax(trajectory.internals["max_real_eigenvalue"]) > 0.0  # unstable prediction model (Fig. 9)
 
 
 def test_tvmpc_voltage_law_integrates_udot():
@@ -216,19 +389,34 @@ def test_injected_osqp_failures_are_counted_and_the_episode_completes(monkeypatc
     assert np.all(np.isfinite(trajectory.u_cmd)) and np.abs(trajectory.x[:, 0] - trajectory.reference).max() < 0.1
 
 
-def test_case_a_with_constraints_falls_back_instead_of_faulting(case_runs):
-    """Case A's Omega is numerically indefinite (cond ~1e20): the QP of eq. (28) is not convex,
-    so every period is a counted solver failure and the unconstrained law is applied, exactly
-    as without constraints (no fault, no exception from OSQP's setup)."""
+def test_case_a_with_constraints_hands_osqp_a_convex_qp_every_period(monkeypatch, case_runs):
+    """Case A's Omega is positive definite, so the QP of eq. (28) is convex and OSQP is set up every
+    period (with the Sylvester algebra's indefinite Omega every period was a non-convex failure)."""
+    import furuta_controllers.tvmpc.controller as module
+
+    real, calls = module._solve_osqp, []
+    monkeypatch.setattr(module, "_solve_osqp", lambda *args: calls.append(1) or real(*args))
     scenario, plain = case_runs["a"]
-    short = scenario.with_settings({"duration": 1.0})
+    assert np.abs(plain.u_cmd).max() < 0.5 * scenario.voltage_limit()  # the limit is inactive (used by the xfail test below)
+    short = scenario.with_settings({"duration": 0.3})
     constrained = run(short, load_controller("tvmpc_case_a"), 0, controller_options={"constraints": True})
-    metrics = episode_metrics(constrained, short)
-    assert metrics["status"] == "completed"
-    steps = len(constrained.u_cmd)
-    assert steps >= 100 and metrics["solver_failures"] == steps and metrics["fallback_steps"] == steps
-    np.testing.assert_array_equal(constrained.u_cmd, plain.u_cmd[:steps])
-    assert episode_metrics(plain, scenario)["solver_failures"] == 0
+    assert episode_metrics(constrained, short)["status"] == "completed"
+    assert len(calls) == len(constrained.u_cmd) >= 30
+    assert np.nansum(constrained.internals["omega_indefinite"]) == 0.0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="at cond(Omega) ~1e13 OSQP's ADMM returns 'solved' plans far from the QP's minimiser: the constrained run trips the arm at ~1.3 s",
+)
+def test_case_a_with_constraints_tracks_like_the_unconstrained_law(case_runs):
+    """The voltage limit is never reached by Case A's unconstrained law, so the QP's minimiser is the
+    unconstrained one (eq. (23)) every period and the constrained run should apply the same voltages."""
+    scenario, plain = case_runs["a"]
+    constrained = run(scenario, load_controller("tvmpc_case_a"), 0, controller_options={"constraints": True})
+    metrics = episode_metrics(constrained, scenario)
+    assert metrics["status"] == "completed" and metrics["success"], metrics["failure_reasons"]
+    np.testing.assert_allclose(constrained.u_cmd, plain.u_cmd, rtol=0.0, atol=1e-3)
 
 
 def test_the_unconstrained_law_counts_non_finite_coefficients_as_failures(monkeypatch):

@@ -18,8 +18,9 @@ Each period ``h``, at the measured state ``x_m`` (all states measured, Assumptio
    ``udot = L(0)' eta`` (eq. (26)-(27)) and ``u = u_prev + h udot`` (eq. (29)-(31)).
 
 Failures, checked every period: a QP that OSQP does not solve (status by name), a non-convex
-QP (``Omega`` not positive definite: Case A's is numerically indefinite, so with constraints
-every period fails) or non-finite coefficients. The controller then applies the previous
+QP (``Omega`` not positive definite: it is ``>= R_L`` up to a round-off of ``eps ||Omega||``, so
+only where ``cond(Omega)`` nears ``1/eps``, e.g. Case A's settings on the QUBE, ~1e16, or for a
+non-finite model) or non-finite coefficients. The controller then applies the previous
 plan shifted by one period, exactly (``L(tau + h) = e^{A_p h} L(tau)``, so
 ``eta <- e^{A_p' h} eta``), for at most ``max_shift_steps`` periods, then the unconstrained
 law of eq. (23) (the voltage clipped), and ``udot = 0`` if even that is not finite;
@@ -221,8 +222,9 @@ class TVMPC:
     def _constrained_eta(self, Omega: np.ndarray, linear: np.ndarray) -> np.ndarray | None:
         """The QP of eq. (28) by OSQP; None (``last_status`` says why) when it is not solved.
 
-        A QP whose Hessian ``Omega`` is not positive definite (Case A: cond ~1e20, numerically
-        indefinite) is non-convex: OSQP's setup would raise, so it is not called."""
+        A QP whose Hessian ``Omega`` is not positive definite would be non-convex: OSQP's setup
+        would raise, so it is not called. (``Omega >= R_L`` as computed, :mod:`.prediction`; Case
+        A's is positive definite with cond ~1e13, which OSQP's ADMM does not solve accurately.)"""
         try:
             scipy.linalg.cho_factor(Omega, check_finite=False)
         except np.linalg.LinAlgError:
@@ -297,8 +299,9 @@ def _solve_osqp(P: np.ndarray, q: np.ndarray, rows: np.ndarray, lower: float, up
 
 def _solve_spd(Omega: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     """``(Omega^-1 b, indefinite)`` by Cholesky (Omega is the Hessian, symmetric positive
-    definite). If the factorisation fails (Case A's Omega is numerically indefinite, cond ~1e20)
-    the solve falls back to LU, which is no longer a minimiser: ``indefinite`` is then 1.0, and
+    definite, ``>= R_L``). If the factorisation fails nonetheless (``cond(Omega)`` near ``1/eps``,
+    where the round-off ``eps ||Omega||`` reaches ``r``, or a non-finite model) the solve falls back
+    to LU, which is no longer a minimiser: ``indefinite`` is then 1.0, and
     ``internals()["omega_indefinite"]`` reports it for that period."""
     try:
         return scipy.linalg.cho_solve(scipy.linalg.cho_factor(Omega, check_finite=False), b, check_finite=False), 0.0
