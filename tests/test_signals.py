@@ -1,4 +1,4 @@
-"""SIGTERM stops a command cleanly; a client killed by SIGKILL leaves no pool worker running (issue 25 item 3)."""
+"""SIGTERM stops a command cleanly; a client killed by SIGKILL leaves no worker or cluster process running, on the pool, Dask and Ray (issue 25 item 3)."""
 
 from __future__ import annotations
 
@@ -25,8 +25,6 @@ SWEEP = [
     "mp=0.020:0.028:40",
     "--set",
     "duration=20",
-    "--executor",
-    "processes",
     "--workers",
     "2",
 ]
@@ -62,22 +60,24 @@ def _alive(pids: list[int]) -> list[int]:
     return alive
 
 
-def _start(tmp_path):
-    process = subprocess.Popen([*SWEEP, "--out", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and len(_children(process.pid)) < 2:
-        time.sleep(0.2)
+def _start(tmp_path, executor: str = "processes"):
+    command = [*SWEEP, "--executor", executor, "--out", str(tmp_path / "out")]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for line in process.stderr:  # the first finished episode: every worker (and, for Ray, its agents) is up
+        if line.startswith("[1/"):
+            break
     workers = _children(process.pid)
     if len(workers) < 2:
         process.kill()
-        pytest.fail(f"the sweep's pool did not start: {process.communicate()[1][-500:]}")
-    time.sleep(1.0)  # the workers are running episodes
+        pytest.fail(f"the sweep's {executor} workers did not start: {process.communicate()[1][-500:]}")
     return process, workers
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_sigterm_stops_a_sweep_like_ctrl_c(tmp_path):
-    process, workers = _start(tmp_path)
+@pytest.mark.parametrize("executor", ["processes", "ray"])
+def test_sigterm_stops_a_sweep_like_ctrl_c(tmp_path, executor):
+    """(On Ray too: ``ray.init`` installs a SIGTERM handler that exits 1 at once; the command puts its own back.)"""
+    process, workers = _start(tmp_path, executor)
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err[-800:]
@@ -89,8 +89,11 @@ def test_sigterm_stops_a_sweep_like_ctrl_c(tmp_path):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_a_client_killed_outright_takes_its_workers_with_it(tmp_path):
-    process, workers = _start(tmp_path)
+@pytest.mark.parametrize("executor", ["processes", "dask", "ray"])
+def test_a_client_killed_outright_takes_its_workers_with_it(tmp_path, executor):
+    """Every process the client started, the cluster's own included (Ray's dashboard and runtime-environment
+    agents outlived it by 40 s to 2 min before its reaper), is gone within 20 s."""
+    process, workers = _start(tmp_path, executor)
     process.kill()
     process.communicate(timeout=30)
     deadline = time.monotonic() + 20

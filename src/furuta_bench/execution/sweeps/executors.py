@@ -71,6 +71,7 @@ __all__ = [
     "START_UP_FAILURE",
     "local_dask_cluster",
     "start_local_ray",
+    "stop_local_ray",
     "WorkerCrash",
     "WorkerTimeout",
     "default_workers",
@@ -457,13 +458,110 @@ def local_dask_cluster(workers: int):
 
 
 def start_local_ray(workers: int) -> None:
-    """The local Ray a sweep without ``--address`` starts (``ray.init`` with ``workers`` CPUs on loopback)."""
+    """The local Ray a sweep without ``--address`` starts (``ray.init`` with ``workers`` CPUs on loopback),
+    with a reaper that ends Ray's processes when this one dies (:func:`_reap_with_this_process`)."""
     import ray
 
     # No runtime_env here: it starts Ray's runtime-environment agent (seconds); the local raylet and its
     # workers inherit the pinned environment from this process instead.
     with _pinned_environment():
         ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1", configure_logging=False)
+    _reap_with_this_process(_descendants(os.getpid()))
+
+
+@contextlib.contextmanager
+def _keeping_sigterm():
+    """Put back this process's SIGTERM handler after the block: ``ray.init`` installs one that exits at
+    once (exit 1, no tables), where the command's own handler stops it cleanly like Ctrl-C (exit 130)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGTERM)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
+
+
+_REAPER = """
+import os, signal, sys
+sys.stdin.buffer.read()
+for item in sys.argv[1:]:
+    pid, start = map(int, item.split(":"))
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as stat:
+            if int(stat.read().rsplit(")", 1)[1].split()[19]) == start:
+                os.kill(pid, signal.SIGKILL)
+    except (OSError, ValueError, IndexError):
+        pass
+"""
+_REAPERS: list = []
+
+
+def _start_time(pid: int) -> int | None:
+    """The process's start time in clock ticks since boot (``/proc/PID/stat`` field 22), None when it is gone."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as stat:
+            return int(stat.read().rsplit(")", 1)[1].split()[19])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _descendants(pid: int) -> list[int]:
+    """Every living descendant of ``pid`` (Linux ``/proc``; [] elsewhere)."""
+    if not os.path.isdir("/proc"):
+        return []
+    parents: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat", encoding="ascii") as stat:
+                    fields = stat.read().rsplit(")", 1)[1].split()
+            except (OSError, IndexError):
+                continue
+            if fields[0] != "Z":
+                parents.setdefault(int(fields[1]), []).append(int(entry))
+    found, frontier = [], [pid]
+    while frontier:
+        for child in parents.get(frontier.pop(), []):
+            found.append(child)
+            frontier.append(child)
+    return found
+
+
+def _reap_with_this_process(pids: Sequence[int]) -> None:
+    """Start a small process that waits for this one to end (the end of its stdin pipe, which only this
+    process holds) and then kills ``pids``, each only if it is still the same process (same start time).
+
+    The local Ray's raylet and GCS die with their driver, but its dashboard and runtime-environment agents
+    outlived a SIGKILLed client by 40 s to 2 min (measured here); the reaper ends them at once."""
+    records = [f"{pid}:{start}" for pid in pids if (start := _start_time(pid)) is not None]
+    if not records:
+        return
+    import subprocess
+
+    reaper = subprocess.Popen(
+        [sys.executable, "-I", "-c", _REAPER, *records],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    _REAPERS.append(reaper)  # its stdin stays open until this process ends or stop_local_ray closes it
+
+
+def stop_local_ray() -> None:
+    """``ray.shutdown()`` and the end of the reapers :func:`start_local_ray` started (they kill what is left)."""
+    import ray
+
+    ray.shutdown()
+    while _REAPERS:
+        reaper = _REAPERS.pop()
+        reaper.stdin.close()
+        reaper.wait(timeout=30)
 
 
 RAY_STALL_S = 60.0
@@ -495,13 +593,14 @@ def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[t
 
     started = not ray.is_initialized()
     if started:
-        if address is not None:
-            from furuta_bench.core import numeric_env
+        with _keeping_sigterm():
+            if address is not None:
+                from furuta_bench.core import numeric_env
 
-            # Ray starts its workers with these variables: a remote worker runs pinned where the pin applies.
-            ray.init(address=address, runtime_env={"env_vars": numeric_env.pinned_variables()}, log_to_driver=False)
-        else:
-            start_local_ray(workers)
+                # Ray starts its workers with these variables: a remote worker runs pinned where the pin applies.
+                ray.init(address=address, runtime_env={"env_vars": numeric_env.pinned_variables()}, log_to_driver=False)
+            else:
+                start_local_ray(workers)
     pending: dict = {}
     reports_context = _local_timeout_reports(tasks, address is None)
     tasks, reports = reports_context.__enter__()
@@ -532,7 +631,9 @@ def _ray(tasks: Sequence[Task], workers: int, address: str | None) -> Iterator[t
     finally:
         for ref in list(pending):
             ray.cancel(ref, force=True)
-        if started:
+        if started and address is None:
+            stop_local_ray()
+        elif started:
             ray.shutdown()
         reports_context.__exit__(None, None, None)
 
