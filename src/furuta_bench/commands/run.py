@@ -49,11 +49,12 @@ def build_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 def command(args: argparse.Namespace) -> int:
     """Run one episode and write its folder; exit 0 if it met its success criteria, 1 if not.
 
-    A registered controller runs in this process; a controller file or module is never imported
-    here: it is learned in a child process (its options checked there) and its episode runs in a
-    worker process, which this one waits for under the episode's wall-time limit. So a contestant
-    that exits, kills its process or never returns gives a ``worker_crash`` or ``worker_timeout``
-    row and exit 1, never a silent exit or a hang (:mod:`furuta_bench.core.time_limit`).
+    The episode runs in a worker process (a process pool of one), which this one waits for under
+    the episode's wall-time limit; a controller file or module is never imported here (it is
+    learned, and its options checked, in a child process). So a controller that exits, kills its
+    process or never returns gives a ``worker_crash`` or ``worker_timeout`` row and exit 1, never
+    a silent exit or a hang (:mod:`furuta_bench.core.time_limit`). The worker runs in the pinned
+    numeric environment, as this process does: the same bits as in the process.
     """
     from furuta_bench.core.io import ensure_output_dir
     from furuta_bench.core.time_limit import check_time_limit
@@ -87,11 +88,10 @@ def command(args: argparse.Namespace) -> int:
     task = Task(0, episode, plot=True, rerun=args.rerun, video=args.video, time_limit_s=time_limit)
     out = ensure_output_dir(args.out)  # everything is validated: only now is the disk touched
     with folder_lock(out, command=f"run {scenario.id} x {spec.name}", break_lock=args.break_lock):
-        where = "" if spec.factory is not None else " in a worker process"
-        print(f"running {scenario.id} x {spec.name} ({scenario.duration:g} s simulated){where} ...", file=sys.stderr, flush=True)
+        print(f"running {scenario.id} x {spec.name} ({scenario.duration:g} s simulated) in a worker process ...", file=sys.stderr, flush=True)
         if args.video:
             print(f"  and rendering video.mp4 ({scenario.duration:g} s of simulation) ...", file=sys.stderr, flush=True)
-        [(_, outcome)] = run_tasks([task], "serial" if spec.factory is not None else "processes", 1)
+        [(_, outcome)] = run_tasks([task], "processes", 1)
         metrics = outcome_metrics(out, episode, outcome)
     print(markdown_table([metrics]))
     if "output_dir" not in metrics:  # worker_crash / worker_timeout / worker_error: no folder
