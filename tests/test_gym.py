@@ -113,9 +113,9 @@ def test_make_with_module_prefix_imports_the_package():
     assert env.unwrapped.scenario.id == "qube/swingup-v1"
 
 
-@pytest.mark.parametrize("scenario_id", REPRESENTATIVE)
-def test_check_env_passes(scenario_id):
-    env = gymnasium.make(make_id(scenario_id), overrides=SHORT)
+@pytest.mark.parametrize("env_id", sorted(fgym.env_ids()))
+def test_check_env_passes_on_every_registered_id(env_id):
+    env = gymnasium.make(env_id, overrides=SHORT)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped, skip_render_check=True)
