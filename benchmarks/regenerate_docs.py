@@ -85,6 +85,12 @@ def _suite_findings(rows: list[dict]) -> str:
     scenario = get_scenario("qube/disturbance-v1")
     tuned = run(scenario, load_controller("lqr_kalman"), 0, controller_name="lqr_kalman", controller_options=weights)
     tuned_alpha = episode_metrics(tuned, scenario)["max_abs_balanced"]
+    tvmpc = []
+    for case in ("a", "b"):
+        row = next(r for r in rows if r["scenario"] == f"srv02/tvmpc-case-{case}-v1" and r["controller"] == f"tvmpc_case_{case}")
+        outcome = "tracks it" if row["success"] else ("completes it without success" if row["status"] == "completed" else f"ends in {row['status']}")
+        rms = row.get("rms_tracked_error")
+        tvmpc.append(f"Case {case.upper()} {outcome}" + (f" (RMS arm error {rms:.3f} rad)" if rms is not None else ""))
     return "\n".join(
         [
             "The failures are findings, not bugs: `zero` cannot balance (the baseline); LQR tracks the ramp into the QUBE's",
@@ -99,8 +105,9 @@ def _suite_findings(rows: list[dict]) -> str:
             "that attribute process noise to the velocities (`--set ctrl.kf_q_theta=1e-6 --set ctrl.kf_q_alpha=1e-6 --set",
             f"ctrl.kf_q_dtheta=1 --set ctrl.kf_q_dalpha=1`) reject the same flicks (max |alpha| {tuned_alpha:.3f} rad, one more",
             "episode of this generator). `mpc_disturbance` (seed 002's disturbance estimator, the same Table IV weights) fails",
-            "the same way on the flicks and on the larger input pulses. Seed 000's Case A trips the arm: `docs/reproduction.md`",
-            "has its rows (our Hessian Omega loses its precision to round-off there; the row is under revision).",
+            "the same way on the flicks and on the larger input pulses. Seed 000's TV-MPC on the SRV02 cubic at the stated",
+            "2 s horizon: " + ", ".join(tvmpc) + ";",
+            "`docs/reproduction.md` has their max arm-angle errors and Hessian condition numbers against the paper's.",
         ]
     )
 

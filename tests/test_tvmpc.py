@@ -348,6 +348,27 @@ def _failing_osqp(monkeypatch, fail):
     return injected
 
 
+def _recording_osqp(monkeypatch):
+    """Wrap the TV-MPC's OSQP call; returns a list that gets, per call, ``(status, violation)``: how far (V)
+    the returned plan's voltages ``u_prev + S(tau_i)' eta`` lie outside the limits (0 inside, None without a plan)."""
+    import furuta_controllers.tvmpc.controller as module
+
+    real, log = module._solve_osqp, []
+
+    def solve(P, q, rows, lower, upper):
+        status, z = real(P, q, rows, lower, upper)
+        planned = None if z is None else rows @ z
+        log.append((status, None if z is None else max(planned.max() - upper, lower - planned.min(), 0.0)))
+        return status, z
+
+    monkeypatch.setattr(module, "_solve_osqp", solve)
+    return log
+
+
+LOW_LIMIT_B = 0.001
+"""V: a limit that Case B's plan at the shift test's state exceeds every period, so every period calls OSQP."""
+
+
 def test_a_failed_qp_applies_the_previous_plan_shifted_then_the_unconstrained_law(monkeypatch):
     import dataclasses
 
@@ -355,11 +376,14 @@ def test_a_failed_qp_applies_the_previous_plan_shifted_then_the_unconstrained_la
     from furuta_controllers.tvmpc.controller import CASE_B, TVMPC
 
     settings = dataclasses.replace(CASE_B, constraints=True, max_shift_steps=2)
-    controller = TVMPC(default_context("srv02"), settings)
+    controller = TVMPC(dataclasses.replace(default_context("srv02"), voltage_limit=LOW_LIMIT_B), settings)
+    log = _recording_osqp(monkeypatch)
     y = np.array([0.05, 0.02, 0.0, 0.0])
     for k in range(3):
         controller.step(y, 0.01 * k)
+        assert controller.internals()["qp_calls"] == 1.0  # the limit is active: the QP really goes to OSQP
     assert controller.internals()["solver_failures"] == 0.0 and controller.last_status == "solved"
+    assert [status for status, _ in log] == ["solved"] * 3
     plan = controller._plan.copy()
     injected = _failing_osqp(monkeypatch, lambda call: True)
     u_before = controller._u
@@ -367,56 +391,64 @@ def test_a_failed_qp_applies_the_previous_plan_shifted_then_the_unconstrained_la
     # the plan one period on: udot(h) = L(h)' eta with L(h) = e^{A_p h} L(0), computed independently
     L_h = laguerre_functions(settings.p, settings.n_laguerre, [0.01])[0]
     assert controller.internals()["dV_dt"] == pytest.approx(float(L_h @ plan), rel=1e-9)
-    assert u == pytest.approx(u_before + 0.01 * float(L_h @ plan), rel=1e-9)
+    assert u == pytest.approx(max(min(u_before + 0.01 * float(L_h @ plan), LOW_LIMIT_B), -LOW_LIMIT_B), rel=1e-9)
     assert controller.internals()["solver_failures"] == 1.0 and controller.internals()["fallback_steps"] == 1.0
     assert controller.last_status == "maximum_iterations_reached"
     controller.step(y, 0.04)  # second shifted period
     assert controller._plan is not None
     voltages = [controller.step(y, 0.05 + 0.01 * k) for k in range(5)]  # the shift is used up: the unconstrained law
     assert controller._plan is None and len(injected) == 7
-    assert all(math.isfinite(v) and abs(v) <= 10.0 for v in voltages)
+    assert all(math.isfinite(v) and abs(v) <= LOW_LIMIT_B for v in voltages)
     assert controller.internals()["fallback_steps"] == 1.0
 
 
 def test_injected_osqp_failures_are_counted_and_the_episode_completes(monkeypatch):
-    scenario = get_scenario("srv02/tvmpc-case-b-v1").with_settings({"duration": 3.0})
-    injected = _failing_osqp(monkeypatch, lambda call: call % 9 == 0)
+    """With the amplifier limited to 0.023 V Case B's plans exceed the limit on some periods (its own
+    voltages stay below 0.032 V in the first 3 s), which go to OSQP; every third of those calls fails."""
+    scenario = get_scenario("srv02/tvmpc-case-b-v1").with_settings({"duration": 3.0, "actuator.voltage_limit": 0.023})
+    injected = _failing_osqp(monkeypatch, lambda call: call % 3 == 0)
     trajectory = run(scenario, load_controller("tvmpc_case_b"), 0, controller_options={"constraints": True})
     metrics = episode_metrics(trajectory, scenario)
-    assert len(injected) == 33
-    assert metrics["solver_failures"] == 33 and metrics["fallback_steps"] == 33
+    qp_calls = int(np.nansum(trajectory.internals["qp_calls"]))
+    assert qp_calls >= 30 and len(injected) == qp_calls // 3 >= 10
+    assert metrics["solver_failures"] == len(injected) and metrics["fallback_steps"] == len(injected)
     assert metrics["status"] == "completed" and metrics["success"], metrics["failure_reasons"]
     assert np.all(np.isfinite(trajectory.u_cmd)) and np.abs(trajectory.x[:, 0] - trajectory.reference).max() < 0.1
 
 
-def test_case_a_with_constraints_hands_osqp_a_convex_qp_every_period(monkeypatch, case_runs):
-    """Case A's Omega is positive definite, so the QP of eq. (28) is convex and OSQP is set up every
-    period (with the Sylvester algebra's indefinite Omega every period was a non-convex failure)."""
-    import furuta_controllers.tvmpc.controller as module
-
-    real, calls = module._solve_osqp, []
-    monkeypatch.setattr(module, "_solve_osqp", lambda *args: calls.append(1) or real(*args))
+def test_case_a_with_constraints_applies_the_unconstrained_law_while_the_limit_is_inactive(monkeypatch, case_runs):
+    """Case A's unconstrained plans stay far inside +-10 V, so the unconstrained minimiser (eq. (23)) is the
+    convex QP's minimiser every period: the constrained run never calls OSQP (whose ADMM at cond(Omega) ~1e13
+    returned 'solved' plans far from the minimiser and tripped the arm at ~1.3 s) and applies the same voltages."""
+    calls = _recording_osqp(monkeypatch)
     scenario, plain = case_runs["a"]
-    assert np.abs(plain.u_cmd).max() < 0.5 * scenario.voltage_limit()  # the limit is inactive (used by the xfail test below)
-    short = scenario.with_settings({"duration": 0.3})
-    constrained = run(short, load_controller("tvmpc_case_a"), 0, controller_options={"constraints": True})
-    assert episode_metrics(constrained, short)["status"] == "completed"
-    assert len(calls) == len(constrained.u_cmd) >= 30
-    assert np.nansum(constrained.internals["omega_indefinite"]) == 0.0
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="at cond(Omega) ~1e13 OSQP's ADMM returns 'solved' plans far from the QP's minimiser: the constrained run trips the arm at ~1.3 s",
-)
-def test_case_a_with_constraints_tracks_like_the_unconstrained_law(case_runs):
-    """The voltage limit is never reached by Case A's unconstrained law, so the QP's minimiser is the
-    unconstrained one (eq. (23)) every period and the constrained run should apply the same voltages."""
-    scenario, plain = case_runs["a"]
+    assert np.abs(plain.u_cmd).max() < 0.5 * scenario.voltage_limit()  # the limit is inactive
     constrained = run(scenario, load_controller("tvmpc_case_a"), 0, controller_options={"constraints": True})
     metrics = episode_metrics(constrained, scenario)
     assert metrics["status"] == "completed" and metrics["success"], metrics["failure_reasons"]
-    np.testing.assert_allclose(constrained.u_cmd, plain.u_cmd, rtol=0.0, atol=1e-3)
+    assert calls == [] and np.nansum(constrained.internals["qp_calls"]) == 0.0 and metrics["solver_failures"] == 0
+    assert np.nansum(constrained.internals["omega_indefinite"]) == 0.0
+    np.testing.assert_array_equal(constrained.u_cmd, plain.u_cmd)
+
+
+def test_case_a_with_an_active_limit_calls_osqp_and_its_plans_respect_the_limit(monkeypatch, case_runs):
+    """With the amplifier limited to 0.08 V (Case A's own voltages reach ~0.1 V) some periods' unconstrained
+    plans exceed the limit: those go to OSQP, in the whitened variables ``w = U eta`` (Hessian 2 I), and the
+    plans it returns keep ``|u_prev + S(tau_i)' eta| <= V_max`` to OSQP's tolerance; the cubic is still tracked."""
+    log = _recording_osqp(monkeypatch)
+    scenario, plain = case_runs["a"]
+    limited = scenario.with_settings({"actuator.voltage_limit": 0.08})
+    assert np.abs(plain.u_cmd).max() > 0.08
+    constrained = run(limited, load_controller("tvmpc_case_a"), 0, controller_options={"constraints": True})
+    metrics = episode_metrics(constrained, limited)
+    qp_calls = int(np.nansum(constrained.internals["qp_calls"]))
+    assert qp_calls == len(log) >= 10 and qp_calls < 0.1 * len(constrained.u_cmd)
+    solved = [violation for status, violation in log if status == "solved"]
+    assert len(solved) >= 0.8 * len(log) and max(solved) <= 1e-6  # V
+    assert metrics["solver_failures"] == len(log) - len(solved)
+    assert np.abs(constrained.u_cmd).max() <= 0.08
+    assert metrics["status"] == "completed" and metrics["success"], metrics["failure_reasons"]
+    assert np.abs(constrained.x[:, 0] - constrained.reference).max() < 0.15
 
 
 def test_the_unconstrained_law_counts_non_finite_coefficients_as_failures(monkeypatch):

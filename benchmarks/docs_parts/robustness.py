@@ -241,6 +241,8 @@ EXPLAINING_EPISODES = (
     ("lifted_integral_seed001", "qube/seed001-v1", "lifted_mpc_integral", {}),
     ("gp_balance", "qube/balance-v1", "gp_mpc", {}),
     ("gp_sinusoid", "qube/sinusoid-v1", "gp_mpc", {}),
+    ("tvmpc_a_balance", "qube/balance-v1", "tvmpc_case_a", {}),
+    ("tvmpc_b_balance", "qube/balance-v1", "tvmpc_case_b", {}),
 )
 """(label, scenario, controller, options): the nominal episodes (seed 0) that explain the board's zeros."""
 
@@ -321,7 +323,7 @@ def _findings(check: bool) -> str:
             f"on the physical model, scores {balance['eic']['overall']:.3f} on the reduced set.",
             f"* seed 000's `tvmpc_case_a` / `tvmpc_case_b` (written for the SRV02's cubic reference with every state measured) fail "
             f"{_share(balance['tvmpc_case_a']['failure_rate'])} / {_share(balance['tvmpc_case_b']['failure_rate'])} of their "
-            f"`qube/balance-v1` episodes.",
+            f"`qube/balance-v1` episodes; nominally (seed 0) {_outcomes(episode, 'tvmpc_a_balance', 'tvmpc_b_balance')}.",
             f"* swing-up board: {swing_board}; pulses: `ars_swingup` "
             f"{100 * swingup['ars_swingup']['perturbations']:.0f} %, `swingup_lqr` {100 * swingup['swingup_lqr']['perturbations']:.0f} %. "
             f"`ars_balance` scores {balance['ars_balance']['overall']:.3f} against LQR's {balance['lqr']['overall']:.3f}, "
@@ -355,7 +357,7 @@ PARTS = (
         "robustness-findings",
         _findings,
         True,
-        "the leaderboard's findings (study: eight nominal episodes, under a minute)",
+        "the leaderboard's findings (study: ten nominal episodes, under a minute)",
         study=_findings_study,
     ),
 )

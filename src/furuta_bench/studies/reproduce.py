@@ -504,16 +504,28 @@ def rows_seed000(seed: int = 0, figures: dict | None = None) -> list[Row]:
             stated = results["paper_model"]
             differences += (
                 (
-                    f"the paper's own model (analytic:seed000) at the stated T_p = 2 s is as ill-conditioned as our plant "
-                    f"(median cond {_fmt(stated['condition'])}, {stated['status']}): the gap to the paper is not our plant; "
-                    "a shorter horizon is the one setting tried that brings the number to the paper's order"
+                    f"the paper's own model (analytic:seed000) at the stated T_p = 2 s is close to our plant "
+                    f"(median cond {_fmt(stated['condition'])}, max arm-angle error {_fmt(stated['theta_error'], 'rad')}, "
+                    f"{stated['status']}): the remaining gap to the paper is not our plant"
                 ),
             )
+            # A shorter horizon changes a setting Table 3 states (T_p = 2 s): a diagnostic of where the
+            # number comes from, never an explanation of the difference (value None: judge() does not count it).
             horizon = []
             for tp in (0.5,):
                 for plant in ("paper_model", "mujoco_cited"):
                     r = _tvmpc(plants[plant], "a", {"prediction_horizon": tp}, seed)
                     horizon.append((tp, plant, r))
+
+            def diagnostic(tp: float, plant: str, text: str) -> Experiment:
+                return Experiment(
+                    f"prediction horizon T_p = {tp:g} s instead of the stated 2 s (changes a stated setting: not an explanation)",
+                    plant,
+                    None,
+                    text,
+                    diagnostic=True,
+                )
+
             rows.append(
                 Row(
                     paper_id="000",
@@ -525,12 +537,7 @@ def rows_seed000(seed: int = 0, figures: dict | None = None) -> list[Row]:
                     mujoco_paper_params=_cells000(results["mujoco_paper_params"], "condition", ""),
                     mujoco_cited=_cells000(results["mujoco_cited"], "condition", ""),
                     differences=differences,
-                    experiments=tuple(
-                        Experiment(
-                            f"prediction horizon T_p = {tp:g} s instead of 2 s", plant, r["condition"], _fmt(r["condition"], "") + f" ({r['status']})"
-                        )
-                        for tp, plant, r in horizon
-                    ),
+                    experiments=tuple(diagnostic(tp, plant, f"median cond {_fmt(r['condition'])} ({r['status']})") for tp, plant, r in horizon),
                 )
             )
             rows.append(
@@ -544,10 +551,6 @@ def rows_seed000(seed: int = 0, figures: dict | None = None) -> list[Row]:
                     mujoco_paper_params=_cells000(results["mujoco_paper_params"], "completed", ""),
                     mujoco_cited=_cells000(results["mujoco_cited"], "completed", ""),
                     differences=differences,
-                    experiments=tuple(
-                        Experiment(f"prediction horizon T_p = {tp:g} s instead of 2 s", plant, r["completed"], r["status"])
-                        for tp, plant, r in horizon
-                    ),
                 )
             )
             rows.append(
@@ -562,13 +565,7 @@ def rows_seed000(seed: int = 0, figures: dict | None = None) -> list[Row]:
                     mujoco_cited=_cells000(results["mujoco_cited"], "theta_error", "rad"),
                     differences=differences,
                     experiments=tuple(
-                        Experiment(
-                            f"prediction horizon T_p = {tp:g} s instead of 2 s",
-                            plant,
-                            r["theta_error"],
-                            _fmt(r["theta_error"], "rad") + f" ({r['status']})",
-                        )
-                        for tp, plant, r in horizon
+                        diagnostic(tp, plant, f"max arm-angle error {_fmt(r['theta_error'], 'rad')} ({r['status']})") for tp, plant, r in horizon
                     ),
                 )
             )

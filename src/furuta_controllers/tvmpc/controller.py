@@ -14,7 +14,10 @@ Each period ``h``, at the measured state ``x_m`` (all states measured, Assumptio
    weighting (eq. (32)-(37)): ``A`` replaced by ``A_gamma = A - gamma I`` and ``Q`` by
    ``Q_gamma = Q + 2 (gamma + beta) P``, ``P`` from the continuous ARE of ``(A + beta I, B, Q, R)``
    (equivalent to eq. (37); scipy);
-4. ``eta = -Omega^-1 psi x`` (eq. (23)) or, with constraints, the QP of eq. (28) by OSQP;
+4. ``eta = -Omega^-1 psi x`` (eq. (23), Cholesky) or, with constraints, the QP of eq. (28): the
+   same unconstrained minimiser when its planned voltages respect ``|u| <= V_max`` (to
+   :data:`CONSTRAINT_TOLERANCE`), else OSQP on the QP in ``w = U eta`` (``Omega = U'U``: Hessian
+   ``2 I`` instead of Case A's cond ~1e13); ``internals()["qp_calls"]`` counts the OSQP periods;
    ``udot = L(0)' eta`` (eq. (26)-(27)) and ``u = u_prev + h udot`` (eq. (29)-(31)).
 
 Failures, checked every period: a QP that OSQP does not solve (status by name), a non-convex
@@ -52,6 +55,10 @@ from furuta_controllers.tvmpc.sdc import decompose, input_matrix
 __all__ = ["TVMPCSettings", "TVMPCCaseASettings", "TVMPCCaseBSettings", "CASE_A", "CASE_B", "TVMPC", "tvmpc_case_a", "tvmpc_case_b"]
 
 _C_M = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])  # outputs theta, dtheta
+
+CONSTRAINT_TOLERANCE = 1e-7
+"""With ``constraints``: the unconstrained minimiser is used when its planned voltages exceed
+``+-V_max`` by at most this fraction of ``V_max`` (1 uV at 10 V; OSQP's own ``eps_abs`` is 1e-7)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -129,6 +136,7 @@ class TVMPC:
         self._plan: np.ndarray | None = None  # eta of the last solved period, shifted while it is used
         self._plan_age = 0
         self._failures = self._fallback = 0.0
+        self._qp_calls = 0.0
         self.last_status = "not_solved"
 
     # --- model -----------------------------------------------------------------------------------
@@ -220,26 +228,52 @@ class TVMPC:
         return -solution
 
     def _constrained_eta(self, Omega: np.ndarray, linear: np.ndarray) -> np.ndarray | None:
-        """The QP of eq. (28) by OSQP; None (``last_status`` says why) when it is not solved.
+        """The QP of eq. (28); None (``last_status`` says why) when it is not solved.
+
+        The unconstrained minimiser ``-Omega^-1 psi x`` (eq. (23), by the Cholesky factor) comes
+        first: when its voltages ``u_prev + S(tau_i)' eta`` are inside ``+-V_max`` at every
+        constraint instant, to :data:`CONSTRAINT_TOLERANCE` ``* V_max``, it is the convex QP's
+        minimiser and is used as it is. Only when a constraint would be violated is OSQP called
+        (``internals()["qp_calls"]`` is 1.0 on those periods), and on the QP in ``w = U eta``
+        (``Omega = U'U``, the same factor), whose Hessian is ``2 I``: Case A's ``Omega`` is positive
+        definite with cond ~1e13, where OSQP's ADMM returned "solved" plans far from the minimiser
+        (the constrained run tripped the arm at ~1.3 s when every period went to OSQP with
+        ``Omega``). In the registered scenarios the limit is never reached (Case A's voltages stay
+        below 0.1 V), so OSQP is not called and the run is the unconstrained one, bit for bit.
 
         A QP whose Hessian ``Omega`` is not positive definite would be non-convex: OSQP's setup
-        would raise, so it is not called. (``Omega >= R_L`` as computed, :mod:`.prediction`; Case
-        A's is positive definite with cond ~1e13, which OSQP's ADMM does not solve accurately.)"""
+        would raise, so it is not called (``Omega >= R_L`` as computed, :mod:`.prediction`)."""
+        self._qp_calls = 0.0
         try:
-            scipy.linalg.cho_factor(Omega, check_finite=False)
+            factor = scipy.linalg.cho_factor(Omega, check_finite=False)  # upper: Omega = U'U
         except np.linalg.LinAlgError:
             self._indefinite = 1.0
             self.last_status = "non_convex"
             return None
         self._indefinite = 0.0
+        eta = -scipy.linalg.cho_solve(factor, linear, check_finite=False)
+        if not np.all(np.isfinite(eta)):
+            self.last_status = "non_finite"
+            return None
         lower = -self._v_limit - self._u
         upper = self._v_limit - self._u
-        status, eta = _solve_osqp(2.0 * Omega, 2.0 * linear, self._constraint_rows, lower, upper)
-        if status != "solved" or eta is None or not np.all(np.isfinite(eta)):
+        planned = self._constraint_rows @ eta  # u(tau_i) - u_prev
+        slack = CONSTRAINT_TOLERANCE * self._v_limit
+        if planned.min() >= lower - slack and planned.max() <= upper + slack:
+            self.last_status = "solved"
+            return eta
+        # the QP in w = U eta (Omega = U'U, the same factor): eta' Omega eta + 2 linear' eta = w'w + 2 (U^-T linear)' w,
+        # a Hessian of 2 I for OSQP instead of Case A's cond ~1e13, the constraints' rows S U^-1 (||U^-1|| <= r^-1/2)
+        self._qp_calls = 1.0
+        U = factor[0]
+        c = scipy.linalg.solve_triangular(U, linear, trans="T", check_finite=False)
+        rows = scipy.linalg.solve_triangular(U, self._constraint_rows.T, trans="T", check_finite=False).T
+        status, w = _solve_osqp(2.0 * np.eye(len(linear)), 2.0 * c, rows, lower, upper)
+        if status != "solved" or w is None or not np.all(np.isfinite(w)):
             self.last_status = status if status != "solved" else "non_finite"
             return None
         self.last_status = "solved"
-        return eta
+        return scipy.linalg.solve_triangular(U, w, check_finite=False)
 
     def _fallback_eta(self, Omega: np.ndarray, linear: np.ndarray) -> np.ndarray:
         """After a failed solve: the previous plan shifted by one period (for at most
@@ -258,7 +292,7 @@ class TVMPC:
         return np.zeros(len(self.L0))
 
     def internals(self) -> dict[str, float]:
-        return {
+        values = {
             "omega_condition": self._condition,
             "max_real_eigenvalue": self._max_real,
             "fitness": self._fitness,
@@ -267,6 +301,9 @@ class TVMPC:
             "solver_failures": self._failures,
             "fallback_steps": self._fallback,
         }
+        if self._constraint_rows is not None:  # 1.0 on the periods the QP went to OSQP (a constraint would be violated)
+            values["qp_calls"] = self._qp_calls
+        return values
 
 
 def _solve_osqp(P: np.ndarray, q: np.ndarray, rows: np.ndarray, lower: float, upper: float) -> tuple[str, np.ndarray | None]:
