@@ -1,4 +1,4 @@
-"""SIGTERM stops a command cleanly; a client killed by SIGKILL leaves no worker or cluster process running, on the pool, Dask and Ray (issue 25 item 3)."""
+"""SIGTERM stops a command cleanly; a SIGKILLed client leaves no worker or cluster process, on the pool, Dask and Ray (issue 25 item 3)."""
 
 from __future__ import annotations
 

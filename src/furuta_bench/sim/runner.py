@@ -265,11 +265,14 @@ class EpisodeLoop:
             if _not_a_fault(error):
                 raise
             self.fault_traceback = "".join(traceback.format_exception(error))
-            self._stop(Event(0.0, Status.CONTROLLER_FAULT, f"{stage} raised {type(error).__name__}: {error}"), 0)
+            self.stop(Event(0.0, Status.CONTROLLER_FAULT, f"{stage} raised {type(error).__name__}: {error}"), 0)
             return None
 
     # --- one tick ------------------------------------------------------------------------------
-    def _stop(self, event: Event, ticks: int) -> None:
+    def stop(self, event: Event, ticks: int) -> None:
+        """End the episode after ``ticks`` ticks with ``event`` (its kind becomes the status): the
+        runner's own watchdogs, faults and divergence, or a driver's rule (the Gymnasium ``-v2``
+        balance band); :meth:`finish` then builds the Trajectory up to that tick."""
         self.events.append(event)
         self.status = event.kind
         self.ticks = ticks
@@ -360,7 +363,7 @@ class EpisodeLoop:
         x = self.X[k] = self._state()
         for index, limit in self._watchdog_limits:
             if abs(float(x[index])) > limit:
-                self._stop(self._tripped(x, k * self.T), k)
+                self.stop(self._tripped(x, k * self.T), k)
                 return None
         y = self.Y[k] = self._measure(x)
         return y
@@ -376,7 +379,7 @@ class EpisodeLoop:
             return self._drive(k, self._actuate(u, k))
         # the fault guard: 0 V at once (nothing queued is applied), and the episode ends
         self.U_cmd[k] = np.nan
-        self._stop(Event(k * self.T, Status.CONTROLLER_FAULT, fault + ("; 0 V applied" if "non-finite" in fault else "")), k + 1)
+        self.stop(Event(k * self.T, Status.CONTROLLER_FAULT, fault + ("; 0 V applied" if "non-finite" in fault else "")), k + 1)
         self._drive(k, 0.0 if self._single else [0.0] * self.n_inputs)
         return False
 
@@ -437,7 +440,7 @@ class EpisodeLoop:
         self.U[k] = inputs
         diverged = self._advance(inputs, self.n_sub, self._torque_rows[k])
         if diverged is not None and not self.ended:
-            self._stop(Event((k + 1) * self.T, Status.DIVERGED, diverged.detail), k + 1)
+            self.stop(Event((k + 1) * self.T, Status.DIVERGED, diverged.detail), k + 1)
         return not self.ended
 
     # --- the end ---------------------------------------------------------------------------------
@@ -449,7 +452,7 @@ class EpisodeLoop:
         if self.status == Status.COMPLETED:
             tripped = self._tripped(x_end, ticks * self.T)
             if tripped is not None:
-                self._stop(tripped, ticks)
+                self.stop(tripped, ticks)
         scenario, device, context = self.scenario, self.device, self.context
         metadata = {
             "scenario_id": scenario.id,
