@@ -65,7 +65,15 @@ code, pre { background: #f3f3f3; padding: 0.1em 0.3em; }
 pre { padding: 0.6em; white-space: pre-wrap; word-break: break-all; }
 .note { border-left: 4px solid #d90; padding: 0.3em 0.8em; background: #fff8e6; }
 .ok { border-left: 4px solid #2a2; padding: 0.3em 0.8em; background: #eefbee; }
-img.plot { max-width: 100%; border: 1px solid #ddd; }
+img.plot { max-width: 100%; height: auto; border: 1px solid #ddd; }
+code { overflow-wrap: anywhere; }
+.wide { max-width: 100%; overflow-x: auto; }
+figure { margin: 0.8em 0; } figcaption { font-size: 0.85em; color: #555; max-width: 60em; }
+.charts { display: flex; flex-wrap: wrap; gap: 1em; } .charts figure { margin: 0; max-width: 100%; }
+td.level-result a, td.level-result span { white-space: nowrap; }
+span.pass { color: #1a7f1a; font-weight: bold; } span.fail { color: #b00000; font-weight: bold; }
+tr.score-row th, tr.score-row td { border-top: 2px solid #999; }
+nav#contents { margin: 0.6em 0; line-height: 1.6; }
 video { max-width: 100%; }
 """
 

@@ -7,7 +7,10 @@ other files are relative links. ``leaderboard.json`` beside the index holds its 
 
 * a robustness folder: one row per controller (the six criterion scores in %, the overall score,
   CVaR0.5 of the RMS tracking error, the failure rate), sorted by overall score, best first, and
-  a link to ``episodes/index.html``, the table of its episodes;
+  a link to ``episodes/index.html``, the table of its episodes; then the level set (quick, full or
+  custom), the score's definition, each criterion's plot and per-level table (pass or fail, success
+  fraction and episode links per controller) and the reproducing command
+  (:mod:`furuta_bench.reporting.robustness`; its data under ``robustness`` in ``leaderboard.json``);
 * a sweep or suite folder: one row per episode (its deterministic metrics; the machine-dependent
   ones are left out), linked to the episode's page ``episodes/<episode-folder>.html``
   (:mod:`furuta_bench.reporting.episodes`: metrics, plot, video, reproducing command, rerun link).
@@ -47,6 +50,7 @@ from furuta_bench.reporting.episodes import (
     write_episode_pages,
 )
 from furuta_bench.reporting.html import escape, integrity_summary, page, shown_command, table_section
+from furuta_bench.reporting.robustness import render_sections, robustness_details
 
 __all__ = ["VERIFIES", "episode_integrity", "leaderboard_data", "episode_rows", "render_html", "write_leaderboard", "build_parser", "command"]
 
@@ -154,10 +158,14 @@ def _integrity_counts(rows: Sequence[Mapping]) -> dict[str, int]:
     return {"checked": sum(r.get("integrity") is not None for r in rows), "unverified": sum(bool(r.get("unverified")) for r in rows)}
 
 
-def _controller_integrity(directory: pathlib.Path, entries: Sequence[Mapping]) -> tuple[dict[str, tuple[str, str | None]], dict[str, int]]:
-    """controller -> (its robustness row's integrity cell, the reasons), and the counts over every episode."""
+def _controller_integrity(
+    directory: pathlib.Path, entries: Sequence[Mapping], marks: Sequence[tuple[str | None, str | None]] | None = None
+) -> tuple[dict[str, tuple[str, str | None]], dict[str, int]]:
+    """controller -> (its robustness row's integrity cell, the reasons), and the counts over every episode
+    (``marks``: :func:`episode_integrity` of ``entries``, computed here when not given)."""
     per: dict[str, list[tuple[str | None, str | None]]] = {}
-    for entry, mark in zip(entries, episode_integrity(directory, entries), strict=True):
+    marks = episode_integrity(directory, entries) if marks is None else marks
+    for entry, mark in zip(entries, marks, strict=True):
         per.setdefault(str(entry.get("controller")), []).append(mark)
     cells = {}
     for controller, marks in per.items():
@@ -199,7 +207,8 @@ def leaderboard_data(directory: pathlib.Path) -> dict:
         data = _load(directory / "robustness.json")
         board = data.get("controllers") or {}
         entries = results_table(directory)[1]["episodes"] if (directory / "sweep.json").is_file() else []
-        cells, counts = _controller_integrity(directory, entries)
+        marks = episode_integrity(directory, entries)
+        cells, counts = _controller_integrity(directory, entries, marks)
         rows = []
         for name, entry in board.items():
             row = {key: entry.get(key) for key, _, _ in _ROBUSTNESS_COLUMNS}
@@ -225,6 +234,7 @@ def leaderboard_data(directory: pathlib.Path) -> dict:
         }
         if (directory / "sweep.json").is_file():
             result["episodes_page"] = f"{EPISODE_PAGES}/index.html"
+        result["robustness"] = robustness_details(directory, data, entries, marks)
         return result
     try:
         name, data = results_table(directory)
@@ -254,7 +264,11 @@ def render_html(data: Mapping, results: pathlib.Path | None = None) -> str:
     up = f'<p><a href="{escape(data["up"])}">&larr; back</a></p>' if data.get("up") else ""
     counts = data.get("integrity") or {}
     summary = integrity_summary(counts.get("unverified", 0), counts.get("checked", 0))
-    return page(data["title"], f"{up}<h1>{escape(data['title'])}</h1>\n{summary}\n{command_line}\n{episodes}\n{table_section(data)}")
+    before, after = render_sections(data["robustness"]) if data.get("robustness") else ("", "")
+    heading = f"{up}<h1>{escape(data['title'])}</h1>\n{summary}\n{command_line}\n{before}\n{episodes}"
+    if after:
+        heading += '\n<h2 id="leaderboard">Leaderboard</h2>'
+    return page(data["title"], f"{heading}\n{table_section(data)}\n{after}")
 
 
 def write_leaderboard(directory: pathlib.Path, *, draw: bool = True) -> pathlib.Path:
