@@ -157,6 +157,30 @@ def test_levels_match_in_any_criterion_order(tmp_path):
     assert "No plot: criterion_delay.png is not in the folder" in text and "robustness.json records no command" in text
 
 
+def test_the_recorded_level_keys_and_the_match_of_an_older_study_give_the_same_levels(study, tmp_path):
+    """``level_episodes`` (recorded by the study) is what the page reads; a study written before it was
+    recorded (no such field) is matched by what the study varies, to the same cells."""
+    folder, _ = study
+    board = saved(folder, "robustness.json")
+    assert set(board["level_episodes"]) == set(board["leaderboard"])
+    recorded = leaderboard_data(folder)["robustness"]["criteria"]
+    older = tmp_path / "older"
+    shutil.copytree(folder, older)
+    del board["level_episodes"]
+    (older / "robustness.json").write_text(json.dumps(board))
+    matched = leaderboard_data(older)["robustness"]["criteria"]
+
+    def cells(criteria):
+        return [
+            (c["criterion"], r["quantity"], r["value"], k, [e["key"] for e in v["episodes"]], v["missing"])
+            for c in criteria
+            for r in c["levels"]
+            for k, v in r["results"].items()
+        ]
+
+    assert cells(recorded) == cells(matched) and all(missing == 0 for *_, missing in cells(recorded))
+
+
 def test_the_scores_recomputed_from_the_levels_are_the_recorded_ones(study, browse):
     folder, index = study
     board = saved(folder, "robustness.json")
@@ -285,3 +309,17 @@ def test_it_fits_a_1280_px_window_without_console_errors(study, browse, tmp_path
 
     pixels = imread(tmp_path / "robustness-page.png")
     assert pixels.shape[1] == 1280 and pixels.shape[0] > 2000 and pixels[..., :3].std() > 0.05
+
+
+def test_a_study_with_timed_out_episodes_says_its_scores_are_machine_dependent(study, tmp_path):
+    folder, _ = study
+    assert 'id="machine-dependent"' not in render_html(leaderboard_data(folder), folder)
+    copy = tmp_path / "timed_out"
+    shutil.copytree(folder, copy)
+    board = saved(copy, "robustness.json")
+    name = board["leaderboard"][0]
+    board["controllers"][name].update(worker_timeouts=2, machine_dependent=True)
+    (copy / "robustness.json").write_text(json.dumps(board))
+    text = render_html(leaderboard_data(copy), copy)
+    note = re.search(r'<p id="machine-dependent"[^>]*>(.*?)</p>', text, re.S)
+    assert note is not None and f"{name} (2)" in note.group(1) and "worker_timeout" in note.group(1)

@@ -231,6 +231,7 @@ def leaderboard_data(directory: pathlib.Path) -> dict:
             "sort": {"key": "overall", "descending": True},
             "command": data.get("command"),
             "integrity": counts,
+            "timed_out": {str(e.get("controller", n)): int(e.get("worker_timeouts") or 0) for n, e in board.items() if e.get("worker_timeouts")},
         }
         if (directory / "sweep.json").is_file():
             result["episodes_page"] = f"{EPISODE_PAGES}/index.html"
@@ -265,6 +266,14 @@ def render_html(data: Mapping, results: pathlib.Path | None = None) -> str:
     counts = data.get("integrity") or {}
     summary = integrity_summary(counts.get("unverified", 0), counts.get("checked", 0))
     before, after = render_sections(data["robustness"]) if data.get("robustness") else ("", "")
+    timed_out = data.get("timed_out") or {}
+    if timed_out:  # a worker_timeout measures this machine's speed: such a score is no board entry until a rerun has none
+        listed = ", ".join(f"{escape(name)} ({count})" for name, count in sorted(timed_out.items()))
+        summary += (
+            f'\n<p id="machine-dependent" class="note">Episodes ended as worker_timeout (machine-dependent: the wall-time '
+            f"limit, not the controller, ended them): {listed}. These scores depend on this machine; run the study again "
+            "(it retries them) before publishing them.</p>"
+        )
     heading = f"{up}<h1>{escape(data['title'])}</h1>\n{summary}\n{command_line}\n{before}\n{episodes}"
     if after:
         heading += '\n<h2 id="leaderboard">Leaderboard</h2>'

@@ -5,10 +5,11 @@ Made from the folder's saved files only (``robustness.json``, ``sweep.json``, th
 import :mod:`furuta_bench.studies`: ``tests/test_layering.py``).
 
 **Per-level results.** ``robustness.json`` records the plan, each criterion's levels
-(``[quantity, value]``) and the scores, not which episode served which level; ``sweep.json`` lists
-the distinct episodes with their ``settings``, ``perturbation``, ``seed`` and ``success``.
-:func:`level_results` matches each level to its episodes the way the study builds them
-(``src/furuta_bench/studies/robustness.py``, ``variations``):
+(``[quantity, value]``), the scores and, since it was added, ``level_episodes``: per controller and
+criterion, ``[quantity, value, episode key]`` of every episode, so :func:`level_results` reads which
+episode served which level. For a study written before that (no ``level_episodes``) it matches each
+level to the distinct episodes ``sweep.json`` lists (``settings``, ``perturbation``, ``seed``,
+``success``) the way the study builds them (``src/furuta_bench/studies/robustness.py``, ``variations``):
 
 * ``model`` ``(parameter, value)``: seed 0, ``settings`` ``{parameter: value}``;
 * ``velocity_noise`` / ``voltage_noise`` ``(sigma, value)``: seeds ``0 .. repetitions-1``, the
@@ -213,6 +214,17 @@ def level_results(
                 return chosen[0]
         return None
 
+    recorded_levels = data.get("level_episodes")  # which episode served which level (studies since it was recorded)
+    by_key = {str(e.get("key")): i for i, e in enumerate(entries)}
+
+    def located(controller: str, criterion: str, quantity: str, value: float, wanted) -> list[int | None]:
+        """The entries of one level's episodes (None: not in the table), from the recorded keys where the
+        study recorded them, else matched by what the study varies (:func:`_wanted`)."""
+        if isinstance(recorded_levels, Mapping):
+            listed = (recorded_levels.get(controller) or {}).get(criterion) or []
+            return [by_key.get(str(key)) for q, v, key in listed if str(q) == quantity and float(v) == value]
+        return [find(controller, seed, settings, perturbation, wants_pulses) for seed, settings, perturbation, wants_pulses in wanted or []]
+
     out = []
     for criterion in criteria:
         rows = []
@@ -221,12 +233,13 @@ def level_results(
             cells = {}
             for controller in controllers:
                 episodes, missing = [], 0
-                for seed, settings, perturbation, wants_pulses in wanted or []:
-                    i = find(controller, seed, settings, perturbation, wants_pulses)
+                for i in located(controller, criterion, str(quantity), float(value), wanted):
                     if i is None:
                         missing += 1
                         continue
-                    entry, (mark, reason) = entries[i], marks[i]
+                    entry = entries[i]
+                    seed = int(entry.get("seed") or 0)
+                    mark, reason = marks[i]
                     folder = _folder(entry)
                     episodes.append(
                         {
@@ -248,7 +261,8 @@ def level_results(
                 else:
                     passed = successes == count
                 cells[controller] = {"episodes": episodes, "successes": successes, "count": count, "missing": missing, "passed": passed}
-            rows.append({"quantity": str(quantity), "value": float(value), "known": wanted is not None, "results": cells})
+            known = wanted is not None or isinstance(recorded_levels, Mapping)
+            rows.append({"quantity": str(quantity), "value": float(value), "known": known, "results": cells})
         scores = {}
         for controller in controllers:
             cells = [r["results"][controller] for r in rows]

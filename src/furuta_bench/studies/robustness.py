@@ -266,6 +266,15 @@ def _cvar(values: Sequence[float], alpha: float = 0.5) -> float | None:
     return float(np.mean(finite[:count]))
 
 
+def level_episodes(rows: Sequence[tuple]) -> dict[str, dict[str, list[list]]]:
+    """Per controller and criterion, ``[quantity, value, episode key]`` for every episode of the study,
+    in the plan's order: which episode served which level, so a page never has to guess it."""
+    out: dict[str, dict[str, list[list]]] = {}
+    for controller, criterion, variation, episode in rows:
+        out.setdefault(controller, {}).setdefault(criterion, []).append([variation.quantity, variation.value, episode.key])
+    return out
+
+
 def scores(rows: Sequence[tuple], results: Mapping[str, Mapping]) -> dict[str, dict]:
     """Per controller: the six criterion scores, ``overall``, ``cvar_0.5_rms_tracked_error``, ``failure_rate``, episode counts."""
     board: dict[str, dict] = {}
@@ -451,6 +460,7 @@ def run_robustness(
         "wall_time_s": time.perf_counter() - started,
         "command": command_line,
         "levels": {c: sorted({(v.quantity, v.value) for v in items}) for c, items in plan_variations.items()},
+        "level_episodes": level_episodes(rows),
         "controllers": board,
         "leaderboard": [e["controller"] for e in leaderboard_rows(board)],
     }
