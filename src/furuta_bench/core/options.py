@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import functools
 import hashlib
 import inspect
 import math
@@ -294,11 +295,19 @@ def _shown(value) -> str:
     return repr(value)
 
 
-def _fields_and_types(settings_type) -> tuple[tuple[dataclasses.Field, ...], dict[str, Any]]:
+def _fields_and_types(settings_type) -> tuple[tuple[dataclasses.Field, ...], Mapping[str, Any]]:
     cls = settings_type if isinstance(settings_type, type) else type(settings_type)
     if not dataclasses.is_dataclass(cls):
         raise TypeError(f"{cls.__name__} is not a settings dataclass")
-    return dataclasses.fields(cls), typing.get_type_hints(cls)
+    return _class_fields_and_types(cls)
+
+
+@functools.lru_cache(maxsize=None)
+def _class_fields_and_types(cls: type) -> tuple[tuple[dataclasses.Field, ...], Mapping[str, Any]]:
+    """A dataclass's fields and resolved type hints, once per class: ``typing.get_type_hints`` costs
+    ~0.3 ms a call, and every scenario check asks for a dozen records' (a page of 72 episodes read the
+    library 210 times: 20 s of type hints)."""
+    return dataclasses.fields(cls), types.MappingProxyType(typing.get_type_hints(cls))
 
 
 def _declared(field: dataclasses.Field) -> bool:

@@ -13,6 +13,7 @@ A scenario's behaviour never changes under the same id: change it and bump the v
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import importlib.resources
 import json
@@ -452,7 +453,16 @@ def load_scenario_file(path: str | pathlib.Path, plant: str | None = None) -> di
 
 
 def builtin_scenarios() -> dict[str, Scenario]:
-    """Every built-in scenario, by id (``qube/balance-v1``, ...)."""
+    """Every built-in scenario, by id (``qube/balance-v1``, ...).
+
+    The library's files are parsed once per process (a Scenario is frozen; the dict is a new one
+    each call): ``get_scenario`` is called for every row of a results page, every grid point and
+    every saved episode, and parsing the ~30 library scenarios costs ~0.15 s."""
+    return dict(_builtin_scenarios())
+
+
+@functools.lru_cache(maxsize=1)
+def _builtin_scenarios() -> dict[str, Scenario]:
     library = importlib.resources.files("furuta_bench.sim.scenario_library")
     scenarios: dict[str, Scenario] = {}
     for plant in device_names():
