@@ -92,6 +92,17 @@ def test_tolerance_file_is_well_formed():
     assert set(rp.load_tolerances(rp.TOLERANCE_FILE)) <= set(tolerances)
 
 
+def test_every_tolerance_says_when_it_was_set():
+    """Recorded from git (audit: the tolerance files came with or after the numbers): none of today's was set before them."""
+    tolerances = rp.load_tolerances()
+    assert all(t["timing"] in rp.TOLERANCE_TIMINGS and t["set_in_commit"] for t in tolerances.values())
+    assert all(t["values_known_in"] for t in tolerances.values() if t["timing"] == "after_values")
+    assert not [key for key, t in tolerances.items() if t["timing"] == "before_code"]
+    for key, t in tolerances.items():
+        assert t["set_in_commit"] == ("4cffa57" if key.startswith(("003.nxt_", "004.")) else "6052e42"), key
+    assert "set in 6052e42, after the values were known (11fd318" in rp.timing_text(tolerances["001.arm_settling_plain"])
+
+
 def test_every_row_key_of_the_fast_builders_has_a_tolerance():
     """The keys the seeds' builders use (read from the source: running them is the slow test)."""
     import re
@@ -110,6 +121,15 @@ def test_a_bad_tolerance_file_is_a_config_error(tmp_path):
         rp.load_tolerances(path)
     path.write_text('["x.y"]\nkind = "relative"\nvalue = -1\nreason = "r"\n')
     with pytest.raises(ConfigError, match="value"):
+        rp.load_tolerances(path)
+    path.write_text('["x.y"]\nkind = "relative"\nvalue = 1\nreason = "r"\n')
+    with pytest.raises(ConfigError, match="set_in_commit"):
+        rp.load_tolerances(path)
+    path.write_text('["x.y"]\nkind = "relative"\nvalue = 1\nreason = "r"\nset_in_commit = "6052e42"\ntiming = "early"\n')
+    with pytest.raises(ConfigError, match="timing"):
+        rp.load_tolerances(path)
+    path.write_text('["x.y"]\nkind = "relative"\nvalue = 1\nreason = "r"\nset_in_commit = "6052e42"\ntiming = "after_values"\n')
+    with pytest.raises(ConfigError, match="values_known_in"):
         rp.load_tolerances(path)
 
 
@@ -144,17 +164,77 @@ def _row(cited, paper_model=rp.NOT_RUN, experiments=()):
     )
 
 
+def _experiment(value, paper_states, diagnostic=False):
+    return rp.Experiment(
+        "band",
+        "mujoco_cited",
+        value,
+        f"{value} s",
+        diagnostic=diagnostic,
+        changes="the settling band",
+        paper_states=paper_states,
+        citation="Table 1 (stated)" if paper_states else "Table 1: the band is not stated",
+    )
+
+
 def test_verdict_rules():
     tolerances = rp.load_tolerances()
     assert rp.judge(_row(1.5), tolerances).verdict == "reproduced_within_tolerance"
-    moved = (rp.Experiment("band", "mujoco_cited", 1.55, "1.55 s"),)
-    judged = rp.judge(_row(0.26, experiments=moved), tolerances)
-    assert judged.verdict == "differs_explained" and judged.experiments[0].within_tolerance
+    judged = rp.judge(_row(0.26, experiments=(_experiment(1.55, False),)), tolerances)
+    assert judged.verdict == "differs_explained" and judged.experiments[0].within_tolerance and judged.experiments[0].explains
     assert rp.judge(_row(0.26, rp.Column(0.3, "0.3 s")), tolerances).verdict == "not_reproducible_as_written"
     assert rp.judge(_row(0.26, rp.Column(None, "did not balance", True)), tolerances).verdict == "not_reproducible_as_written"
     assert rp.judge(_row(0.26, rp.Column(1.7, "1.7 s")), tolerances).verdict == "differs_unexplained"
     with pytest.raises(ConfigError, match="no entry"):
         rp.judge(rp.Row(paper_id="001", key="001.nothing", quantity="q", source="s", paper=rp.Column(1.0, "1")), tolerances)
+
+
+def test_an_experiment_that_changes_a_stated_setting_never_explains():
+    """Rule 2: within tolerance, a paper_states experiment is a diagnostic (whatever its flag) and the row stays unexplained."""
+    tolerances = rp.load_tolerances()
+    judged = rp.judge(_row(0.26, rp.Column(1.7, "1.7 s"), experiments=(_experiment(1.55, True),)), tolerances)
+    (experiment,) = judged.experiments
+    assert experiment.within_tolerance and experiment.diagnostic and not experiment.explains
+    assert judged.verdict == "differs_unexplained"
+    # ... and not_reproducible_as_written where the paper's own model misses too (rule 4)
+    judged = rp.judge(_row(0.26, rp.Column(0.3, "0.3 s"), experiments=(_experiment(1.55, True),)), tolerances)
+    assert judged.verdict == "not_reproducible_as_written"
+    # a diagnostic that leaves the paper's settings alone does not explain either
+    judged = rp.judge(_row(0.26, rp.Column(1.7, "1.7 s"), experiments=(_experiment(1.55, False, diagnostic=True),)), tolerances)
+    assert judged.verdict == "differs_unexplained" and not judged.experiments[0].explains
+    # an unstated setting that moves the number explains, even next to a stated one
+    judged = rp.judge(_row(0.26, experiments=(_experiment(1.55, True), _experiment(1.5, False))), tolerances)
+    assert judged.verdict == "differs_explained" and [e.explains for e in judged.experiments] == [False, True]
+    text = rp.markdown([judged])
+    assert "diagnostic: changes the settling band, which the paper states (Table 1 (stated)); within tolerance" in text
+    assert "explains: moves into tolerance; changes the settling band, which the paper leaves open (Table 1: the band is not stated)" in text
+
+
+@pytest.mark.parametrize("missing", ["changes", "paper_states", "citation"])
+def test_a_row_with_an_undeclared_experiment_is_refused(missing):
+    declared = _experiment(1.55, False)
+    undeclared = dataclasses.replace(declared, **{missing: None if missing == "paper_states" else ""})
+    with pytest.raises(ConfigError, match="declare what it changes"):
+        rp.judge(_row(0.26, experiments=(declared, undeclared)), rp.load_tolerances())
+    with pytest.raises(ConfigError, match="declare"):
+        rp.judge(_row(0.26, experiments=(rp.Experiment("old style", "mujoco_cited", 1.55, "1.55 s"),)), rp.load_tolerances())
+
+
+def test_the_committed_report_explains_no_row_through_a_stated_setting():
+    """docs/reproduction.md (kept current by test_docs_current): every differs_explained row names an experiment that
+    explains (changes what the paper leaves open); no experiment that changes what the paper states is marked as explaining."""
+    text = (REPO / "docs" / "reproduction.md").read_text()
+    assert "reproduction_tolerances.toml`, committed before the numbers" not in text and "were **not** committed before" in text
+    assert "**The rule for explanations.**" in text
+    sections = text.split("\n**")[1:]
+    explained = [s for s in sections if s.split("\n", 1)[0].endswith("(differs_explained)")]
+    assert explained
+    for section in explained:
+        lines = [line for line in section.splitlines() if line.startswith("- experiment")]
+        assert any("(explains: moves into tolerance; changes " in line and "which the paper leaves open" in line for line in lines), section[:80]
+    for line in text.splitlines():
+        if line.startswith("- experiment") and "which the paper states" in line:
+            assert "explains:" not in line.rsplit("(diagnostic:", 1)[-1], line
 
 
 def test_row_has_exactly_the_issue_fields():
@@ -236,5 +316,8 @@ def test_full_run_is_the_committed_report(tmp_path):
     for row in rows:
         assert tuple(row) == rp.ROW_FIELDS and row["verdict"] in rp.VERDICTS
         if row["verdict"] == "differs_explained":
-            assert any(e["within_tolerance"] for e in row["experiments"]), row["quantity"]
+            assert any(e["explains"] and e["within_tolerance"] and not e["paper_states"] for e in row["experiments"]), row["quantity"]
+        for e in row["experiments"]:
+            assert e["changes"] and isinstance(e["paper_states"], bool) and e["citation"], e["name"]
+            assert not (e["paper_states"] and e["explains"]), e["name"]
     assert markdown.read_text() == (REPO / "docs" / "reproduction.md").read_text()

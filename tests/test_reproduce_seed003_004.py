@@ -39,6 +39,7 @@ def test_nxt_gain_pole_and_input_column_rows_reproduce():
     assert gain.mujoco_cited.value < 1e-3  # the document's gain to 0.1 %
     assert gain.verdict == "reproduced_within_tolerance"
     assert not any(e.within_tolerance for e in gain.experiments)  # without 0.85 / discrete design: not the document's
+    assert all(e.paper_states and e.diagnostic and not e.explains for e in gain.experiments)  # both change what the document states
     pole = rows["003.nxt_unstable_pole"]
     assert pole.paper.value == pytest.approx(7.4367, abs=1e-3)
     assert abs(pole.mujoco_cited.value / pole.paper.value - 1.0) < 0.02
@@ -77,3 +78,8 @@ def test_seed004_rows():
     ratio = rows["004.rho_sigma_ratio"]
     assert ratio.mujoco_cited.value == pytest.approx(1.0, abs=0.05)  # the rho study does not reproduce (docs/gp.md)
     assert ratio.verdict != "reproduced_within_tolerance"
+    # rho = 1e6 trips the arm, but rho is a stated setting (Fig. 4b): a diagnostic, not an explanation
+    failing = rows["004.rho_fails_above_80"]
+    assert failing.verdict == "differs_unexplained" and not any(e.explains for e in failing.experiments)
+    for row in rows.values():
+        assert not any(e.paper_states and e.explains for e in row.experiments)

@@ -11,12 +11,27 @@ experiment run three ways -
 
 the setup differences that remain, the experiments that test an explanation, and a verdict
 from :data:`VERDICTS`. The tolerance of each row is read from the committed
-``reproduction_tolerances.toml`` (written before the numbers); :func:`judge` decides:
+``reproduction_tolerances*.toml``; each entry records the commit that set it (``set_in_commit``)
+and when (``timing``, :data:`TOLERANCE_TIMINGS`). None of the current entries was committed
+before its numbers: seeds 000-002 and 003 part B were set in 6052e42, seed 003 part A and 004 in
+4cffa57, after the values they judge were in docs/ or in the commit that measured and reported
+them. The rule for every new row: commit its tolerance (and its reason) in its own commit before
+the measuring code (``timing = "before_code"``).
+
+The rule for explanations: an experiment may explain a difference only by changing what the
+paper leaves unstated or states inconsistently, and it must name it. Every :class:`Experiment`
+declares ``changes`` (the setting or quantity it changes), ``paper_states`` (whether the paper
+states it) and ``citation`` (where the paper states it, or leaves it unstated or inconsistent);
+:func:`judge` refuses a row with an undeclared experiment (ConfigError). An experiment that
+changes a stated setting or the quantity itself (a stated horizon, weight or damping, an angle
+read after the stated end) is a diagnostic whatever it shows: it never explains, and its row
+keeps ``differs_unexplained`` (or ``not_reproducible_as_written`` by rule 4). :func:`judge` decides:
 
 1. ``mujoco_cited`` within tolerance: ``reproduced`` (boolean claims and identities) or
    ``reproduced_within_tolerance``;
-2. else an experiment of this command within tolerance: ``differs_explained`` (the experiment
-   changed one setting and the number moved to the paper's);
+2. else an explaining experiment within tolerance: ``differs_explained`` (the experiment is not a
+   diagnostic, has ``paper_states`` False, changed what the paper leaves open, and the number moved
+   to the paper's); a ``paper_states`` True experiment counts as a diagnostic whatever its flag;
 3. else a boolean claim false in every column: ``contradicted``;
 4. else the paper's own model outside tolerance too: ``not_reproducible_as_written`` (the
    paper's stated setup does not give its number, so there is nothing to match on MuJoCo);
@@ -95,6 +110,10 @@ VERDICTS = (
 )
 TOLERANCE_FILE = pathlib.Path(__file__).with_name("reproduction_tolerances.toml")
 TOLERANCE_KINDS = ("relative", "absolute", "log10", "at_most", "boolean")
+TOLERANCE_TIMINGS = ("after_values", "with_values", "before_code")
+"""When a tolerance was set (its entry's ``timing``): after the values it judges were in an earlier commit
+(``values_known_in`` says where), in the commit of the code that measures it and of the report with its values
+(git cannot show it came first), or in its own commit before the measuring code (the rule for every new row)."""
 ROW_FIELDS = (
     "paper_id",
     "quantity",
@@ -131,7 +150,13 @@ NOT_RUN = Column(None, "not run")
 
 @dataclasses.dataclass(frozen=True)
 class Experiment:
-    """One setting changed to test an explanation, and where the number went."""
+    """One setting changed to test an explanation, and where the number went.
+
+    Every experiment declares what it changes (``changes``), whether the paper states that setting or
+    quantity (``paper_states``) and where (``citation``); :func:`judge` refuses a row with an experiment
+    that does not, and counts as an explanation only an experiment that changes what the paper leaves
+    unstated or states inconsistently (module docstring, rule 2).
+    """
 
     name: str
     plant: str
@@ -139,7 +164,17 @@ class Experiment:
     text: str
     within_tolerance: bool = False
     diagnostic: bool = False
-    """A measurement of a cause (a lever, a prediction error) rather than a variant of the row's number."""
+    """A measurement of a cause (a lever, a prediction error) rather than a variant of the row's number; also every
+    experiment with ``paper_states`` (set by :func:`judge`)."""
+    changes: str = ""
+    """The setting or quantity the experiment changes (a horizon, a weight, a damping, the time a quantity is read)."""
+    paper_states: bool | None = None
+    """True: the paper states this setting or quantity, so the experiment can only be a diagnostic; False: the paper
+    leaves it unstated or states it inconsistently, so the experiment may explain; None: undeclared (refused)."""
+    citation: str = ""
+    """Where the paper states it, or where it leaves it unstated or states it inconsistently (section, table, figure, equation)."""
+    explains: bool = False
+    """Set by :func:`judge`: not a diagnostic, ``paper_states`` False and within the row's tolerance."""
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -206,8 +241,33 @@ def load_tolerances(path: pathlib.Path | None = None) -> dict[str, dict]:
             raise ConfigError(f"tolerance file {path}: [{key}] value: expected a number >= 0, got {value!r}")
         if not isinstance(entry.get("reason"), str) or not entry["reason"]:
             raise ConfigError(f"tolerance file {path}: [{key}] reason: expected a one-line reason")
-        tolerances[key] = {"kind": entry["kind"], "value": float(value), "reason": entry["reason"]}
+        commit = entry.get("set_in_commit")
+        if not isinstance(commit, str) or not 7 <= len(commit) <= 40 or any(c not in "0123456789abcdef" for c in commit):
+            raise ConfigError(f"tolerance file {path}: [{key}] set_in_commit: expected the abbreviated hash of the commit that set it")
+        if entry.get("timing") not in TOLERANCE_TIMINGS:
+            raise ConfigError(f"tolerance file {path}: [{key}] timing: expected one of {', '.join(TOLERANCE_TIMINGS)}")
+        known = entry.get("values_known_in", "")
+        if entry["timing"] == "after_values" and (not isinstance(known, str) or not known):
+            raise ConfigError(f"tolerance file {path}: [{key}] values_known_in: expected the commit and file where the values were before")
+        tolerances[key] = {
+            "kind": entry["kind"],
+            "value": float(value),
+            "reason": entry["reason"],
+            "set_in_commit": commit,
+            "timing": entry["timing"],
+            "values_known_in": known,
+        }
     return tolerances
+
+
+def timing_text(tolerance: dict) -> str:
+    """When the tolerance was set, against the numbers it judges (from its entry: ``set_in_commit``, ``timing``)."""
+    commit, timing = tolerance["set_in_commit"], tolerance["timing"]
+    if timing == "after_values":
+        return f"set in {commit}, after the values were known ({tolerance['values_known_in']})"
+    if timing == "with_values":
+        return f"set in {commit}, the commit of the code that measures it and of the report with its values"
+    return f"set in {commit}, its own commit before the measuring code"
 
 
 def within(tolerance: dict, paper, value) -> bool:
@@ -237,12 +297,24 @@ def judge(row: Row, tolerances: dict[str, dict]) -> Row:
         raise ConfigError(f"reproduce: row {row.key!r} has no entry in {TOLERANCE_FILE.name}")
     tolerance = tolerances[row.key]
     paper = row.paper.value
-    experiments = tuple(dataclasses.replace(e, within_tolerance=within(tolerance, paper, e.value)) for e in row.experiments)
+    for e in row.experiments:
+        texts = (e.changes, e.citation)
+        if not all(isinstance(t, str) and t.strip() for t in texts) or not isinstance(e.paper_states, bool):
+            raise ConfigError(
+                f"reproduce: row {row.key!r}, experiment {e.name!r}: declare what it changes (changes), whether the paper "
+                "states it (paper_states) and where (citation)"
+            )
+    experiments = []
+    for e in row.experiments:
+        moved = within(tolerance, paper, e.value)
+        diagnostic = e.diagnostic or e.paper_states  # a stated setting or quantity changed: never an explanation
+        experiments.append(dataclasses.replace(e, within_tolerance=moved, diagnostic=diagnostic, explains=moved and not diagnostic))
+    experiments = tuple(experiments)
     columns = (row.paper_model, row.mujoco_paper_params, row.mujoco_cited)
     if within(tolerance, paper, row.mujoco_cited.value):
         exact = tolerance["kind"] == "boolean" or (tolerance["kind"] == "at_most" and tolerance["value"] < 1e-6 and paper == 0)
         verdict = "reproduced" if exact else "reproduced_within_tolerance"
-    elif any(e.within_tolerance for e in experiments):
+    elif any(e.explains for e in experiments):
         verdict = "differs_explained"
     elif tolerance["kind"] == "boolean" and all(c.value is not None and bool(c.value) != bool(paper) for c in columns):
         verdict = "contradicted"
@@ -252,7 +324,7 @@ def judge(row: Row, tolerances: dict[str, dict]) -> Row:
         verdict = "differs_unexplained"
     return dataclasses.replace(
         row,
-        tolerance={"kind": tolerance["kind"], "value": tolerance["value"], "reason": tolerance["reason"]},
+        tolerance=dict(tolerance),
         experiments=experiments,
         verdict=verdict,
     )
@@ -369,37 +441,88 @@ def rows_seed001(seed: int = 0, figures: dict | None = None) -> list[Row]:
                 traces[column] = (trajectory.t, alpha, theta)
         experiments: dict[str, list[Experiment]] = {"pendulum": [], "arm": []}
 
-        def add(name: str, plant: str, result, experiments=experiments) -> None:
+        def add(name: str, plant: str, result, changes: str, paper_states: bool, citation: str, experiments=experiments) -> None:
             for signal, column in _seed001_cells(*result).items():
-                experiments[signal].append(Experiment(name, plant, column.value, column.text))
+                experiments[signal].append(
+                    Experiment(name, plant, column.value, column.text, changes=changes, paper_states=paper_states, citation=citation)
+                )
 
+        if case == "compensated":
+            euler_citation = (
+                "sec. 3, case (c): 'Using the Euler approximation', printed as x_{k+1} = A tau x + H tau v (without the identity: "
+                "stated inconsistently)"
+            )
+        else:
+            euler_citation = "sec. 3, eq. (6) and sec. 4.1 a-b: the discretisation of eq. (5) for the MPC is not stated"
         for plant in ("paper_model", "mujoco_cited"):
             scenario = plants[plant]
-            add("design model: the printed A/B of eq. (5) (rows 3-4 swapped), ZOH", plant, _seed001_run(scenario, case, sim_weights, "printed", seed))
-            add("design model: Euler x+ = (I + A T) x + B T u instead of ZOH", plant, _seed001_run(scenario, case, sim_weights, "euler", seed))
+            add(
+                "design model: the printed A/B of eq. (5) (rows 3-4 swapped), ZOH",
+                plant,
+                _seed001_run(scenario, case, sim_weights, "printed", seed),
+                "the design model: the printed A, B of eq. (5) instead of eq. (4) linearised",
+                False,
+                "sec. 2, eq. (4) against the printed A, B of eq. (5): rows 3-4 swapped (stated inconsistently)",
+            )
+            add(
+                "design model: Euler x+ = (I + A T) x + B T u instead of ZOH",
+                plant,
+                _seed001_run(scenario, case, sim_weights, "euler", seed),
+                "the discretisation of the design model (Euler instead of ZOH)",
+                False,
+                euler_citation,
+            )
             if exp_weights != sim_weights:  # case (c) states the same weights for both
                 add(
                     f"the paper's EXP weights q1 = {exp_weights[0]:g}, q2 = {exp_weights[1]:g}, R = {exp_weights[2]:g} I",
                     plant,
                     _seed001_run(scenario, case, exp_weights, seed=seed),
+                    "the weights q1, q2, R (the paper's experiment weights instead of its simulation weights)",
+                    True,
+                    "sec. 4.1 a-b: the SIM weights q1 = 1000, q2 = 5, R = I are stated for Table 1's SIM rows",
                 )
             add(
                 "Quanser's 50 rad/s filtered velocities instead of true rates",
                 plant,
                 _seed001_run(scenario.with_settings({"sensor.velocity": "filtered"}), case, sim_weights, seed=seed),
+                "the velocity measurement (filtered encoder differences instead of true rates)",
+                False,
+                "sec. 4.1: how the simulation measures the velocities is not stated",
             )
             for angle in (5.0, 20.0):
-                add(f"initial angle {angle:g} deg instead of 10 deg", plant, _seed001_run(_initial(scenario, angle), case, sim_weights, seed=seed))
+                add(
+                    f"initial angle {angle:g} deg instead of 10 deg",
+                    plant,
+                    _seed001_run(_initial(scenario, angle), case, sim_weights, seed=seed),
+                    "the initial pendulum angle",
+                    False,
+                    "sec. 4.1, Fig. 3-12: the simulations' initial condition is not stated",
+                )
         # Settling band: post-processing of the cited run (no new run).
         trajectory, alpha, theta = cited_run
         for band in (0.5, 0.1):
             for signal, column in _seed001_cells(trajectory, alpha, theta, {"pendulum": band, "arm": band}).items():
                 experiments[signal].append(
-                    Experiment(f"settling band {band:g} deg instead of 2 deg / 1 deg", "mujoco_cited", column.value, column.text)
+                    Experiment(
+                        f"settling band {band:g} deg instead of 2 deg / 1 deg",
+                        "mujoco_cited",
+                        column.value,
+                        column.text,
+                        changes="the settling band of the settling time",
+                        paper_states=False,
+                        citation="Table 1 and sec. 4.1: the settling band is not stated",
+                    )
                 )
         # The old explanation (b_p = 0.05 makes the pendulum slow), on our cited plant.
         damped = plants["mujoco_cited"].with_settings({"Dp": SEED001_PAPER.Dp, "prior.Dp": SEED001_PAPER.Dp})
-        add("the paper's b_p = 0.05 on our cited plant (plant and prior)", "mujoco_cited", _seed001_run(damped, case, sim_weights, seed=seed))
+        add(
+            "the paper's b_p = 0.05 on our cited plant (plant and prior)",
+            "mujoco_cited",
+            _seed001_run(damped, case, sim_weights, seed=seed),
+            "the pendulum damping b_p (the paper's stated value on our cited plant)",
+            True,
+            "sec. 4, parameter list: b_p = 0.05 N m s/rad",
+        )
         undamped = base.with_settings(
             {
                 "simulator": "analytic:workbook",
@@ -411,6 +534,9 @@ def rows_seed001(seed: int = 0, figures: dict | None = None) -> list[Row]:
             "the paper's model with our b_p = 6e-5 instead of 0.05 (plant and prior)",
             "paper_model",
             _seed001_run(undamped, case, sim_weights, seed=seed),
+            "the pendulum damping b_p of the paper's model (ours instead of the stated 0.05)",
+            True,
+            "sec. 4, parameter list: b_p = 0.05 N m s/rad",
         )
 
         weights_text = f"q1 = {sim_weights[0]:g}, q2 = {sim_weights[1]:g}, R = {sim_weights[2]:g} I (the paper's SIM weights for case {case})"
@@ -524,6 +650,9 @@ def rows_seed000(seed: int = 0, figures: dict | None = None) -> list[Row]:
                     None,
                     text,
                     diagnostic=True,
+                    changes="the prediction horizon T_p",
+                    paper_states=True,
+                    citation="sec. V-A, Table 3: T_p = 2 s",
                 )
 
             rows.append(
@@ -588,14 +717,31 @@ def rows_seed000(seed: int = 0, figures: dict | None = None) -> list[Row]:
                         "mujoco_cited",
                         exact["mujoco_cited"][quantity],
                         _fmt(exact["mujoco_cited"][quantity], unit),
+                        changes="the angle measurement (exact instead of 4096-count encoders)",
+                        paper_states=False,
+                        citation=(
+                            "sec. III, Assumption 3.2 ('all the states are measurable'): how the controller sees them, and any "
+                            "quantisation, is not stated"
+                        ),
                     ),
                     Experiment(
                         "arm damping B_r = 0.0024 (Table 2's coefficient) instead of B_eq = 0.015, plant and prior",
                         "mujoco_cited",
                         low_damping[quantity],
                         _fmt(low_damping[quantity], unit),
+                        changes="the arm damping (Table 2's value instead of our cited B_eq)",
+                        paper_states=True,
+                        citation="Table 2: 'Viscous damping coefficient 0.0024 N.m.s/rad'",
                     ),
-                    Experiment("2 s more at the final reference (t_f + 2 s)", "mujoco_cited", longer[quantity], _fmt(longer[quantity], unit)),
+                    Experiment(
+                        "2 s more at the final reference (t_f + 2 s)",
+                        "mujoco_cited",
+                        longer[quantity],
+                        _fmt(longer[quantity], unit),
+                        changes="the quantity: the run (and the angle) read 2 s after the stated t_f",
+                        paper_states=True,
+                        citation="sec. V-B, Table 4: t_f = 12 s, theta_ref(t_f) = 20 deg",
+                    ),
                 )
                 label = {
                     "condition": "condition number of Omega (median over the run)",
@@ -731,6 +877,12 @@ def rows_seed002(seed: int = 0, figures: dict | None = None) -> list[Row]:
                     "mujoco_cited",
                     _balanced(scaled),
                     "balances" if _balanced(scaled) else f"does not balance ({scaled.status.value})",
+                    changes=f"the input's unit: V = {scale:.1f} u (fitted from the same B ratio the row reports) instead of u = V_m",
+                    paper_states=True,
+                    citation=(
+                        "sec. II-A: the torque 'as a function of the input voltage u'; sec. VIII: 'the actual voltage input is clipped "
+                        "as magnitude 1'"
+                    ),
                 ),
             ),
         )
@@ -759,6 +911,9 @@ def rows_seed002(seed: int = 0, figures: dict | None = None) -> list[Row]:
                     "paper_model",
                     clipped_rise,
                     balanced_text(clipped_run, clipped_ok, clipped_rise, "u"),
+                    changes="the input limit of the paper-model run (the stated |u| <= 1 instead of none)",
+                    paper_states=True,
+                    citation="sec. VIII, constraint 1: |u(t)| <= 1",
                 ),
             ),
         )
@@ -774,7 +929,17 @@ def rows_seed002(seed: int = 0, figures: dict | None = None) -> list[Row]:
             paper_model=Column(abs(G), f"{G:.3f} (Table III, ZOH 10 ms, Q = diag(10, 0.1, 1e-3, 1e-3), R = 1e-2; |G| compared)"),
             mujoco_cited=Column(None, "not applicable (our LQR's G is in volts, for our weights)"),
             differences=("the paper does not say which model (continuous, discrete) or which output row its dcgain used",),
-            experiments=(Experiment(f"G in volts (divided by the input scale {scale:.1f})", "paper_model", abs(G) / scale, f"{G / scale:.4f}"),),
+            experiments=(
+                Experiment(
+                    f"G in volts (divided by the input scale {scale:.1f})",
+                    "paper_model",
+                    abs(G) / scale,
+                    f"{G / scale:.4f}",
+                    changes=f"the unit of G (per volt, V = {scale:.1f} u, instead of per u)",
+                    paper_states=True,
+                    citation="sec. II-A: u is the input voltage; sec. VI-B: G = 0.242 from dcgain",
+                ),
+            ),
         )
     )
     exact = step.with_settings({"sensor.arm_counts": 0, "sensor.pendulum_counts": 0, "sensor.velocity": "ideal"})
@@ -839,6 +1004,9 @@ def rows_seed002(seed: int = 0, figures: dict | None = None) -> list[Row]:
                     "paper_model",
                     bool(largest * scale >= 1.0),
                     f"{largest * scale * 1e3:.1f} mV at most",
+                    changes=f"the unit of the swing-up law's output (x {scale:.1f} V per unit)",
+                    paper_states=False,
+                    citation="sec. VII, eq. (2) and the V_m mapping: the units of E, E_r and k_e are not stated",
                 ),
             ),
         )
@@ -899,6 +1067,12 @@ def rows_seed003_part_b(seed: int = 0, figures: dict | None = None) -> list[Row]
                     "paper_model",
                     _gain_error(K_no_emf),
                     f"{np.round(K_no_emf, 4).tolist()}",
+                    changes="the design model: no back-EMF damping term, no rotor inertia",
+                    paper_states=False,
+                    citation=(
+                        "part B, eq. (12)-(18) and the printed K: the text adds the back-EMF term and eq. (16) has J_r = M_r L_r^2 / 12 "
+                        "only, but the printed gain is that of the model without back-EMF (stated inconsistently)"
+                    ),
                 ),
             ),
         )
@@ -922,7 +1096,20 @@ def rows_seed003_part_b(seed: int = 0, figures: dict | None = None) -> list[Row]
                 "4 s is exactly one level (half the period): a half-period offset in the seed's plot would show as a "
                 "4 s delay (our reading, not tested: the seed has no figure data)",
             ),
-            experiments=(Experiment("angle weight q_angle = 1e-3 instead of 100", "mujoco_cited", lag_weak, f"{lag_weak:.2f} s"),),
+            experiments=(
+                Experiment(
+                    "angle weight q_angle = 1e-3 instead of 100",
+                    "mujoco_cited",
+                    lag_weak,
+                    f"{lag_weak:.2f} s",
+                    changes="the MPC's angle weight",
+                    paper_states=False,
+                    citation=(
+                        "part B, constrained MPC: Q 'has been provided the value in the form of matrix (5*5) ... by iterative "
+                        "methodology' (its values are not stated)"
+                    ),
+                ),
+            ),
         )
     )
     result = ilc_trials(get_scenario("qube_disk/ilc-v1"), ILCSettings(trials=100), seed)
@@ -1088,6 +1275,17 @@ def plot_figures(figures: dict, folder: pathlib.Path) -> list[pathlib.Path]:
     return paths
 
 
+def _experiment_mark(e: dict) -> str:
+    """What an experiment is under the rule for explanations, and where its number landed."""
+    landed = "" if e["value"] is None else ("; within tolerance" if e["within_tolerance"] else "; outside tolerance")
+    if e["paper_states"]:
+        return f"diagnostic: changes {e['changes']}, which the paper states ({e['citation']}){landed}"
+    if e["diagnostic"]:
+        return f"diagnostic: {e['changes']}{landed}"
+    verdict = "explains: moves into tolerance" if e["explains"] else "outside tolerance"
+    return f"{verdict}; changes {e['changes']}, which the paper leaves open ({e['citation']})"
+
+
 def _cell(column: dict) -> str:
     return column["text"].replace("|", "\\|")
 
@@ -1099,8 +1297,26 @@ def markdown(rows: Sequence[Row], figure_names: Sequence[str] = ()) -> str:
         "",
         (
             "Generated by `furuta-bench reproduce --out DIR --markdown docs/reproduction.md` "
-            "(`src/furuta_bench/studies/reproduce.py`); do not edit by hand. Tolerances: "
-            "`src/furuta_bench/studies/reproduction_tolerances.toml`, committed before the numbers."
+            "(`src/furuta_bench/studies/reproduce.py`); do not edit by hand."
+        ),
+        "",
+        (
+            "**The rule for explanations.** An experiment may explain a difference only by changing what the paper leaves "
+            "unstated or states inconsistently, and it names that setting and where the paper leaves it open (its citation: "
+            "section, table, figure or equation). An experiment that changes a setting the paper states (a horizon, a weight, "
+            "a damping value) or the quantity itself (an angle read after the stated end) is a **diagnostic**, whatever it "
+            "shows: it never explains, and its row keeps `differs_unexplained` (or `not_reproducible_as_written` where the "
+            "paper's own model misses too). Every experiment below says what it changes, whether the paper states it, and where; "
+            "the verdict function refuses a row with an experiment that does not."
+        ),
+        "",
+        (
+            "**Tolerances** (`src/furuta_bench/studies/reproduction_tolerances*.toml`) were **not** committed before the "
+            "numbers. Every current entry was set after the values it judges were known: in 6052e42 (seeds 000-002, seed 003 "
+            "part B) or 4cffa57 (seed 003 part A, seed 004), after those values were in docs/ in an earlier commit, or in the "
+            "commit that measured the row and reported its values, so git cannot show the tolerance came first. Each row's "
+            "tolerance column names its commit and which of the two it is. The rule for every new row: commit the tolerance "
+            "(and its reason) in its own commit before the measuring code."
         ),
         "",
         (
@@ -1112,9 +1328,10 @@ def markdown(rows: Sequence[Row], figure_names: Sequence[str] = ()) -> str:
         "",
         (
             "Verdicts: `reproduced` (a yes/no claim or identity holds on our cited plant), `reproduced_within_tolerance`, "
-            "`differs_explained` (an experiment listed under the row, run by this command, moves the number into the "
-            "tolerance), `differs_unexplained`, `contradicted` (a yes/no claim false in every column), "
-            "`not_reproducible_as_written` (the paper's own stated setup does not give its number here), `not_attempted`."
+            "`differs_explained` (an experiment listed under the row, run by this command, changes only what the paper leaves "
+            "unstated or states inconsistently and moves the number into the tolerance), `differs_unexplained`, `contradicted` "
+            "(a yes/no claim false in every column), `not_reproducible_as_written` (the paper's own stated setup does not give "
+            "its number here), `not_attempted`."
         ),
         "",
         (
@@ -1144,6 +1361,9 @@ def markdown(rows: Sequence[Row], figure_names: Sequence[str] = ()) -> str:
             d = row.as_dict()
             tol = d["tolerance"]
             tol_text = ("yes/no" if tol["kind"] == "boolean" else f"{tol['kind']} {tol['value']:g}") if tol else "-"
+            if tol:
+                when = {"after_values": "set after the values", "with_values": "set with the values", "before_code": "set before the code"}
+                tol_text += f" ({when[tol['timing']]}, {tol['set_in_commit']})"
             quantity, source = (text.replace("|", "\\|") for text in (d["quantity"], d["source"]))
             lines.append(
                 f"| {quantity} | {source} | {_cell(d['paper'])} | {_cell(d['paper_model'])} | {_cell(d['mujoco_paper_params'])} | "
@@ -1155,12 +1375,11 @@ def markdown(rows: Sequence[Row], figure_names: Sequence[str] = ()) -> str:
             lines.append(f"**{d['quantity']}** ({d['verdict']})")
             lines.append("")
             if d["tolerance"]:
-                lines.append(f"- tolerance: {d['tolerance']['reason']}")
+                lines.append(f"- tolerance: {d['tolerance']['reason']} ({timing_text(d['tolerance'])})")
             for difference in d["differences"]:
                 lines.append(f"- difference: {difference}")
             for e in d["experiments"]:
-                mark = "moves into tolerance" if e["within_tolerance"] else ("diagnostic" if e["diagnostic"] else "outside tolerance")
-                lines.append(f"- experiment ({e['plant']}): {e['name']}: {e['text']} ({mark})")
+                lines.append(f"- experiment ({e['plant']}): {e['name']}: {e['text']} ({_experiment_mark(e)})")
             lines.append("")
         for name in figure_names:
             if name.startswith(f"seed{paper}"):

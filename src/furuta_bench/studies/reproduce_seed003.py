@@ -83,13 +83,22 @@ def _gain_rows() -> list[Row]:
             ),
             experiments=(
                 Experiment(
-                    "without the document's 0.85 factor on k_f(3)", "paper_model", _relative_error(raw, document), f"{np.round(raw, 4).tolist()}"
+                    "without the document's 0.85 factor on k_f(3)",
+                    "paper_model",
+                    _relative_error(raw, document),
+                    f"{np.round(raw, 4).tolist()}",
+                    changes="the design: no 0.85 factor on k_f(3)",
+                    paper_states=True,
+                    citation="[NXT] Yamamoto 2009 sec. 4.2: k_f(3) is multiplied by 0.85",
                 ),
                 Experiment(
                     "DARE of the 4 ms ZOH model (Q T, R T) instead of the continuous ARE",
                     "paper_model",
                     _relative_error(discrete, document),
                     f"{np.round(discrete, 4).tolist()}",
+                    changes="the design: a discrete ARE instead of the continuous one",
+                    paper_states=True,
+                    citation="[NXT] Yamamoto 2009 sec. 4.2: the gain of the continuous model (lqr)",
                 ),
             ),
         )
@@ -307,6 +316,9 @@ def _closed_loop_rows(seed: int) -> list[Row]:
             "mujoco_cited",
             bool(noisy_mpc[metric] < noisy_pid[metric]),
             f"MPC {noisy_mpc[metric]:.3g} vs cascade PID {noisy_pid[metric]:.3g} {unit}",
+            changes="the sensor noise (gyro noise and bias walk instead of none)",
+            paper_states=False,
+            citation="part A sec. C: 'the noise that we put in the system dynamics to mimic real world environment' (its size is not stated)",
         )
         rows.append(
             Row(

@@ -258,6 +258,9 @@ def _mismatch_experiment(m: dict) -> Experiment:
         "mujoco_cited",
         wins,
         f"gp_mpc {_text(gp)} vs eic {_text(eic)}",
+        changes=f"the physical model's error: the true plant's {m['label']} against eic's nominal prior",
+        paper_states=False,
+        citation="sec. IV, Fig. 3: the EIC's physical model (ref. [2]) and how far it is from the robot are not stated",
     )
 
 
@@ -269,6 +272,9 @@ def _prediction_experiment(m: dict) -> Experiment:
         f"along gp_mpc's run, against the true physics: {_error_text(m['along_gp'])}; along eic's run: {_error_text(m['along_eic'])}; "
         f"on {HELD_OUT} held-out points of the experiment (|alpha| <= pi/3, filtered encoder data): {_error_text(m['held_out'])}",
         diagnostic=True,
+        changes=f"nothing of the row: the models' prediction errors on the {m['label']} plant (a measurement of the cause)",
+        paper_states=False,
+        citation="sec. IV: the paper reports no prediction errors of either model",
     )
 
 
@@ -345,6 +351,9 @@ def rows_seed004(seed: int = 0) -> list[Row]:
                     bool(restarted["completed"] and restarted["rms_e_theta"] >= max(errors[1:])),
                     f"{_text(restarted)} (no restarts: {small['rms_e_theta']:.3f}); 400 points with the same restarts: "
                     "docs/gp.md, part gp-restarts (benchmarks/gp_tracking.py --restarts 4)",
+                    changes="the GP hyperparameter fit of the 200-point model (4 restarts instead of none)",
+                    paper_states=False,
+                    citation="sec. III-A and IV: the kernel and how its hyperparameters are fitted are not stated",
                 ),
             ),
         )
@@ -373,7 +382,14 @@ def _rho_rows(rho_runs: dict, converged: dict, lever: dict) -> list[Row]:
     big = {rho: rho_runs[rho] for rho in BIG_RHOS}
     converged_ratio = converged[60.0]["mean_sigma_d"] / converged[0.0]["mean_sigma_d"]
     lever_experiment = Experiment(
-        "first-order response of the solved plans to rho (no run; the lever)", "mujoco_cited", None, _lever_text(lever), diagnostic=True
+        "first-order response of the solved plans to rho (no run; the lever)",
+        "mujoco_cited",
+        None,
+        _lever_text(lever),
+        diagnostic=True,
+        changes="nothing of the row: the plan's first-order response to rho (a measurement of the cause)",
+        paper_states=False,
+        citation="eq. (23): the scale of rho Sigma_d against the tracking cost depends on units the paper does not state",
     )
     reading = (
         "why, from the lever experiment below (not a bug: the penalty's gradient is exact, and the converged planner gives the "
@@ -397,6 +413,9 @@ def _rho_rows(rho_runs: dict, converged: dict, lever: dict) -> list[Row]:
                     "mujoco_cited",
                     converged_ratio,
                     f"ratio {converged_ratio:.3f}: rho = 0 {_text(converged[0.0])}; rho = 60 {_text(converged[60.0])} (not the cap)",
+                    changes="the planner's iteration cap (20 gradient iterations instead of 1)",
+                    paper_states=False,
+                    citation="sec. III-B, after eq. (24): 'solved with a gradient decent method' (its iterations are not stated)",
                 ),
                 *(
                     Experiment(
@@ -404,6 +423,9 @@ def _rho_rows(rho_runs: dict, converged: dict, lever: dict) -> list[Row]:
                         "mujoco_cited",
                         run["mean_sigma_d"] / sigma[0] if run["completed"] else None,
                         (f"ratio {run['mean_sigma_d'] / sigma[0]:.3f}: " if run["completed"] else "no ratio (the run failed): ") + _text(run),
+                        changes="the weight rho of eq. (23)",
+                        paper_states=True,
+                        citation="sec. IV, Fig. 4b: rho = 0, 10, 40, 60 (and rho = 1 for Fig. 3)",
                     )
                     for rho, run in big.items()
                 ),
@@ -426,7 +448,15 @@ def _rho_rows(rho_runs: dict, converged: dict, lever: dict) -> list[Row]:
                 "so the failure comes there, not at 80",
             ),
             experiments=tuple(
-                Experiment(f"rho = {rho:.0e} instead of 100", "mujoco_cited", not run["completed"], f"{run['status']}: {_text(run)}")
+                Experiment(
+                    f"rho = {rho:.0e} instead of 100",
+                    "mujoco_cited",
+                    not run["completed"],
+                    f"{run['status']}: {_text(run)}",
+                    changes="the weight rho of eq. (23)",
+                    paper_states=True,
+                    citation="sec. IV, Fig. 4b text: the controller fails to balance for rho > 80",
+                )
                 for rho, run in big.items()
             )
             + (lever_experiment,),
@@ -482,6 +512,9 @@ def _eic_row(scenario, seed, gp, make_eic, load_controller, mismatches) -> Row:
                 "mujoco_cited",
                 bool(gp["rms_e_theta"] < eic_wrong["rms_e_theta"]),
                 f"gp_mpc {gp['rms_e_theta']:.3f} vs eic {_text(eic_wrong)}",
+                changes="the physical model's error: eic's prior pendulum mass 20 % light",
+                paper_states=False,
+                citation="sec. IV, Fig. 3: the EIC's physical model (ref. [2]) and how far it is from the robot are not stated",
             ),
             *(e for m in mismatches for e in (_mismatch_experiment(m), _prediction_experiment(m))),
         ),
