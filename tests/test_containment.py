@@ -110,6 +110,22 @@ def test_the_limit_stops_python_code_on_another_thread_and_calls_the_hard_stop_f
     assert hard.is_set()
 
 
+def test_nothing_of_a_finished_block_fires_later():
+    """The hard stage and the alarm are disarmed when the block ends, in time or (swallowing the
+    exception) after the limit: a later episode of the same worker is never ended by them."""
+    hard = threading.Event()
+    with wall_time_limit(0.3, hard.set, grace_s=0.2):
+        time.sleep(0.01)
+    with pytest.raises(EpisodeTimeLimit):
+        with wall_time_limit(0.1, hard.set, grace_s=0.3):
+            try:
+                time.sleep(5)
+            except EpisodeTimeLimit:
+                pass  # swallowed: the block still ends as timed out
+    time.sleep(0.8)
+    assert not hard.is_set()
+
+
 @pytest.mark.parametrize("bad", [0, -1.0, float("inf"), float("nan"), True, "10", 1e9])
 def test_a_bad_limit_is_refused_naming_the_option(bad):
     with pytest.raises(ConfigError, match="--episode-time-limit"):

@@ -80,7 +80,7 @@ def wall_time_limit(seconds: float | None, on_hard_expiry: Callable[[], None] | 
     if seconds is None:
         yield
         return
-    lock = threading.Lock()
+    lock = threading.RLock()  # re-entrant: the SIGALRM handler may run on the main thread while it holds the lock
     state = {"active": True, "fired": False}
     on_main = threading.current_thread() is threading.main_thread()
     thread_id = threading.get_ident()
@@ -120,12 +120,15 @@ def wall_time_limit(seconds: float | None, on_hard_expiry: Callable[[], None] | 
     try:
         yield
     finally:
-        with lock:
-            state["active"] = False
-            fired = state["fired"]
+        # The hard stage and the alarm are disarmed first, so nothing of this episode can fire later,
+        # even if a pending alarm raises inside this block (the episode then counts as timed out).
         watchdog.cancel()
         if on_main:
             signal.setitimer(signal.ITIMER_REAL, 0)
+        with lock:
+            state["active"] = False
+            fired = state["fired"]
+        if on_main:
             signal.signal(signal.SIGALRM, previous if previous is not None else signal.SIG_DFL)
         else:
             timer.cancel()
