@@ -235,7 +235,8 @@ def test_a_killed_sweep_resumes_without_running_finished_episodes(tmp_path):
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and process.poll() is None:
-            if out.is_dir() and any((d / "metrics.json").is_file() for d in out.iterdir() if d.is_dir()):
+            # a committed episode folder (a staging folder, hidden, holds metrics.json before its manifest and the swap)
+            if out.is_dir() and any((d / "metrics.json").is_file() for d in out.iterdir() if d.is_dir() and not d.name.startswith(".")):
                 break
             time.sleep(0.05)
         os.kill(process.pid, signal.SIGKILL)
