@@ -114,22 +114,23 @@ def test_every_row_key_of_the_fast_builders_has_a_tolerance():
     assert keys == set(rp.load_tolerances(rp.TOLERANCE_FILE))  # none missing, none unused
 
 
-def test_a_bad_tolerance_file_is_a_config_error(tmp_path):
+BASE_TOLERANCE = '["x.y"]\nkind = "relative"\nvalue = 1\nreason = "r"\n'
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ('["x.y"]\nkind = "roughly"\nreason = "r"\n', "kind"),
+        ('["x.y"]\nkind = "relative"\nvalue = -1\nreason = "r"\n', "value"),
+        (BASE_TOLERANCE, "set_in_commit"),
+        (BASE_TOLERANCE + 'set_in_commit = "6052e42"\ntiming = "early"\n', "timing"),
+        (BASE_TOLERANCE + 'set_in_commit = "6052e42"\ntiming = "after_values"\n', "values_known_in"),
+    ],
+)
+def test_a_bad_tolerance_file_is_a_config_error(tmp_path, text, field):
     path = tmp_path / "t.toml"
-    path.write_text('["x.y"]\nkind = "roughly"\nreason = "r"\n')
-    with pytest.raises(ConfigError, match="kind"):
-        rp.load_tolerances(path)
-    path.write_text('["x.y"]\nkind = "relative"\nvalue = -1\nreason = "r"\n')
-    with pytest.raises(ConfigError, match="value"):
-        rp.load_tolerances(path)
-    path.write_text('["x.y"]\nkind = "relative"\nvalue = 1\nreason = "r"\n')
-    with pytest.raises(ConfigError, match="set_in_commit"):
-        rp.load_tolerances(path)
-    path.write_text('["x.y"]\nkind = "relative"\nvalue = 1\nreason = "r"\nset_in_commit = "6052e42"\ntiming = "early"\n')
-    with pytest.raises(ConfigError, match="timing"):
-        rp.load_tolerances(path)
-    path.write_text('["x.y"]\nkind = "relative"\nvalue = 1\nreason = "r"\nset_in_commit = "6052e42"\ntiming = "after_values"\n')
-    with pytest.raises(ConfigError, match="values_known_in"):
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=field):
         rp.load_tolerances(path)
 
 
